@@ -1,0 +1,33 @@
+#!/usr/bin/env bash
+# Install everything the product needs into this checkout: the Python environment in .venv/
+# (pinned by requirements.lock), the npm packages (pinned by package-lock.json), the assets
+# generated from them, and the JavaScript bundle.
+#   bash scripts/install.sh          # product
+#   bash scripts/install.sh --test   # product + test tools (pytest, ruff, httpx, scikit-image)
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+extras=""
+[ "${1:-}" = "--test" ] && extras="[test]"
+
+PYTHON=${PYTHON:-python3.11}
+command -v "$PYTHON" >/dev/null || PYTHON=python3
+if [ ! -x .venv/bin/python ]; then
+  echo "==> creating .venv with $($PYTHON --version)"
+  "$PYTHON" -m venv .venv
+fi
+echo "==> Python packages (requirements.lock)"
+.venv/bin/python -m pip install --quiet --upgrade "pip>=24" "setuptools>=69" wheel
+.venv/bin/python -m pip install --quiet -c requirements.lock -e ".${extras}"
+
+echo "==> npm packages (package-lock.json)"
+if ! command -v npm >/dev/null; then
+  echo "npm is required (Node.js >= 20); on Debian: apt-get install -y nodejs npm" >&2
+  exit 1
+fi
+npm ci --no-audit --no-fund --loglevel=error
+
+echo "==> generated assets and the JS bundle"
+.venv/bin/webeyetrack build-assets
+npm run --silent build
+echo "==> installed. Run: .venv/bin/webeyetrack serve"

@@ -1,0 +1,56 @@
+"""Static files the browser loads, all served by us from what the project installs.
+
+URL layout (every browser asset comes from here; nothing is fetched from a CDN):
+
+====================================  ==================================================
+``/``                                 the demo app (``web/public/index.html``)
+``/static/...``                       ``web/dist`` (esbuild bundle) then ``web/public``
+``/vendor/face_mesh/...``             npm ``@mediapipe/face_mesh`` (wasm, models, loader)
+``/vendor/tasks-vision/...``          npm ``@mediapipe/tasks-vision/wasm`` (optional FaceLandmarker)
+``/vendor/tfjs/...``                  npm ``@tensorflow/tfjs/dist``
+``/vendor/tfjs-backend-wasm/...``     npm ``@tensorflow/tfjs-backend-wasm/dist`` (.wasm binaries)
+``/models/...``                       ``models_tfjs/`` (BlazeGaze TF.js LayersModel + model card)
+``/assets/...``                       ``webeyetrack/assets`` (canonical face, generated at build)
+====================================  ==================================================
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from fastapi import FastAPI
+from fastapi.responses import FileResponse, JSONResponse
+from fastapi.staticfiles import StaticFiles
+
+from webeyetrack import paths
+
+VENDOR_DIRS: dict[str, Path] = {
+    "face_mesh": paths.NODE_MODULES / "@mediapipe" / "face_mesh",
+    "tasks-vision": paths.NODE_MODULES / "@mediapipe" / "tasks-vision" / "wasm",
+    "tfjs": paths.NODE_MODULES / "@tensorflow" / "tfjs" / "dist",
+    "tfjs-backend-wasm": paths.NODE_MODULES / "@tensorflow" / "tfjs-backend-wasm" / "dist",
+}
+
+
+class _LayeredStatic(StaticFiles):
+    """StaticFiles over several directories, first match wins (dist before public)."""
+
+    def __init__(self, directories: list[Path]):
+        super().__init__(directory=None, check_dir=False)
+        self.all_directories = [d for d in directories if d.is_dir()]
+
+
+def mount_static(app: FastAPI) -> None:
+    """Mount every browser asset directory that exists; missing ones answer 404, not 500."""
+    app.mount("/static", _LayeredStatic([paths.WEB_DIST, paths.WEB_PUBLIC]), name="static")
+    for name, directory in VENDOR_DIRS.items():
+        app.mount(f"/vendor/{name}", StaticFiles(directory=directory, check_dir=False), name=f"vendor-{name}")
+    app.mount("/models", StaticFiles(directory=paths.MODELS_TFJS, check_dir=False), name="models")
+    app.mount("/assets", StaticFiles(directory=paths.ASSETS_DIR, check_dir=False), name="assets")
+
+    @app.get("/", include_in_schema=False)
+    def index():
+        page = paths.WEB_PUBLIC / "index.html"
+        if not page.exists():
+            return JSONResponse({"detail": "web app not built (web/public/index.html missing)"}, 404)
+        return FileResponse(page, media_type="text/html")
