@@ -1,0 +1,208 @@
+"""Every BlazeGaze training, export and evaluation option, with its default, in one place.
+
+An experiment is a short YAML file that overrides a few of these defaults, for example::
+
+    data:
+      dirs: [data/synth]
+    stage1:
+      epochs: 2
+    maml:
+      steps: 300
+
+Sections map onto the dataclasses below (``data``, ``model``, ``stage1``, ``maml``, ``export``,
+``eval``, plus top-level ``out_dir`` and ``seed``). Unknown keys are an error, so a typo in an
+experiment file fails loudly instead of silently using a default.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+
+@dataclass
+class DataConfig:
+    """Where the contract-(2) shards are and how subjects are split (person-independent)."""
+
+    #: Shard directories (each with a ``manifest.json``); subjects of all of them are pooled.
+    dirs: list[str] = field(default_factory=lambda: ["data/synth"])
+    #: Fractions of *subjects* (not frames) for validation and test; the rest trains.
+    val_fraction: float = 0.15
+    test_fraction: float = 0.15
+    #: Seed of the subject split (independent of the training seed so splits stay fixed).
+    split_seed: int = 0
+    #: Use at most this many frames per subject (0 = all), to keep CPU runs short.
+    max_per_subject: int = 0
+    #: Face origin (cm, camera frame) is divided by this before it enters the gaze head.
+    face_origin_scale_cm: float = 50.0
+    #: Size of the inverse-frequency grid of sample weights over normalised targets.
+    weight_grid: int = 30
+    #: Largest sample weight (relative to the mean of 1) so one lonely grid cell cannot dominate.
+    weight_clip: float = 10.0
+
+
+@dataclass
+class ModelConfig:
+    """BlazeGaze architecture (paper, Implementation "Neural Networks")."""
+
+    patch_height: int = 128
+    patch_width: int = 512
+    #: Channels of the stem and of the successive BlazeBlock stages.
+    stem_channels: int = 24
+    stage_channels: list[int] = field(default_factory=lambda: [24, 48, 64, 96, 96])
+    #: Number of single BlazeBlocks per stage before the stride-2 (double) block.
+    blocks_per_stage: int = 1
+    #: Channels of the final 1x1 conv; embedding = flatten(H/32 x W/32 x this) = 4*16*8 = 512.
+    embedding_channels: int = 8
+    head_units: list[int] = field(default_factory=lambda: [16, 16])
+    decoder_channels: list[int] = field(default_factory=lambda: [32, 24, 16, 16, 8])
+    kernel_size: int = 5
+
+
+@dataclass
+class Stage1Config:
+    """Representation learning: reconstruction + weighted gaze L2 + embedding consistency."""
+
+    epochs: int = 20
+    batch_size: int = 8
+    learning_rate: float = 1e-3
+    #: Exponential decay: lr = learning_rate * decay_rate ** (step / decay_steps).
+    decay_rate: float = 0.95
+    #: Steps per decay; 0 means "one epoch".
+    decay_steps: int = 0
+    beta_reconstruction: float = 1.0
+    beta_gaze: float = 1.0
+    beta_consistency: float = 0.1
+    #: Augmentation of the eye patch (training only).
+    augment: bool = True
+    brightness: float = 0.15
+    contrast: float = 0.2
+    noise_std: float = 0.02
+    max_shift_px: int = 4
+    #: Stop an epoch after this many steps (0 = whole epoch); for smoke runs.
+    max_steps_per_epoch: int = 0
+    #: Frames per validation pass (0 = all validation frames).
+    max_val_samples: int = 0
+
+
+@dataclass
+class MAMLConfig:
+    """Stage 2: first-order MAML of the gaze head with the encoder frozen."""
+
+    steps: int = 1000
+    #: Tasks (subjects) per outer step.
+    tasks_per_step: int = 4
+    support_size: int = 9
+    query_size: int = 100
+    inner_steps: int = 5
+    inner_lr: float = 1e-5
+    outer_lr: float = 1e-3
+    #: "pose_group": support from one head-pose cluster, query from the subject's other clusters
+    #: (deployment: calibrate with a still head, then the head moves). "random": the paper's split.
+    support_mode: str = "pose_group"
+    #: Inner rates compared on validation subjects before meta-training ([] = use inner_lr only).
+    inner_lr_sweep: list[float] = field(default_factory=list)
+    #: Validation tasks per subject when measuring.
+    val_tasks_per_subject: int = 4
+
+
+@dataclass
+class ExportConfig:
+    """Where ``webeyetrack export`` writes the TF.js model and its card."""
+
+    out_dir: str = "models_tfjs/blazegaze"
+    #: Export also the embedding-input gaze head as its own model (cheap on-device adaptation).
+    export_head: bool = True
+
+
+@dataclass
+class EvalConfig:
+    """Held-out evaluation with k calibration samples."""
+
+    ks: list[int] = field(default_factory=lambda: [0, 1, 3, 5, 9])
+    #: Repetitions with different calibration draws per subject.
+    repeats: int = 3
+    #: Which split to evaluate on.
+    split: str = "test"
+    #: "pose_group" (calibrate within one head pose, test on the others) or "random".
+    calibration_mode: str = "pose_group"
+    #: Ridge lambda of the WebGazer baseline (WebGazer's own value).
+    webgazer_lambda: float = 1e-5
+    #: Ridge lambda of the landmark-geometry baseline (on standardised features).
+    geometry_lambda: float = 1e-3
+    max_frames_per_subject: int = 0
+
+
+@dataclass
+class Config:
+    """The whole experiment. ``out_dir`` holds checkpoints, logs, the .h5 files and reports."""
+
+    out_dir: str = "runs/blazegaze"
+    seed: int = 0
+    data: DataConfig = field(default_factory=DataConfig)
+    model: ModelConfig = field(default_factory=ModelConfig)
+    stage1: Stage1Config = field(default_factory=Stage1Config)
+    maml: MAMLConfig = field(default_factory=MAMLConfig)
+    export: ExportConfig = field(default_factory=ExportConfig)
+    eval: EvalConfig = field(default_factory=EvalConfig)
+
+    def to_dict(self) -> dict[str, Any]:
+        return dataclasses.asdict(self)
+
+    @property
+    def out_path(self) -> Path:
+        return Path(self.out_dir)
+
+
+def _apply(obj: Any, overrides: dict[str, Any], where: str) -> None:
+    if not isinstance(overrides, dict):
+        raise ValueError(f"{where}: expected a mapping, got {type(overrides).__name__}")
+    names = {f.name: f for f in dataclasses.fields(obj)}
+    for key, value in overrides.items():
+        if key not in names:
+            raise ValueError(f"{where}: unknown option {key!r} (known: {', '.join(sorted(names))})")
+        current = getattr(obj, key)
+        if dataclasses.is_dataclass(current):
+            _apply(current, value, f"{where}.{key}")
+        else:
+            if isinstance(current, float) and isinstance(value, int) and not isinstance(value, bool):
+                value = float(value)
+            if current is not None and not isinstance(value, type(current)):
+                raise ValueError(
+                    f"{where}.{key}: expected {type(current).__name__}, got {type(value).__name__} ({value!r})"
+                )
+            setattr(obj, key, value)
+
+
+def load_config(path: str | Path | None = None, overrides: dict[str, Any] | None = None) -> Config:
+    """Defaults, then the YAML file at ``path`` (if any), then ``overrides`` (same shape)."""
+    cfg = Config()
+    if path is not None:
+        p = Path(path)
+        if not p.is_file():
+            raise FileNotFoundError(f"config file not found: {p}")
+        data = yaml.safe_load(p.read_text()) or {}
+        _apply(cfg, data, p.name)
+    if overrides:
+        _apply(cfg, overrides, "overrides")
+    validate(cfg)
+    return cfg
+
+
+def validate(cfg: Config) -> None:
+    """Reject option combinations that cannot work, with a message saying why."""
+    m = cfg.model
+    if m.patch_height % 32 or m.patch_width % 32:
+        raise ValueError("model.patch_height and patch_width must be multiples of 32 (5 stride-2 stages)")
+    if len(m.stage_channels) != 5 or len(m.decoder_channels) != 5:
+        raise ValueError("model.stage_channels and model.decoder_channels need 5 entries each")
+    if cfg.maml.support_mode not in ("pose_group", "random"):
+        raise ValueError("maml.support_mode must be 'pose_group' or 'random'")
+    if cfg.eval.calibration_mode not in ("pose_group", "random"):
+        raise ValueError("eval.calibration_mode must be 'pose_group' or 'random'")
+    if not 0 <= cfg.data.val_fraction < 1 or not 0 <= cfg.data.test_fraction < 1:
+        raise ValueError("data.val_fraction and data.test_fraction must be in [0, 1)")

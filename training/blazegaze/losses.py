@@ -1,0 +1,71 @@
+"""Stage-1 and stage-2 losses (paper, "Gaze-Aware Representation Learning") and sample weights.
+
+All gaze quantities are normalised PoG in [-0.5, 0.5]^2.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from . import keras_modules
+
+
+def grid_weights(targets: np.ndarray, grid: int = 30, clip: float = 10.0) -> tuple[np.ndarray, np.ndarray]:
+    """Inverse-frequency sample weights from a ``grid`` x ``grid`` histogram of normalised targets.
+
+    Returns ``(weights (N,), table (grid, grid))``; weights average 1 over ``targets`` before
+    clipping at ``clip`` (a cell with a single sample would otherwise dominate). ``table[iy, ix]``
+    is the weight of a target in cell (ix, iy) and is what :func:`lookup_weights` uses for new data.
+    """
+    t = np.asarray(targets, dtype=np.float64)
+    if t.ndim != 2 or t.shape[1] != 2 or len(t) == 0:
+        raise ValueError(f"grid_weights: need targets (N, 2), got {t.shape}")
+    ix, iy = _cells(t, grid)
+    counts = np.zeros((grid, grid))
+    np.add.at(counts, (iy, ix), 1)
+    occupied = int((counts > 0).sum())
+    table = np.where(counts > 0, len(t) / (occupied * np.maximum(counts, 1)), 1.0)
+    table = np.minimum(table, clip)
+    return table[iy, ix].astype(np.float32), table.astype(np.float32)
+
+
+def lookup_weights(table: np.ndarray, targets: np.ndarray) -> np.ndarray:
+    """Weights of ``targets`` (N, 2) from a table made by :func:`grid_weights`."""
+    ix, iy = _cells(np.asarray(targets, dtype=np.float64), table.shape[0])
+    return table[iy, ix].astype(np.float32)
+
+
+def _cells(t: np.ndarray, grid: int) -> tuple[np.ndarray, np.ndarray]:
+    u = np.clip(t + 0.5, 0.0, 1.0 - 1e-9)
+    return (u[:, 0] * grid).astype(int), (u[:, 1] * grid).astype(int)
+
+
+def weighted_gaze_loss(g_true, g_pred, w):
+    """(1/B) sum_i w_i ||g_pred_i - g_true_i||^2 (TensorFlow tensors)."""
+    tf, _ = keras_modules()
+    return tf.reduce_mean(w * tf.reduce_sum(tf.square(g_pred - g_true), axis=-1))
+
+
+def reconstruction_loss(image, recon):
+    """Pixel-wise MSE between the input patch (0..1) and its reconstruction."""
+    tf, _ = keras_modules()
+    return tf.reduce_mean(tf.square(image - recon))
+
+
+def embedding_consistency_loss(z, g, w, eps: float = 1e-6):
+    """(1/B^2) sum_ij w_ij (||z_i - z_j|| - delta_ij)^2 with delta_ij the PoG distance / its max.
+
+    ``w_ij`` = (w_i + w_j) / 2. The embedding distance uses sqrt(d^2 + 1e-12) so that the diagonal
+    (i = j) has a finite gradient.
+    """
+    tf, _ = keras_modules()
+    dz = tf.sqrt(tf.reduce_sum(tf.square(z[:, None, :] - z[None, :, :]), axis=-1) + 1e-12)
+    dg = tf.sqrt(tf.reduce_sum(tf.square(g[:, None, :] - g[None, :, :]), axis=-1) + 1e-12)
+    delta = dg / (tf.reduce_max(dg) + eps)
+    wij = 0.5 * (w[:, None] + w[None, :])
+    return tf.reduce_mean(wij * tf.square(dz - delta))
+
+
+def adaptation_loss_np(pred: np.ndarray, target: np.ndarray) -> float:
+    """The on-device adaptation loss: mean over samples of the squared PoG error (unit weights)."""
+    return float(np.mean(np.sum((pred - target) ** 2, axis=1)))

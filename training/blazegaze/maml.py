@@ -1,0 +1,274 @@
+"""Stage 2: first-order MAML of the gaze head on cached embeddings (encoder frozen).
+
+A task is one training subject: ``k`` support frames adapt the head with ``inner_steps`` plain SGD
+steps at ``inner_lr`` on the *adaptation loss* (mean over samples of the squared PoG error, unit
+weights: exactly what the browser runs on its calibration dots), then the adapted head's weighted
+L2 loss on ``l`` query frames gives the first-order meta-gradient, averaged over
+``tasks_per_step`` tasks and applied with Adam at ``outer_lr``.
+
+Support/query sampling (``support_mode``):
+
+* ``pose_group``: support from ONE head-pose cluster of the subject, query from its other clusters
+  (deployment: the 9 calibration dots are looked at with a still head, then the head moves).
+* ``random``: the paper's split, support and query drawn at random from all the subject's frames.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+
+import numpy as np
+from tqdm import tqdm
+
+from . import keras_modules
+from .config import Config
+from .model import BlazeGazeModels
+
+
+def compute_embeddings(models: BlazeGazeModels, prep, batch: int = 64) -> np.ndarray:
+    """Frozen-encoder embeddings (N, D) of every frame of ``prep.ds`` (patches / 255)."""
+    tf, _ = keras_modules()
+
+    @tf.function(reduce_retracing=True)
+    def enc(x):
+        return models.encoder(tf.cast(x, tf.float32) / 255.0, training=False)
+
+    n = len(prep.ds)
+    out = np.zeros((n, models.embedding_dim), dtype=np.float32)
+    all_idx = np.arange(n)
+    with tqdm(total=n, desc="embeddings", unit="frame", leave=False) as bar:
+        for chunk in prep.ds.iter_shard_chunks(all_idx, None):
+            patches = prep.ds.patches(chunk)
+            for s in range(0, len(chunk), batch):
+                out[chunk[s : s + batch]] = enc(patches[s : s + batch]).numpy()
+                bar.update(len(chunk[s : s + batch]))
+    return out
+
+
+def sample_task(
+    idx: np.ndarray, groups: np.ndarray, k: int, q: int, mode: str, rng: np.random.Generator
+) -> tuple[np.ndarray, np.ndarray]:
+    """(support, query) frame indices from one subject's frames ``idx`` with pose groups ``groups``."""
+    if len(idx) < k + 1:
+        raise ValueError(f"subject has {len(idx)} frames, need at least {k + 1}")
+    if mode == "pose_group":
+        uniq, counts = np.unique(groups, return_counts=True)
+        ok = uniq[counts >= k]
+        if len(ok):
+            g = rng.choice(ok)
+            in_g = idx[groups == g]
+            support = rng.choice(in_g, k, replace=False)
+            rest = idx[groups != g]
+            if len(rest) == 0:  # a single pose group: fall back to the group's other frames
+                rest = np.setdiff1d(in_g, support)
+            query = rng.choice(rest, min(q, len(rest)), replace=False)
+            return support, query
+    perm = rng.permutation(idx)
+    return perm[:k], perm[k : k + q]
+
+
+class HeadMAML:
+    """Functional gaze head (same maths as the Keras Dense layers) with FOMAML and adaptation."""
+
+    def __init__(self, models: BlazeGazeModels, cfg: Config):
+        self.tf, self.keras = keras_modules()
+        self.models = models
+        self.cfg = cfg
+        self.vars = models.head.trainable_variables
+        tf = self.tf
+
+        def forward(ws, x):
+            h = x
+            n = len(ws) // 2
+            for i in range(n):
+                h = tf.matmul(h, ws[2 * i]) + ws[2 * i + 1]
+                if i < n - 1:
+                    h = tf.nn.relu(h)
+            return h
+
+        def adapt_loss(ws, x, g):
+            return tf.reduce_mean(tf.reduce_sum(tf.square(forward(ws, x) - g), axis=-1))
+
+        def adapt(ws, x, g, lr, steps):
+            ws = list(ws)
+            for _ in range(steps):
+                with tf.GradientTape() as tape:
+                    tape.watch(ws)
+                    loss = adapt_loss(ws, x, g)
+                grads = tape.gradient(loss, ws)
+                ws = [w - lr * gr for w, gr in zip(ws, grads, strict=True)]
+            return ws
+
+        self._forward = forward
+        self._adapt_loss = adapt_loss
+        self._adapt = adapt
+
+        @tf.function(reduce_retracing=True)
+        def meta_grads(xs, gs, xq, gq, wq, lr, steps):
+            ws = [tf.identity(v) for v in self.vars]
+            adapted = adapt(ws, xs, gs, lr, steps)
+            with tf.GradientTape() as tape:
+                tape.watch(adapted)
+                pred = forward(adapted, xq)
+                loss = tf.reduce_mean(wq * tf.reduce_sum(tf.square(pred - gq), axis=-1))
+            return tape.gradient(loss, adapted), loss
+
+        self._meta_grads = meta_grads
+        self._adapt_fns: dict[int, object] = {}
+
+    def adapt_weights(self, x: np.ndarray, g: np.ndarray, lr: float, steps: int, start=None) -> list[np.ndarray]:
+        """Head weights after ``steps`` SGD steps of the adaptation loss on (x = [emb, pose], g)."""
+        tf = self.tf
+        if steps not in self._adapt_fns:
+            self._adapt_fns[steps] = tf.function(
+                lambda ws, x, g, lr: self._adapt(ws, x, g, lr, steps), reduce_retracing=True
+            )
+        ws = [tf.constant(w) for w in (start if start is not None else self.get())]
+        if len(x) == 0 or steps == 0:
+            return [w.numpy() for w in ws]
+        out = self._adapt_fns[steps](ws, tf.constant(x, tf.float32), tf.constant(g, tf.float32),
+                                     tf.constant(lr, tf.float32))
+        return [w.numpy() for w in out]
+
+    def predict(self, ws: list[np.ndarray], x: np.ndarray) -> np.ndarray:
+        return self._forward([self.tf.constant(w) for w in ws], self.tf.constant(x, self.tf.float32)).numpy()
+
+    def get(self) -> list[np.ndarray]:
+        return [v.numpy() for v in self.vars]
+
+    def set(self, ws: list[np.ndarray]) -> None:
+        for v, w in zip(self.vars, ws, strict=True):
+            v.assign(w)
+
+    def meta_train(
+        self,
+        feats: np.ndarray,
+        target: np.ndarray,
+        weight: np.ndarray,
+        subj_frames: dict[str, tuple[np.ndarray, np.ndarray]],
+        inner_lr: float,
+        mode: str,
+        steps: int,
+        desc: str = "maml",
+    ) -> list[float]:
+        """Meta-train the head variables in place; returns the query-loss history (per outer step)."""
+        tf = self.tf
+        m = self.cfg.maml
+        opt = self.keras.optimizers.Adam(m.outer_lr)
+        rng = np.random.default_rng(self.cfg.seed + 17)
+        names = sorted(subj_frames)
+        hist = []
+        lr_t = tf.constant(inner_lr, tf.float32)
+        for _ in tqdm(range(steps), desc=desc, unit="step", leave=False):
+            acc = None
+            tot = 0.0
+            for s in rng.choice(names, m.tasks_per_step, replace=len(names) < m.tasks_per_step):
+                idx, groups = subj_frames[s]
+                sup, qry = sample_task(idx, groups, m.support_size, m.query_size, mode, rng)
+                g, loss = self._meta_grads(
+                    tf.constant(feats[sup]), tf.constant(target[sup]), tf.constant(feats[qry]),
+                    tf.constant(target[qry]), tf.constant(weight[qry]), lr_t, m.inner_steps,
+                )
+                acc = g if acc is None else [a + b for a, b in zip(acc, g, strict=True)]
+                tot += float(loss)
+            opt.apply_gradients(zip([a / m.tasks_per_step for a in acc], self.vars, strict=True))
+            hist.append(tot / m.tasks_per_step)
+        return hist
+
+    def evaluate(
+        self, feats, target, subj_frames, inner_lr: float, mode: str, tasks_per_subject: int, seed: int
+    ) -> dict:
+        """Mean query PoG error (normalised units) before and after adaptation, over sampled tasks."""
+        m = self.cfg.maml
+        rng = np.random.default_rng(seed)
+        start = self.get()
+        pre, post = [], []
+        for s in sorted(subj_frames):
+            idx, groups = subj_frames[s]
+            for _ in range(tasks_per_subject):
+                sup, qry = sample_task(idx, groups, m.support_size, m.query_size, mode, rng)
+                pre.append(np.linalg.norm(self.predict(start, feats[qry]) - target[qry], axis=1).mean())
+                ws = self.adapt_weights(feats[sup], target[sup], inner_lr, m.inner_steps, start)
+                post.append(np.linalg.norm(self.predict(ws, feats[qry]) - target[qry], axis=1).mean())
+        return {"before": float(np.mean(pre)), "after": float(np.mean(post))}
+
+
+def subject_frames(prep, split: str) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    f = prep.ds.frames
+    out = {}
+    for idx_s in [prep.idx[split]]:
+        subj = f["subject"][idx_s]
+        for s in np.unique(subj):
+            ids = idx_s[subj == s]
+            if len(ids) > prep.cfg.maml.support_size:
+                out[str(s)] = (ids, f["pose_group"][ids])
+    return out
+
+
+def train_stage2(cfg: Config, prep, models: BlazeGazeModels) -> dict:
+    """Meta-train the head; sweep inner rates and both support modes on validation subjects.
+
+    Leaves the chosen meta-learned head in ``models`` and writes ``OUT/stage2/head.h5`` and
+    ``OUT/stage2/summary.json`` (the sweep, the comparison of support modes, the chosen procedure).
+    """
+    out = cfg.out_path / "stage2"
+    out.mkdir(parents=True, exist_ok=True)
+    t0 = time.time()
+    emb = compute_embeddings(models, prep)
+    np.save(out / "embeddings.npy", emb)
+    feats = np.concatenate([emb, prep.pose], axis=1).astype(np.float32)
+    target, weight = prep.target, prep.weight
+    train_s = subject_frames(prep, "train")
+    val_s = subject_frames(prep, "val") or train_s
+    if not train_s:
+        raise ValueError("stage 2: no training subject has more than support_size frames")
+    maml = HeadMAML(models, cfg)
+    stage1_head = maml.get()
+    m = cfg.maml
+    rates = list(m.inner_lr_sweep) or [m.inner_lr]
+    runs = []
+    for mode in ("pose_group", "random"):
+        for lr in rates:
+            maml.set(stage1_head)
+            base = maml.evaluate(feats, target, val_s, lr, "pose_group", m.val_tasks_per_subject, cfg.seed + 1)
+            hist = maml.meta_train(feats, target, weight, train_s, lr, mode, m.steps, f"maml {mode} lr={lr:g}")
+            res = {
+                "support_mode": mode,
+                "inner_lr": lr,
+                "stage1_head_val_pose_group": base,
+                "val_pose_group": maml.evaluate(feats, target, val_s, lr, "pose_group", m.val_tasks_per_subject, cfg.seed + 1),
+                "val_random": maml.evaluate(feats, target, val_s, lr, "random", m.val_tasks_per_subject, cfg.seed + 1),
+                "final_query_loss": float(np.mean(hist[-max(1, len(hist) // 10):])),
+                "weights": maml.get(),
+            }
+            runs.append(res)
+            print(
+                f"stage2 {mode:10s} inner_lr={lr:<8g} val error (norm) pose_group protocol: "
+                f"stage1 head {base['before']:.4f} -> {base['after']:.4f} adapted | meta-learned "
+                f"{res['val_pose_group']['before']:.4f} -> {res['val_pose_group']['after']:.4f}; "
+                f"random protocol -> {res['val_random']['after']:.4f}"
+            )
+    chosen_runs = [r for r in runs if r["support_mode"] == m.support_mode]
+    best = min(chosen_runs, key=lambda r: r["val_pose_group"]["after"] if m.support_mode == "pose_group"
+               else r["val_random"]["after"])
+    maml.set(best["weights"])
+    models.head.save_weights(str(out / "head.h5"))
+    summary = {
+        "seconds": time.time() - t0,
+        "chosen": {"support_mode": best["support_mode"], "inner_lr": best["inner_lr"],
+                   "inner_steps": m.inner_steps, "support_size": m.support_size},
+        "runs": [{k: v for k, v in r.items() if k != "weights"} for r in runs],
+        "config": {k: getattr(m, k) for k in ("steps", "tasks_per_step", "support_size", "query_size",
+                                              "inner_steps", "outer_lr", "support_mode")},
+    }
+    (out / "summary.json").write_text(json.dumps(summary, indent=2))
+    return summary
+
+
+def load_stage2(cfg: Config, models: BlazeGazeModels) -> dict:
+    out = cfg.out_path / "stage2"
+    if not (out / "head.h5").exists():
+        raise FileNotFoundError(f"{out / 'head.h5'}: run stage 2 first")
+    models.head.load_weights(str(out / "head.h5"))
+    return json.loads((out / "summary.json").read_text())

@@ -1,0 +1,224 @@
+"""Stage 1, representation learning: encoder + decoder + gaze head trained jointly.
+
+Loss = beta_r * MSE(patch, reconstruction) + beta_g * weighted L2 gaze + beta_c * embedding
+consistency (paper eq. 1-5); Adam with exponential learning-rate decay; patch augmentation
+(brightness, contrast, Gaussian noise, small shifts). Each epoch writes a checkpoint
+(``OUT/stage1/ckpt``, resumable: model, optimiser, epoch, best score), TensorBoard scalars
+(``OUT/tb/stage1``) and, when validation improves, ``OUT/stage1/best.h5`` (all weights of the
+training model, decoder included).
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from . import keras_modules
+from .config import Config
+from .data import ShardDataset, split_subjects
+from .losses import (
+    embedding_consistency_loss,
+    grid_weights,
+    lookup_weights,
+    reconstruction_loss,
+    weighted_gaze_loss,
+)
+from .model import BlazeGazeModels, build_models, pose_features
+
+
+class Prepared:
+    """Dataset, split, pose inputs and sample weights shared by all stages of one run."""
+
+    def __init__(self, cfg: Config):
+        self.cfg = cfg
+        self.ds = ShardDataset(cfg.data.dirs)
+        self.split = split_subjects(
+            self.ds.subjects, cfg.data.val_fraction, cfg.data.test_fraction, cfg.data.split_seed
+        )
+        f = self.ds.frames
+        self.pose = pose_features(f["head_R"], f["face_origin_cm"], cfg.data.face_origin_scale_cm)
+        self.target = f["target_norm"].astype(np.float32)
+        self.idx = {
+            name: self.ds.indices_for(subs, cfg.data.max_per_subject, cfg.data.split_seed)
+            for name, subs in self.split.items()
+        }
+        if len(self.idx["train"]) == 0:
+            raise ValueError("no training frames")
+        _, self.weight_table = grid_weights(
+            self.target[self.idx["train"]], cfg.data.weight_grid, cfg.data.weight_clip
+        )
+        self.weight = lookup_weights(self.weight_table, self.target)
+
+    def summary(self) -> dict:
+        return {
+            "dirs": [str(d) for d in self.ds.dirs],
+            "frames": {k: int(len(v)) for k, v in self.idx.items()},
+            "subjects": self.split,
+            "generators": [m.get("generator", {}) for m in self.ds.manifests],
+        }
+
+
+def _augment(tf, x, cfg):
+    """x: (B,H,W,3) in 0..1. Returns (augmented input, clean reconstruction target)."""
+    s = cfg.stage1
+    b = tf.shape(x)[0]
+    if s.max_shift_px > 0:
+        dx = tf.random.uniform([], -s.max_shift_px, s.max_shift_px + 1, dtype=tf.int32)
+        dy = tf.random.uniform([], -s.max_shift_px, s.max_shift_px + 1, dtype=tf.int32)
+        x = tf.roll(x, shift=[dy, dx], axis=[1, 2])
+    bright = tf.random.uniform([b, 1, 1, 1], -s.brightness, s.brightness)
+    contrast = tf.random.uniform([b, 1, 1, 1], 1 - s.contrast, 1 + s.contrast)
+    mean = tf.reduce_mean(x, axis=[1, 2, 3], keepdims=True)
+    x = tf.clip_by_value((x - mean) * contrast + mean + bright, 0.0, 1.0)
+    noisy = tf.clip_by_value(x + tf.random.normal(tf.shape(x), stddev=s.noise_std), 0.0, 1.0)
+    return noisy, x
+
+
+def make_step_fns(models: BlazeGazeModels, cfg: Config, optimizer):
+    tf, _ = keras_modules()
+    s = cfg.stage1
+
+    def losses(x_in, x_target, pose, g, w, training):
+        pog, recon, emb = models.train([x_in, pose], training=training)
+        lr_ = reconstruction_loss(x_target, recon)
+        lg = weighted_gaze_loss(g, pog, w)
+        lc = embedding_consistency_loss(emb, g, w)
+        total = s.beta_reconstruction * lr_ + s.beta_gaze * lg + s.beta_consistency * lc
+        err = tf.reduce_mean(tf.norm(pog - g, axis=-1))
+        return total, lr_, lg, lc, err
+
+    @tf.function(reduce_retracing=True)
+    def train_step(x, pose, g, w):
+        x = tf.cast(x, tf.float32) / 255.0
+        if s.augment:
+            x_in, x_target = _augment(tf, x, cfg)
+        else:
+            x_in, x_target = x, x
+        with tf.GradientTape() as tape:
+            out = losses(x_in, x_target, pose, g, w, True)
+        grads = tape.gradient(out[0], models.train.trainable_variables)
+        optimizer.apply_gradients(zip(grads, models.train.trainable_variables, strict=True))
+        return out
+
+    @tf.function(reduce_retracing=True)
+    def eval_step(x, pose, g, w):
+        x = tf.cast(x, tf.float32) / 255.0
+        return losses(x, x, pose, g, w, False)
+
+    return train_step, eval_step
+
+
+def _batches(prep: Prepared, indices: np.ndarray, batch: int, rng, limit: int = 0):
+    n = 0
+    for chunk in prep.ds.iter_shard_chunks(indices, rng):
+        patches = prep.ds.patches(chunk)
+        for start in range(0, len(chunk), batch):
+            sel = chunk[start : start + batch]
+            if len(sel) < 2:  # consistency loss needs pairs
+                continue
+            yield patches[start : start + batch], prep.pose[sel], prep.target[sel], prep.weight[sel]
+            n += 1
+            if limit and n >= limit:
+                return
+
+
+def train_stage1(cfg: Config, prep: Prepared | None = None, resume: bool = True) -> dict:
+    """Run stage 1; returns a summary dict (also written to ``OUT/stage1/summary.json``)."""
+    tf, keras = keras_modules()
+    prep = prep or Prepared(cfg)
+    out = cfg.out_path / "stage1"
+    out.mkdir(parents=True, exist_ok=True)
+    tf.random.set_seed(cfg.seed)
+    models = build_models(cfg.model)
+    s = cfg.stage1
+    n_train = len(prep.idx["train"])
+    steps_per_epoch = max(1, n_train // s.batch_size)
+    if s.max_steps_per_epoch:
+        steps_per_epoch = min(steps_per_epoch, s.max_steps_per_epoch)
+    schedule = keras.optimizers.schedules.ExponentialDecay(
+        s.learning_rate, s.decay_steps or steps_per_epoch, s.decay_rate
+    )
+    optimizer = keras.optimizers.Adam(schedule)
+    epoch_var = tf.Variable(0, dtype=tf.int64, name="epoch")
+    best_var = tf.Variable(np.inf, dtype=tf.float64, name="best")
+    ckpt = tf.train.Checkpoint(model=models.train, optimizer=optimizer, epoch=epoch_var, best=best_var)
+    manager = tf.train.CheckpointManager(ckpt, str(out / "ckpt"), max_to_keep=2)
+    if resume and manager.latest_checkpoint:
+        ckpt.restore(manager.latest_checkpoint)
+        print(f"stage 1: resumed from {manager.latest_checkpoint} at epoch {int(epoch_var.numpy())}")
+    train_step, eval_step = make_step_fns(models, cfg, optimizer)
+    writer = tf.summary.create_file_writer(str(cfg.out_path / "tb" / "stage1"))
+    val_idx = prep.idx["val"] if len(prep.idx["val"]) else prep.idx["train"]
+    if s.max_val_samples and len(val_idx) > s.max_val_samples:
+        val_idx = np.random.default_rng(cfg.seed).choice(val_idx, s.max_val_samples, replace=False)
+    history = []
+    t0 = time.time()
+    for epoch in range(int(epoch_var.numpy()), s.epochs):
+        rng = np.random.default_rng(cfg.seed * 1000 + epoch)
+        sums = np.zeros(5)
+        count = 0
+        bar = tqdm(
+            _batches(prep, prep.idx["train"], s.batch_size, rng, steps_per_epoch),
+            total=steps_per_epoch,
+            desc=f"stage1 epoch {epoch + 1}/{s.epochs}",
+            unit="batch",
+            leave=False,
+        )
+        for x, p, g, w in bar:
+            vals = [float(v) for v in train_step(x, p, g, w)]
+            sums += vals
+            count += 1
+            if count % 10 == 0:
+                bar.set_postfix(loss=f"{sums[0] / count:.4f}", err=f"{sums[4] / count:.3f}")
+        train_m = sums / max(count, 1)
+        vs = np.zeros(5)
+        vn = 0
+        for x, p, g, w in _batches(prep, val_idx, max(s.batch_size, 32), None):
+            vs += np.array([float(v) for v in eval_step(x, p, g, w)]) * len(x)
+            vn += len(x)
+        val_m = vs / max(vn, 1)
+        names = ["loss", "recon", "gaze", "consistency", "pog_err_norm"]
+        rec = {"epoch": epoch + 1, "train": dict(zip(names, train_m.tolist(), strict=True)),
+               "val": dict(zip(names, val_m.tolist(), strict=True))}
+        history.append(rec)
+        with writer.as_default():
+            for i, nm in enumerate(names):
+                tf.summary.scalar(f"train/{nm}", train_m[i], step=epoch + 1)
+                tf.summary.scalar(f"val/{nm}", val_m[i], step=epoch + 1)
+        score = val_m[2]  # weighted gaze loss on validation subjects
+        improved = score < float(best_var.numpy())
+        if improved:
+            best_var.assign(score)
+            models.train.save_weights(str(out / "best.h5"))
+        epoch_var.assign(epoch + 1)
+        manager.save()
+        print(
+            f"stage1 epoch {epoch + 1}/{s.epochs}: train loss {train_m[0]:.4f} err {train_m[4]:.4f} | "
+            f"val loss {val_m[0]:.4f} gaze {val_m[2]:.4f} err {val_m[4]:.4f}{' *' if improved else ''}"
+        )
+    if not (out / "best.h5").exists():
+        models.train.save_weights(str(out / "best.h5"))
+    summary = {"history": history, "best_val_gaze_loss": float(best_var.numpy()),
+               "seconds": time.time() - t0, "data": prep.summary()}
+    old = out / "summary.json"
+    if old.exists() and not history:
+        return json.loads(old.read_text())
+    if old.exists():
+        prev = json.loads(old.read_text()).get("history", [])
+        summary["history"] = [h for h in prev if h["epoch"] < (history[0]["epoch"] if history else 0)] + history
+    old.write_text(json.dumps(summary, indent=2))
+    return summary
+
+
+def load_stage1(cfg: Config) -> BlazeGazeModels:
+    """Models with the best stage-1 weights of ``cfg.out_dir``."""
+    path = Path(cfg.out_path / "stage1" / "best.h5")
+    if not path.exists():
+        raise FileNotFoundError(f"{path}: run stage 1 first (webeyetrack train --config ...)")
+    models = build_models(cfg.model)
+    models.train.load_weights(str(path))
+    return models
