@@ -1,19 +1,80 @@
-"""FastAPI application factory for ``webeyetrack serve``."""
+"""FastAPI application factory for ``webeyetrack serve``.
+
+``create_app()`` reads :class:`Settings` from the environment, opens the database (SQLite in the
+data directory, or ``DATABASE_URL``), applies the Alembic migrations, and mounts the API routers,
+the study pages and the static assets (``static_assets.mount_static``).
+"""
 
 from __future__ import annotations
 
-from fastapi import FastAPI
+import logging
+import time
+from contextlib import asynccontextmanager
 
-from webeyetrack import __version__
+from fastapi import FastAPI, Request
+from fastapi.middleware.cors import CORSMiddleware
+from fastapi.responses import JSONResponse
+from webeyetrack.server import migrate
+from webeyetrack.server.db import database_from_settings
+from webeyetrack.server.routers import pages, participant, researchers, sessions, studies
+from webeyetrack.server.security import BodySizeLimit, RateLimiter, SessionCache
+from webeyetrack.server.settings import Settings
 from webeyetrack.server.static_assets import mount_static
 
+from webeyetrack import __version__
 
-def create_app() -> FastAPI:
-    app = FastAPI(title="WebEyeTrack", version=__version__)
+log = logging.getLogger("webeyetrack.server")
+
+DESCRIPTION = """Study server: researchers create studies and participant links; participants' browsers
+upload gaze samples and markers (never images or video); researchers get quality reports and exports.
+
+Auth: `Authorization: Bearer wet_r_...` (researcher, from `webeyetrack admin create-researcher`) or
+`Bearer wet_s_...` (a participant session, returned by `POST /api/participant/sessions`)."""
+
+
+def create_app(settings: Settings | None = None) -> FastAPI:
+    settings = settings or Settings()
+    db = database_from_settings(settings)
+    if settings.run_migrations:
+        migrate.upgrade(db.engine)
+    log.info("database: %s", db.engine.url.render_as_string(hide_password=True))
+
+    @asynccontextmanager
+    async def lifespan(_app: FastAPI):
+        yield
+        db.dispose()
+
+    app = FastAPI(title="WebEyeTrack", version=__version__, description=DESCRIPTION, lifespan=lifespan)
+    app.state.settings = settings
+    app.state.db = db
+    app.state.session_cache = SessionCache()
+    app.state.ingest_limiter = RateLimiter(settings.ingest_rate_per_s, settings.ingest_burst)
+    app.state.link_limiter = RateLimiter(settings.session_create_per_min / 60.0, settings.session_create_burst)
 
     @app.get("/api/health", tags=["meta"])
     def health() -> dict:
         return {"status": "ok", "version": __version__}
 
+    @app.middleware("http")
+    async def security_headers(request: Request, call_next):
+        t0 = time.perf_counter()
+        response = await call_next(request)
+        response.headers.setdefault("X-Content-Type-Options", "nosniff")
+        response.headers.setdefault("X-Frame-Options", "DENY")
+        response.headers["Server-Timing"] = f"app;dur={(time.perf_counter() - t0) * 1000:.2f}"
+        return response
+
+    @app.exception_handler(Exception)
+    async def unhandled(request: Request, exc: Exception):  # pragma: no cover - logged, never leaks details
+        log.exception("unhandled error on %s %s", request.method, request.url.path)
+        return JSONResponse({"detail": "internal server error"}, 500)
+
+    for r in (researchers.router, studies.router, sessions.router, participant.router, pages.router):
+        app.include_router(r)
+    if settings.cors_origins:
+        app.add_middleware(CORSMiddleware, allow_origins=settings.cors_origins, allow_credentials=False,
+                           allow_methods=["GET", "POST", "PATCH", "DELETE"],
+                           allow_headers=["Authorization", "Content-Type"])
+    app.add_middleware(BodySizeLimit, limit=settings.max_request_bytes, upload_limit=settings.max_upload_bytes)
     mount_static(app)
     return app

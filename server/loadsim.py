@@ -1,0 +1,258 @@
+"""Simulated participants for the load and fault tests (``benchmarks/load_ingest.py``,
+``benchmarks/fault_ingest.py``, ``tests/server/test_fault.py``).
+
+Each simulated participant behaves like the browser's upload queue (``web/public/study/upload_queue.js``):
+it records gaze at ``rate_hz`` (synthetic values), closes a batch every ``batch_interval_s``, numbers
+batches 0, 1, 2, ... and keeps them in a local queue; one sender sends the oldest batch until it is
+acknowledged (2xx), retrying with exponential backoff plus jitter on network errors, 5xx and 429.
+Everything runs on loopback against a server started here in a subprocess.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import os
+import random
+import signal
+import socket
+import subprocess
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import httpx
+import numpy as np
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+class ServerProcess:
+    """``uvicorn`` running ``create_app`` in a child process on 127.0.0.1 (killable, restartable)."""
+
+    def __init__(self, data_dir: Path, port: int | None = None, env: dict[str, str] | None = None,
+                 log_path: Path | None = None):
+        self.data_dir, self.port = Path(data_dir), port or free_port()
+        self.env = {**os.environ, "WEBEYETRACK_DATA_DIR": str(self.data_dir), **(env or {})}
+        self.log_path = log_path or self.data_dir / "server.log"
+        self.proc: subprocess.Popen | None = None
+
+    @property
+    def url(self) -> str:
+        return f"http://127.0.0.1:{self.port}"
+
+    def start(self, timeout_s: float = 30.0) -> None:
+        log = open(self.log_path, "ab")  # noqa: SIM115 - closed with the process
+        self.proc = subprocess.Popen(
+            [sys.executable, "-m", "uvicorn", "--factory", "webeyetrack.server.app:create_app", "--host",
+             "127.0.0.1", "--port", str(self.port), "--log-level", "warning", "--no-access-log"],
+            env=self.env, stdout=log, stderr=subprocess.STDOUT,
+        )
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            if self.proc.poll() is not None:
+                raise RuntimeError(f"server exited with {self.proc.returncode}; see {self.log_path}")
+            try:
+                if httpx.get(self.url + "/api/health", timeout=1.0).status_code == 200:
+                    return
+            except httpx.HTTPError:
+                pass
+            time.sleep(0.1)
+        raise RuntimeError(f"server did not start within {timeout_s} s; see {self.log_path}")
+
+    def kill(self) -> None:
+        """SIGKILL: no graceful shutdown, in-flight requests are cut off."""
+        if self.proc and self.proc.poll() is None:
+            self.proc.send_signal(signal.SIGKILL)
+            self.proc.wait(10)
+
+    def stop(self) -> None:
+        if self.proc and self.proc.poll() is None:
+            self.proc.terminate()
+            try:
+                self.proc.wait(10)
+            except subprocess.TimeoutExpired:
+                self.kill()
+
+
+@dataclass
+class Participant:
+    index: int
+    session_token: str | None = None
+    #: t_ms of every sample produced, in order (what must end up stored exactly once)
+    produced_t_ms: list[float] = field(default_factory=list)
+    queue: list[dict] = field(default_factory=list)
+    next_seq: int = 0
+    acked: int = 0
+    duplicates: int = 0
+    retries: int = 0
+    latencies_ms: list[float] = field(default_factory=list)
+    server_ms: list[float] = field(default_factory=list)
+    errors: dict[str, int] = field(default_factory=dict)
+
+
+def _server_timing(headers: httpx.Headers) -> float | None:
+    value = headers.get("server-timing", "")
+    if "dur=" in value:
+        try:
+            return float(value.split("dur=", 1)[1].split(",")[0].split(";")[0])
+        except ValueError:
+            return None
+    return None
+
+
+async def _post_with_retry(client: httpx.AsyncClient, p: Participant, url: str, json: dict, headers: dict,
+                           stop_at: float, ok=(200, 201)) -> httpx.Response | None:
+    """POST until an accepted status arrives (or ``stop_at``); backoff 0.1 s * 2^k, capped at 3 s."""
+    attempt = 0
+    while time.monotonic() < stop_at:
+        t0 = time.perf_counter()
+        try:
+            r = await client.post(url, json=json, headers=headers)
+        except httpx.HTTPError as exc:
+            key = type(exc).__name__
+        else:
+            if r.status_code in ok:
+                p.latencies_ms.append((time.perf_counter() - t0) * 1000)
+                st = _server_timing(r.headers)
+                if st is not None:
+                    p.server_ms.append(st)
+                return r
+            if 400 <= r.status_code < 500 and r.status_code not in (408, 429):
+                raise RuntimeError(f"participant {p.index}: {url} answered {r.status_code}: {r.text[:200]}")
+            key = f"http_{r.status_code}"
+        p.errors[key] = p.errors.get(key, 0) + 1
+        p.retries += 1
+        delay = min(3.0, 0.1 * 2**attempt) * (0.5 + random.random())
+        attempt += 1
+        await asyncio.sleep(delay)
+    return None
+
+
+async def run_participant(client: httpx.AsyncClient, base_url: str, link_token: str, p: Participant,
+                          duration_s: float, rate_hz: float, batch_interval_s: float, drain_timeout_s: float,
+                          seed: int = 0) -> Participant:
+    rng = np.random.default_rng(seed + p.index)
+    give_up = time.monotonic() + duration_s + drain_timeout_s
+    r = await _post_with_retry(client, p, base_url + "/api/participant/sessions", {
+        "link_token": link_token, "consent": True, "gaze_source": "loadsim",
+        "device": {"user_agent": "loadsim"}, "screen": {"width_px": 1920, "height_px": 1080},
+    }, {}, give_up, ok=(201,))
+    if r is None:
+        raise RuntimeError(f"participant {p.index} could not start a session")
+    p.session_token = r.json()["session_token"]
+    headers = {"Authorization": f"Bearer {p.session_token}"}
+    recording_done = asyncio.Event()
+    new_batch = asyncio.Event()
+
+    async def record():
+        t_start = time.monotonic()
+        n_per_batch = max(1, round(rate_hz * batch_interval_s))
+        x, y = 0.0, 0.0
+        while time.monotonic() - t_start < duration_s:
+            await asyncio.sleep(batch_interval_s)
+            samples = []
+            for _ in range(n_per_batch):
+                t_ms = len(p.produced_t_ms) * 1000.0 / rate_hz
+                x = float(np.clip(x + rng.normal(0, 0.02), -0.5, 0.5))
+                y = float(np.clip(y + rng.normal(0, 0.02), -0.5, 0.5))
+                lost = rng.random() < 0.02
+                samples.append({"t_ms": t_ms, "x": None if lost else round(x, 5), "y": None if lost else round(y, 5),
+                                "state": "lost" if lost else "open", "confidence": round(float(rng.random()), 3)})
+                p.produced_t_ms.append(t_ms)
+            markers = []
+            if p.next_seq % 5 == 0:
+                markers.append({"t_ms": samples[0]["t_ms"], "kind": "custom", "label": f"tick {p.next_seq}"})
+            p.queue.append({"seq": p.next_seq, "samples": samples, "markers": markers})
+            p.next_seq += 1
+            new_batch.set()
+        recording_done.set()
+        new_batch.set()
+
+    async def send():
+        while True:
+            if not p.queue:
+                if recording_done.is_set():
+                    return
+                new_batch.clear()
+                await new_batch.wait()
+                continue
+            batch = p.queue[0]
+            r = await _post_with_retry(client, p, base_url + "/api/participant/session/batches", batch, headers,
+                                       give_up)
+            if r is None:
+                return  # gave up: the verification will report the missing samples
+            if r.json().get("duplicate"):
+                p.duplicates += 1
+            p.queue.pop(0)
+            p.acked += 1
+
+    await asyncio.gather(record(), send())
+    return p
+
+
+def setup_study(base_url: str, researcher_token: str, n_sessions: int) -> str:
+    """Create a study and one link good for ``n_sessions`` sessions; return the link token."""
+    h = {"Authorization": f"Bearer {researcher_token}"}
+    with httpx.Client(base_url=base_url, headers=h, timeout=30) as c:
+        study = c.post("/api/studies", json={"name": "load test", "consent_text": "synthetic"}).raise_for_status()
+        links = c.post(f"/api/studies/{study.json()['id']}/links", json={"max_sessions": n_sessions})
+        return links.raise_for_status().json()[0]["token"]
+
+
+async def simulate(base_url: str, link_token: str, n: int, duration_s: float, rate_hz: float = 30.0,
+                   batch_interval_s: float = 1.0, drain_timeout_s: float = 60.0, progress=None) -> list[Participant]:
+    participants = [Participant(i) for i in range(n)]
+    limits = httpx.Limits(max_connections=n + 10, max_keepalive_connections=n + 10)
+    async with httpx.AsyncClient(timeout=httpx.Timeout(10.0), limits=limits) as client:
+        async def one(p):
+            await asyncio.sleep(random.random() * batch_interval_s)  # spread the starts
+            return await run_participant(client, base_url, link_token, p, duration_s, rate_hz, batch_interval_s,
+                                         drain_timeout_s)
+
+        tasks = [asyncio.create_task(one(p)) for p in participants]
+        if progress is not None:
+            progress_task = asyncio.create_task(progress(participants))
+        await asyncio.gather(*tasks)
+        if progress is not None:
+            progress_task.cancel()
+    return participants
+
+
+def verify_exactly_once(database_url: str, participants: list[Participant]) -> dict:
+    """Compare, per session, the stored samples with what the participant produced."""
+    from sqlalchemy import create_engine, text
+    from webeyetrack.server.security import hash_token
+
+    engine = create_engine(database_url)
+    missing = duplicated = extra = 0
+    bad_sessions = 0
+    with engine.connect() as conn:
+        for p in participants:
+            sid = conn.execute(text("SELECT id FROM sessions WHERE token_hash = :h"),
+                               {"h": hash_token(p.session_token)}).scalar_one()
+            stored = [r[0] for r in conn.execute(
+                text("SELECT t_ms FROM gaze_samples WHERE session_id = :s ORDER BY t_ms"), {"s": sid})]
+            expected = sorted(p.produced_t_ms)
+            if stored != expected:
+                bad_sessions += 1
+                s_set, e_set = set(stored), set(expected)
+                missing += len(e_set - s_set)
+                extra += len(s_set - e_set)
+                duplicated += len(stored) - len(s_set)
+        n_stored = conn.execute(text("SELECT count(*) FROM gaze_samples")).scalar_one()
+    engine.dispose()
+    return {"produced": sum(len(p.produced_t_ms) for p in participants), "stored": int(n_stored),
+            "missing": missing, "duplicated": duplicated, "unexpected": extra, "bad_sessions": bad_sessions}
+
+
+def latency_summary(values: list[float]) -> dict:
+    if not values:
+        return {}
+    a = np.asarray(values)
+    return {"n": int(a.size), "p50_ms": float(np.percentile(a, 50)), "p95_ms": float(np.percentile(a, 95)),
+            "p99_ms": float(np.percentile(a, 99)), "max_ms": float(a.max())}

@@ -1,0 +1,161 @@
+"""Database models (SQLAlchemy 2 declarative). Wire formats live in ``schemas.py``, not here.
+
+Units: times in ms on the participant's clock (``performance.now()`` from the session start), gaze
+in normalised screen coordinates ([-0.5, 0.5]^2, (0, 0) = screen centre, +x right, +y down), screen
+sizes in px and cm. Secrets (researcher and participant tokens) are stored only as SHA-256 hashes.
+"""
+
+from __future__ import annotations
+
+import datetime as dt
+from typing import Any
+
+from sqlalchemy import (
+    JSON,
+    BigInteger,
+    Boolean,
+    DateTime,
+    Float,
+    ForeignKey,
+    Index,
+    Integer,
+    String,
+    Text,
+    UniqueConstraint,
+)
+from sqlalchemy.orm import DeclarativeBase, Mapped, mapped_column, relationship
+
+#: 64-bit primary keys on PostgreSQL; SQLite only auto-increments an INTEGER PRIMARY KEY.
+BigIntPK = BigInteger().with_variant(Integer(), "sqlite")
+
+
+def utcnow() -> dt.datetime:
+    return dt.datetime.now(dt.UTC)
+
+
+class Base(DeclarativeBase):
+    type_annotation_map = {dict[str, Any]: JSON, list[Any]: JSON}
+
+
+class Researcher(Base):
+    __tablename__ = "researchers"
+    id: Mapped[int] = mapped_column(Integer, primary_key=True)
+    name: Mapped[str] = mapped_column(String(100), unique=True)
+    token_hash: Mapped[str] = mapped_column(String(64), unique=True, index=True)
+    active: Mapped[bool] = mapped_column(Boolean, default=True)
+    created_at: Mapped[dt.datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
+    studies: Mapped[list[Study]] = relationship(back_populates="researcher")
+
+
+class Study(Base):
+    __tablename__ = "studies"
+    id: Mapped[int] = mapped_column(Integer, primary_key=True)
+    researcher_id: Mapped[int] = mapped_column(ForeignKey("researchers.id", ondelete="CASCADE"), index=True)
+    name: Mapped[str] = mapped_column(String(200))
+    description: Mapped[str] = mapped_column(Text, default="")
+    consent_text: Mapped[str] = mapped_column(Text, default="")
+    #: screen settings: expected screen size, viewing distance (cm) ... see schemas.ScreenSettings
+    screen: Mapped[dict[str, Any]] = mapped_column(JSON, default=dict)
+    #: calibration settings: number of points, validation points ... see schemas.CalibrationSettings
+    calibration: Mapped[dict[str, Any]] = mapped_column(JSON, default=dict)
+    created_at: Mapped[dt.datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
+    researcher: Mapped[Researcher] = relationship(back_populates="studies")
+    stimuli: Mapped[list[Stimulus]] = relationship(
+        back_populates="study", order_by="Stimulus.position", cascade="all, delete-orphan"
+    )
+
+
+class Stimulus(Base):
+    __tablename__ = "stimuli"
+    id: Mapped[int] = mapped_column(Integer, primary_key=True)
+    study_id: Mapped[int] = mapped_column(ForeignKey("studies.id", ondelete="CASCADE"), index=True)
+    position: Mapped[int] = mapped_column(Integer, default=0)
+    name: Mapped[str] = mapped_column(String(200))
+    kind: Mapped[str] = mapped_column(String(10))  # "url" | "image"
+    url: Mapped[str | None] = mapped_column(String(2000), nullable=True)
+    #: file name under <data_dir>/stimuli for uploaded images (random, never the client's name)
+    file_name: Mapped[str | None] = mapped_column(String(100), nullable=True)
+    content_type: Mapped[str | None] = mapped_column(String(50), nullable=True)
+    width_px: Mapped[int | None] = mapped_column(Integer, nullable=True)
+    height_px: Mapped[int | None] = mapped_column(Integer, nullable=True)
+    duration_ms: Mapped[int] = mapped_column(Integer, default=5000)
+    study: Mapped[Study] = relationship(back_populates="stimuli")
+
+
+class ParticipantLink(Base):
+    __tablename__ = "participant_links"
+    id: Mapped[int] = mapped_column(Integer, primary_key=True)
+    study_id: Mapped[int] = mapped_column(ForeignKey("studies.id", ondelete="CASCADE"), index=True)
+    token_hash: Mapped[str] = mapped_column(String(64), unique=True, index=True)
+    label: Mapped[str] = mapped_column(String(200), default="")
+    max_sessions: Mapped[int] = mapped_column(Integer, default=1)
+    sessions_started: Mapped[int] = mapped_column(Integer, default=0)
+    revoked: Mapped[bool] = mapped_column(Boolean, default=False)
+    created_at: Mapped[dt.datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
+
+
+class StudySession(Base):
+    """One participant's run through a study (named so as not to clash with an ORM Session)."""
+
+    __tablename__ = "sessions"
+    id: Mapped[int] = mapped_column(Integer, primary_key=True)
+    study_id: Mapped[int] = mapped_column(ForeignKey("studies.id", ondelete="CASCADE"), index=True)
+    link_id: Mapped[int | None] = mapped_column(ForeignKey("participant_links.id", ondelete="SET NULL"))
+    token_hash: Mapped[str] = mapped_column(String(64), unique=True, index=True)
+    status: Mapped[str] = mapped_column(String(20), default="started")  # started|completed|aborted
+    device: Mapped[dict[str, Any]] = mapped_column(JSON, default=dict)
+    screen: Mapped[dict[str, Any]] = mapped_column(JSON, default=dict)
+    gaze_source: Mapped[str] = mapped_column(String(100), default="")
+    calibration: Mapped[dict[str, Any] | None] = mapped_column(JSON, nullable=True)
+    validation: Mapped[dict[str, Any] | None] = mapped_column(JSON, nullable=True)
+    started_at: Mapped[dt.datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
+    finished_at: Mapped[dt.datetime | None] = mapped_column(DateTime(timezone=True), nullable=True)
+
+
+class IngestBatch(Base):
+    """One acknowledged upload batch. The unique (session, seq) pair makes ingestion idempotent."""
+
+    __tablename__ = "ingest_batches"
+    __table_args__ = (UniqueConstraint("session_id", "seq", name="uq_batch_session_seq"),)
+    id: Mapped[int] = mapped_column(BigIntPK, primary_key=True)
+    session_id: Mapped[int] = mapped_column(ForeignKey("sessions.id", ondelete="CASCADE"))
+    seq: Mapped[int] = mapped_column(Integer)
+    payload_sha256: Mapped[str] = mapped_column(String(64))
+    n_samples: Mapped[int] = mapped_column(Integer)
+    n_markers: Mapped[int] = mapped_column(Integer)
+    received_at: Mapped[dt.datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
+
+
+class GazeSample(Base):
+    __tablename__ = "gaze_samples"
+    __table_args__ = (
+        UniqueConstraint("session_id", "seq", "idx", name="uq_sample_session_seq_idx"),
+        Index("ix_gaze_samples_session_t", "session_id", "t_ms"),
+    )
+    id: Mapped[int] = mapped_column(BigIntPK, primary_key=True)
+    session_id: Mapped[int] = mapped_column(ForeignKey("sessions.id", ondelete="CASCADE"))
+    seq: Mapped[int] = mapped_column(Integer)  # batch sequence number
+    idx: Mapped[int] = mapped_column(Integer)  # index within the batch
+    t_ms: Mapped[float] = mapped_column(Float)
+    x: Mapped[float | None] = mapped_column(Float, nullable=True)  # normalised, +x right
+    y: Mapped[float | None] = mapped_column(Float, nullable=True)  # normalised, +y down
+    state: Mapped[str] = mapped_column(String(10))  # open|closed|lost
+    fixation_id: Mapped[int | None] = mapped_column(Integer, nullable=True)
+    confidence: Mapped[float | None] = mapped_column(Float, nullable=True)
+    distance_cm: Mapped[float | None] = mapped_column(Float, nullable=True)  # eye-screen, cm
+
+
+class Marker(Base):
+    __tablename__ = "markers"
+    __table_args__ = (
+        UniqueConstraint("session_id", "seq", "idx", name="uq_marker_session_seq_idx"),
+        Index("ix_markers_session_t", "session_id", "t_ms"),
+    )
+    id: Mapped[int] = mapped_column(BigIntPK, primary_key=True)
+    session_id: Mapped[int] = mapped_column(ForeignKey("sessions.id", ondelete="CASCADE"))
+    seq: Mapped[int] = mapped_column(Integer)
+    idx: Mapped[int] = mapped_column(Integer)
+    t_ms: Mapped[float] = mapped_column(Float)
+    kind: Mapped[str] = mapped_column(String(30))  # stimulus_onset|stimulus_offset|custom|...
+    stimulus_id: Mapped[int | None] = mapped_column(Integer, nullable=True)
+    label: Mapped[str] = mapped_column(String(200), default="")

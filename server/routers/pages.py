@@ -1,0 +1,43 @@
+"""HTML pages of the study: the participant flow (``/study/``) and the researcher dashboard
+(``/study/researcher``). Their scripts are ES modules under ``/static/study/``."""
+
+from __future__ import annotations
+
+from fastapi import APIRouter
+from fastapi.responses import FileResponse, JSONResponse, RedirectResponse
+
+from webeyetrack import paths
+
+router = APIRouter(include_in_schema=False)
+STUDY_PAGES = paths.WEB_PUBLIC / "study"
+
+#: Pages load only our own scripts and talk only to our own API; stimuli given as URLs may be images
+#: from elsewhere (img-src), the webcam stream stays in the page (mediastream:/blob:).
+CSP = ("default-src 'self'; script-src 'self' 'wasm-unsafe-eval'; connect-src 'self'; "
+       "img-src 'self' data: blob: https: http:; media-src 'self' blob: mediastream:; "
+       "style-src 'self' 'unsafe-inline'; frame-src https: http:; frame-ancestors 'none'; base-uri 'none'; "
+       "form-action 'self'")
+HEADERS = {"Content-Security-Policy": CSP, "Cache-Control": "no-store", "Referrer-Policy": "no-referrer",
+           "Permissions-Policy": "camera=(self), microphone=()"}
+
+
+def _page(name: str):
+    page = STUDY_PAGES / name
+    if not page.exists():
+        return JSONResponse({"detail": f"study page missing: {page}"}, 404)
+    return FileResponse(page, media_type="text/html", headers=HEADERS)
+
+
+@router.get("/study")
+def study_redirect():
+    return RedirectResponse("/study/")
+
+
+@router.get("/study/")
+def participant_page():
+    return _page("participant.html")
+
+
+@router.get("/study/researcher")
+def researcher_page():
+    return _page("researcher.html")

@@ -1,0 +1,156 @@
+"""Researcher views of recorded sessions: lists, quality reports, PNG plots and exports."""
+
+from __future__ import annotations
+
+from typing import Annotated, Literal
+
+from fastapi import APIRouter, Depends, HTTPException, Query, Request, Response
+from sqlalchemy import func, select
+from webeyetrack.server import export, models, plots, schemas
+from webeyetrack.server.data import markers_frame, samples_frame, stimulus_intervals, valid_mask
+from webeyetrack.server.db import Database
+from webeyetrack.server.quality import stream_quality, validation_summary
+from webeyetrack.server.routers.common import get_db, owned_session, owned_study
+from webeyetrack.server.security import CurrentResearcher, require_researcher
+
+router = APIRouter(prefix="/api", tags=["sessions"])
+Researcher = Annotated[CurrentResearcher, Depends(require_researcher)]
+DB = Annotated[Database, Depends(get_db)]
+PNG = {200: {"content": {"image/png": {}}, "description": "PNG image"}}
+FILES = {200: {"content": {"text/csv": {}, "application/vnd.apache.parquet": {}, "application/zip": {}}}}
+
+
+def _counts(s, session_ids: list[int]) -> dict[int, tuple[int, int, int]]:
+    out = {i: [0, 0, 0] for i in session_ids}
+    if not session_ids:
+        return {}
+    rows = s.execute(select(models.IngestBatch.session_id, func.sum(models.IngestBatch.n_samples),
+                            func.sum(models.IngestBatch.n_markers), func.count())
+                     .where(models.IngestBatch.session_id.in_(session_ids))
+                     .group_by(models.IngestBatch.session_id)).all()
+    for sid, ns, nm, nb in rows:
+        out[sid] = [int(ns or 0), int(nm or 0), int(nb)]
+    return {k: tuple(v) for k, v in out.items()}
+
+
+def _session_out(sess: models.StudySession, counts: tuple[int, int, int]) -> schemas.SessionOut:
+    return schemas.SessionOut(id=sess.id, study_id=sess.study_id, status=sess.status, device=sess.device,
+                              screen=sess.screen, gaze_source=sess.gaze_source, started_at=sess.started_at,
+                              finished_at=sess.finished_at, n_samples=counts[0], n_markers=counts[1],
+                              n_batches=counts[2])
+
+
+@router.get("/studies/{study_id}/sessions", response_model=list[schemas.SessionOut])
+def list_sessions(study_id: int, researcher: Researcher, db: DB):
+    with db.read() as s:
+        owned_study(s, researcher, study_id)
+        rows = s.execute(select(models.StudySession).where(models.StudySession.study_id == study_id)
+                         .order_by(models.StudySession.id)).scalars().all()
+        counts = _counts(s, [r.id for r in rows])
+        return [_session_out(r, counts[r.id]) for r in rows]
+
+
+@router.get("/sessions/{session_id}", response_model=schemas.SessionOut)
+def get_session(session_id: int, researcher: Researcher, db: DB):
+    with db.read() as s:
+        sess = owned_session(s, researcher, session_id)
+        return _session_out(sess, _counts(s, [sess.id])[sess.id])
+
+
+def _context(db: Database, researcher: CurrentResearcher, session_id: int):
+    with db.read() as s:
+        sess = owned_session(s, researcher, session_id)
+        study = s.get(models.Study, sess.study_id)
+        stimuli = {st.id: (st.name, st.file_name) for st in study.stimuli}
+        return sess, study, stimuli
+
+
+@router.get("/sessions/{session_id}/report", response_model=schemas.QualityReport)
+def quality_report(session_id: int, researcher: Researcher, db: DB):
+    sess, study, stimuli = _context(db, researcher, session_id)
+    smp = samples_frame(db, [session_id])
+    mk = markers_frame(db, [session_id])
+    q = stream_quality(smp["t_ms"].to_numpy(), valid_mask(smp).to_numpy())
+    val = (validation_summary(sess.validation, sess.screen, study.screen.get("viewing_distance_cm", 60.0))
+           if sess.validation else None)
+    plot_urls = {"timeline": f"/api/sessions/{session_id}/plots/timeline.png"}
+    if val is not None:
+        plot_urls["validation"] = f"/api/sessions/{session_id}/plots/validation.png"
+    for sid in sorted({i for i, _, _ in stimulus_intervals(mk)}):
+        plot_urls[f"heatmap_{sid}"] = f"/api/sessions/{session_id}/plots/heatmap.png?stimulus_id={sid}"
+    return schemas.QualityReport(
+        session_id=session_id, n_samples=q.n_samples, n_valid_samples=q.n_valid, data_loss_pct=q.data_loss_pct,
+        duration_s=q.duration_s, effective_sampling_rate_hz=q.effective_rate_hz,
+        median_interval_ms=q.median_interval_ms, n_markers=len(mk), validation=val, plots=plot_urls,
+    )
+
+
+@router.get("/sessions/{session_id}/plots/{kind}.png", response_class=Response, responses=PNG)
+def plot(session_id: int, kind: Literal["validation", "timeline", "heatmap"], researcher: Researcher, db: DB,
+         request: Request, stimulus_id: Annotated[int | None, Query(ge=0, le=2**31 - 1)] = None):
+    sess, study, stimuli = _context(db, researcher, session_id)
+    if kind == "validation":
+        if not sess.validation:
+            raise HTTPException(404, "this session has no validation result")
+        summary = validation_summary(sess.validation, sess.screen, study.screen.get("viewing_distance_cm", 60.0))
+        png = plots.validation_png(summary, sess.validation)
+    elif kind == "timeline":
+        smp = samples_frame(db, [session_id])
+        png = plots.timeline_png(smp, markers_frame(db, [session_id]), valid_mask(smp))
+    else:
+        if stimulus_id is None or stimulus_id not in stimuli:
+            raise HTTPException(404, "stimulus_id must name a stimulus of this study")
+        smp = samples_frame(db, [session_id])
+        smp = smp[valid_mask(smp)]
+        t = smp["t_ms"].to_numpy()
+        inside = t < 0  # all False
+        for sid, t0, t1 in stimulus_intervals(markers_frame(db, [session_id])):
+            if sid == stimulus_id:
+                inside |= (t >= t0) & (t < t1)
+        name, file_name = stimuli[stimulus_id]
+        image = request.app.state.settings.stimuli_dir / file_name if file_name else None
+        png = plots.heatmap_png(smp.loc[inside, ["x", "y"]].to_numpy(), f"Gaze on '{name}'", sess.screen, image)
+    return Response(png, media_type="image/png", headers={"Cache-Control": "no-store"})
+
+
+def _export(study: dict, sessions: list[models.StudySession], db: Database, fmt: str,
+            table: str, stem: str) -> Response:
+    ids = [x.id for x in sessions]
+    if fmt == "bids":
+        body = export.bids_zip(study, [{"id": x.id, "status": x.status, "screen": x.screen,
+                                        "gaze_source": x.gaze_source} for x in sessions],
+                               samples_frame(db, ids), markers_frame(db, ids))
+        return _file(body, "application/zip", f"{stem}_bids.zip")
+    if table == "samples":
+        df = export.add_pixels(samples_frame(db, ids), {x.id: x.screen for x in sessions})
+    else:
+        df = markers_frame(db, ids)
+    if fmt == "csv":
+        return _file(export.to_csv(df), "text/csv", f"{stem}_{table}.csv")
+    docs = export.SAMPLE_COLUMN_DOCS if table == "samples" else export.MARKER_COLUMN_DOCS
+    return _file(export.to_parquet(df, {"study": study["name"], "columns": docs}),
+                 "application/vnd.apache.parquet", f"{stem}_{table}.parquet")
+
+
+def _file(body: bytes, media_type: str, name: str) -> Response:
+    return Response(body, media_type=media_type, headers={"Content-Disposition": f'attachment; filename="{name}"'})
+
+
+Fmt = Literal["csv", "parquet", "bids"]
+Table = Annotated[Literal["samples", "markers"], Query(description="csv/parquet: which table")]
+
+
+@router.get("/sessions/{session_id}/export/{fmt}", response_class=Response, responses=FILES)
+def export_session(session_id: int, fmt: Fmt, researcher: Researcher, db: DB, table: Table = "samples"):
+    sess, study, _ = _context(db, researcher, session_id)
+    return _export({"name": study.name, "screen": study.screen}, [sess], db, fmt, table, f"session-{session_id}")
+
+
+@router.get("/studies/{study_id}/export/{fmt}", response_class=Response, responses=FILES)
+def export_study(study_id: int, fmt: Fmt, researcher: Researcher, db: DB, table: Table = "samples"):
+    with db.read() as s:
+        study = owned_study(s, researcher, study_id)
+        sessions = s.execute(select(models.StudySession).where(models.StudySession.study_id == study_id)
+                             .order_by(models.StudySession.id)).scalars().all()
+        info = {"name": study.name, "screen": study.screen}
+    return _export(info, list(sessions), db, fmt, table, f"study-{study_id}")

@@ -1,0 +1,297 @@
+"""Wire schemas (Pydantic). Inputs are strict: unknown fields are rejected, floats must be finite,
+strings and lists have size limits. Database models live in ``models.py``.
+
+Units: gaze ``x``/``y`` normalised screen coordinates (screen centre (0, 0), +x right, +y down,
+on-screen range [-0.5, 0.5]; up to +-2 is accepted for gaze just off the screen); ``t_ms``
+milliseconds on the participant's clock since the session started; screen sizes px and cm.
+"""
+
+from __future__ import annotations
+
+import datetime as dt
+from typing import Annotated, Literal
+
+from pydantic import AnyHttpUrl, BaseModel, ConfigDict, Field
+
+MAX_SAMPLES_PER_BATCH = 1000
+MAX_MARKERS_PER_BATCH = 200
+MAX_VALIDATION_POINTS = 25
+MAX_SAMPLES_PER_POINT = 600
+
+Norm = Annotated[float, Field(ge=-2.0, le=2.0, description="normalised screen coordinate")]
+TimeMs = Annotated[float, Field(ge=0.0, le=1e9, description="ms since the session started")]
+ShortText = Annotated[str, Field(max_length=200)]
+
+
+class StrictModel(BaseModel):
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False, str_strip_whitespace=True)
+
+
+# ---------------------------------------------------------------- study configuration
+
+
+class ScreenSettings(StrictModel):
+    """What the study expects of the participant's screen and seating."""
+
+    min_width_px: int = Field(default=1024, ge=320, le=16384)
+    min_height_px: int = Field(default=600, ge=240, le=16384)
+    viewing_distance_cm: float = Field(default=60.0, gt=10, le=300, description="assumed if not measured")
+    require_fullscreen: bool = True
+
+
+class CalibrationSettings(StrictModel):
+    """Calibration and validation targets, in normalised screen coordinates."""
+
+    n_calibration_points: Literal[5, 9, 13] = 9
+    n_validation_points: Literal[4, 5, 9] = 5
+    point_duration_ms: int = Field(default=1500, ge=300, le=10000)
+    max_accuracy_deg: float = Field(default=5.0, gt=0, le=30, description="re-calibrate above this")
+
+
+class StudyCreate(StrictModel):
+    name: str = Field(min_length=1, max_length=200)
+    description: str = Field(default="", max_length=10_000)
+    consent_text: str = Field(default="", max_length=50_000)
+    screen: ScreenSettings = Field(default_factory=ScreenSettings)
+    calibration: CalibrationSettings = Field(default_factory=CalibrationSettings)
+
+
+class StudyUpdate(StrictModel):
+    name: str | None = Field(default=None, min_length=1, max_length=200)
+    description: str | None = Field(default=None, max_length=10_000)
+    consent_text: str | None = Field(default=None, max_length=50_000)
+    screen: ScreenSettings | None = None
+    calibration: CalibrationSettings | None = None
+
+
+class StimulusOut(BaseModel):
+    id: int
+    position: int
+    name: str
+    kind: Literal["url", "image"]
+    url: str | None
+    width_px: int | None
+    height_px: int | None
+    duration_ms: int
+    content_type: str | None = None
+
+
+class StudyOut(BaseModel):
+    id: int
+    name: str
+    description: str
+    consent_text: str
+    screen: ScreenSettings
+    calibration: CalibrationSettings
+    created_at: dt.datetime
+    stimuli: list[StimulusOut]
+    n_sessions: int = 0
+
+
+class StimulusUrlCreate(StrictModel):
+    name: str = Field(min_length=1, max_length=200)
+    url: AnyHttpUrl
+    duration_ms: int = Field(default=5000, ge=100, le=600_000)
+
+
+class LinkCreate(StrictModel):
+    count: int = Field(default=1, ge=1, le=1000, description="how many links to create")
+    max_sessions: int = Field(default=1, ge=1, le=100_000, description="sessions one link may start")
+    label: str = Field(default="", max_length=200)
+
+
+class LinkCreated(BaseModel):
+    id: int
+    token: str = Field(description="shown once; only its hash is stored")
+    url: str = Field(description="participant URL; the token is in the #fragment, never sent in requests")
+    max_sessions: int
+    label: str
+
+
+class LinkOut(BaseModel):
+    id: int
+    label: str
+    max_sessions: int
+    sessions_started: int
+    revoked: bool
+    created_at: dt.datetime
+
+
+class ResearcherOut(BaseModel):
+    id: int
+    name: str
+    created_at: dt.datetime
+
+
+# ---------------------------------------------------------------- participant side
+
+
+class LinkToken(StrictModel):
+    link_token: str = Field(min_length=16, max_length=100)
+
+
+class PublicStudy(BaseModel):
+    """What a participant link reveals before consent: nothing but the study's own texts."""
+
+    name: str
+    description: str
+    consent_text: str
+    screen: ScreenSettings
+    calibration: CalibrationSettings
+
+
+class DeviceInfo(StrictModel):
+    user_agent: str = Field(default="", max_length=500)
+    platform: str = Field(default="", max_length=100)
+    language: str = Field(default="", max_length=50)
+    hardware_concurrency: int | None = Field(default=None, ge=0, le=1024)
+    device_pixel_ratio: float | None = Field(default=None, gt=0, le=16)
+    camera_label: str = Field(default="", max_length=200, description="camera name only, never an image")
+    camera_width_px: int | None = Field(default=None, ge=0, le=16384)
+    camera_height_px: int | None = Field(default=None, ge=0, le=16384)
+
+
+class ScreenInfo(StrictModel):
+    width_px: int = Field(ge=1, le=16384, description="CSS px of the stimulus area (window)")
+    height_px: int = Field(ge=1, le=16384)
+    width_cm: float | None = Field(default=None, gt=0, le=500, description="physical size if known")
+    height_cm: float | None = Field(default=None, gt=0, le=500)
+    viewing_distance_cm: float | None = Field(default=None, gt=10, le=300)
+
+
+class SessionCreate(StrictModel):
+    link_token: str = Field(min_length=16, max_length=100)
+    consent: Literal[True] = Field(description="the participant agreed to the consent text")
+    device: DeviceInfo = Field(default_factory=DeviceInfo)
+    screen: ScreenInfo
+    gaze_source: str = Field(default="", max_length=100, description="name/version of the gaze source")
+
+
+class SessionCreated(BaseModel):
+    session_token: str = Field(description="bearer token for this session's uploads; shown once")
+    study: PublicStudy
+    stimuli: list[StimulusOut]
+
+
+class CalibrationPoint(StrictModel):
+    target_x: Norm
+    target_y: Norm
+    n_samples: int = Field(ge=0, le=100_000)
+
+
+class CalibrationResult(StrictModel):
+    points: list[CalibrationPoint] = Field(max_length=50)
+    duration_ms: float | None = Field(default=None, ge=0, le=3_600_000)
+
+
+class ValidationSample(StrictModel):
+    t_ms: TimeMs
+    x: Norm
+    y: Norm
+
+
+class ValidationPoint(StrictModel):
+    target_x: Norm
+    target_y: Norm
+    samples: list[ValidationSample] = Field(max_length=MAX_SAMPLES_PER_POINT)
+
+
+class ValidationResult(StrictModel):
+    """Raw gaze while the participant looked at each validation target; the server computes the
+    accuracy and precision from it (it does not trust a client's summary)."""
+
+    points: list[ValidationPoint] = Field(min_length=1, max_length=MAX_VALIDATION_POINTS)
+    viewing_distance_cm: float | None = Field(default=None, gt=10, le=300)
+
+
+class GazeSampleIn(StrictModel):
+    t_ms: TimeMs
+    x: Norm | None = None
+    y: Norm | None = None
+    state: Literal["open", "closed", "lost"] = "open"
+    fixation_id: int | None = Field(default=None, ge=0, le=2**31 - 1)
+    confidence: float | None = Field(default=None, ge=0, le=1)
+    distance_cm: float | None = Field(default=None, gt=0, le=300, description="eye to screen, cm")
+
+
+class MarkerIn(StrictModel):
+    t_ms: TimeMs
+    kind: Literal[
+        "stimulus_onset", "stimulus_offset", "calibration_start", "calibration_end",
+        "validation_start", "validation_end", "custom",
+    ]
+    stimulus_id: int | None = Field(default=None, ge=0, le=2**31 - 1)
+    label: str = Field(default="", max_length=200)
+
+
+class BatchIn(StrictModel):
+    seq: int = Field(ge=0, le=10_000_000, description="per-session sequence number, from 0")
+    samples: list[GazeSampleIn] = Field(default_factory=list, max_length=MAX_SAMPLES_PER_BATCH)
+    markers: list[MarkerIn] = Field(default_factory=list, max_length=MAX_MARKERS_PER_BATCH)
+
+
+class BatchAck(BaseModel):
+    seq: int
+    duplicate: bool = Field(description="true when this batch had been stored before (a retry)")
+    stored_samples: int
+    stored_markers: int
+
+
+class SessionFinish(StrictModel):
+    status: Literal["completed", "aborted"] = "completed"
+
+
+class PointError(BaseModel):
+    target_x: float
+    target_y: float
+    mean_x: float | None
+    mean_y: float | None
+    n_samples: int
+    accuracy_cm: float | None
+    accuracy_deg: float | None
+    precision_rms_s2s_deg: float | None
+    precision_sd_deg: float | None
+
+
+class ValidationSummary(BaseModel):
+    accuracy_deg: float | None
+    accuracy_cm: float | None
+    precision_rms_s2s_deg: float | None
+    precision_rms_s2s_cm: float | None
+    precision_sd_deg: float | None
+    precision_sd_cm: float | None
+    viewing_distance_cm: float
+    screen_width_cm: float
+    screen_height_cm: float
+    screen_size_assumed: bool
+    points: list[PointError]
+
+
+# ---------------------------------------------------------------- researcher views
+
+
+class SessionOut(BaseModel):
+    id: int
+    study_id: int
+    status: str
+    device: dict
+    screen: dict
+    gaze_source: str
+    started_at: dt.datetime
+    finished_at: dt.datetime | None
+    n_samples: int
+    n_markers: int
+    n_batches: int
+
+
+class QualityReport(BaseModel):
+    session_id: int
+    n_samples: int
+    n_valid_samples: int
+    data_loss_pct: float | None = Field(description="% of samples without a gaze estimate")
+    duration_s: float | None
+    effective_sampling_rate_hz: float | None = Field(description="valid samples / recording time")
+    median_interval_ms: float | None
+    n_markers: int
+    validation: ValidationSummary | None
+    plots: dict[str, str] = Field(description="PNG plot URLs (need the same researcher token)")

@@ -1,0 +1,215 @@
+"""Tokens, authentication dependencies, rate limits and request-size limits.
+
+* Researcher tokens (``wet_r_...``) and participant session tokens (``wet_s_...``) and link tokens
+  (``wet_l_...``) come from :func:`secrets.token_urlsafe` (256 bits) and are stored only as their
+  SHA-256 hash. Each is sent as ``Authorization: Bearer <token>``; the prefix keeps a token of
+  one kind from ever authenticating as another.
+* A session token only lets its holder append to its own session (see ``routers/participant.py``).
+* Tokens never appear in URLs the server receives (participant links carry theirs in the
+  ``#fragment``), so access logs hold no secrets.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import secrets
+import threading
+import time
+from dataclasses import dataclass
+
+from fastapi import Depends, HTTPException, Request, status
+from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
+from sqlalchemy import select
+from starlette.types import ASGIApp, Receive, Scope, Send
+from webeyetrack.server import models
+
+RESEARCHER_PREFIX = "wet_r_"
+SESSION_PREFIX = "wet_s_"
+LINK_PREFIX = "wet_l_"
+
+_bearer = HTTPBearer(auto_error=False)
+
+
+def new_token(prefix: str) -> str:
+    return prefix + secrets.token_urlsafe(32)
+
+
+def hash_token(token: str) -> str:
+    return hashlib.sha256(token.encode("utf-8")).hexdigest()
+
+
+def _unauthorized(detail: str) -> HTTPException:
+    return HTTPException(status.HTTP_401_UNAUTHORIZED, detail, headers={"WWW-Authenticate": "Bearer"})
+
+
+def _bearer_token(creds: HTTPAuthorizationCredentials | None, prefix: str, what: str) -> str:
+    if creds is None or creds.scheme.lower() != "bearer" or not creds.credentials:
+        raise _unauthorized(f"missing {what} token (Authorization: Bearer ...)")
+    token = creds.credentials
+    if not token.startswith(prefix) or len(token) > 200:
+        raise _unauthorized(f"invalid {what} token")
+    return token
+
+
+@dataclass(frozen=True)
+class CurrentResearcher:
+    id: int
+    name: str
+
+
+def require_researcher(
+    request: Request, creds: HTTPAuthorizationCredentials | None = Depends(_bearer)
+) -> CurrentResearcher:
+    token = _bearer_token(creds, RESEARCHER_PREFIX, "researcher")
+    db = request.app.state.db
+    with db.read() as s:
+        row = s.execute(
+            select(models.Researcher.id, models.Researcher.name, models.Researcher.active).where(
+                models.Researcher.token_hash == hash_token(token)
+            )
+        ).first()
+    if row is None or not row.active:
+        raise _unauthorized("invalid researcher token")
+    return CurrentResearcher(id=row.id, name=row.name)
+
+
+@dataclass(frozen=True)
+class CurrentSession:
+    id: int
+    study_id: int
+    status: str
+    token_hash: str
+
+
+def require_session(
+    request: Request, creds: HTTPAuthorizationCredentials | None = Depends(_bearer)
+) -> CurrentSession:
+    token = _bearer_token(creds, SESSION_PREFIX, "session")
+    th = hash_token(token)
+    limiter: RateLimiter = request.app.state.ingest_limiter
+    if not limiter.allow(th):
+        raise HTTPException(status.HTTP_429_TOO_MANY_REQUESTS, "too many requests", headers={"Retry-After": "1"})
+    cache: SessionCache = request.app.state.session_cache
+    cached = cache.get(th)
+    if cached is not None:
+        return cached
+    with request.app.state.db.read() as s:
+        row = s.execute(
+            select(models.StudySession.id, models.StudySession.study_id, models.StudySession.status).where(
+                models.StudySession.token_hash == th
+            )
+        ).first()
+    if row is None:
+        raise _unauthorized("invalid session token")
+    current = CurrentSession(id=row.id, study_id=row.study_id, status=row.status, token_hash=th)
+    cache.put(th, current)
+    return current
+
+
+class SessionCache:
+    """Small in-process cache of authenticated sessions (saves one query per upload)."""
+
+    def __init__(self, max_items: int = 10_000):
+        self._items: dict[str, CurrentSession] = {}
+        self._lock = threading.Lock()
+        self.max_items = max_items
+
+    def get(self, key: str) -> CurrentSession | None:
+        with self._lock:
+            return self._items.get(key)
+
+    def put(self, key: str, value: CurrentSession) -> None:
+        with self._lock:
+            if len(self._items) >= self.max_items:
+                self._items.clear()
+            self._items[key] = value
+
+    def drop(self, key: str) -> None:
+        with self._lock:
+            self._items.pop(key, None)
+
+
+class RateLimiter:
+    """Token bucket per key: ``rate`` tokens per second, at most ``burst`` saved up."""
+
+    def __init__(self, rate: float, burst: int, max_keys: int = 100_000):
+        self.rate, self.burst, self.max_keys = float(rate), float(burst), max_keys
+        self._buckets: dict[str, tuple[float, float]] = {}
+        self._lock = threading.Lock()
+
+    def allow(self, key: str, cost: float = 1.0) -> bool:
+        now = time.monotonic()
+        with self._lock:
+            tokens, last = self._buckets.get(key, (self.burst, now))
+            tokens = min(self.burst, tokens + (now - last) * self.rate)
+            ok = tokens >= cost
+            if ok:
+                tokens -= cost
+            if len(self._buckets) >= self.max_keys and key not in self._buckets:
+                self._buckets.clear()
+            self._buckets[key] = (tokens, now)
+            return ok
+
+
+class BodySizeLimit:
+    """ASGI middleware: answer 413 to bodies over the limit, whether or not Content-Length is sent.
+
+    Multipart uploads (``/stimuli/upload``) get ``upload_limit``; every other request ``limit``.
+    """
+
+    def __init__(self, app: ASGIApp, limit: int, upload_limit: int):
+        self.app, self.limit, self.upload_limit = app, limit, upload_limit
+
+    async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
+        if scope["type"] != "http":
+            await self.app(scope, receive, send)
+            return
+        limit = self.upload_limit if scope["path"].endswith("/upload") else self.limit
+        for name, value in scope.get("headers", []):
+            if name == b"content-length":
+                try:
+                    too_big = int(value) > limit
+                except ValueError:
+                    too_big = True
+                if too_big:
+                    await _send_413(send, limit)
+                    return
+        received = 0
+        started = False
+
+        async def limited_receive():
+            nonlocal received
+            message = await receive()
+            if message["type"] == "http.request":
+                received += len(message.get("body", b""))
+                if received > limit:
+                    raise _BodyTooLarge()
+            return message
+
+        async def tracking_send(message):
+            nonlocal started
+            if message["type"] == "http.response.start":
+                started = True
+            await send(message)
+
+        try:
+            await self.app(scope, limited_receive, tracking_send)
+        except _BodyTooLarge:
+            if not started:
+                await _send_413(send, limit)
+
+
+class _BodyTooLarge(Exception):
+    pass
+
+
+async def _send_413(send: Send, limit: int) -> None:
+    body = f'{{"detail":"request body larger than {limit} bytes"}}'.encode()
+    await send(
+        {
+            "type": "http.response.start",
+            "status": 413,
+            "headers": [(b"content-type", b"application/json"), (b"content-length", str(len(body)).encode())],
+        }
+    )
+    await send({"type": "http.response.body", "body": body})

@@ -1,0 +1,66 @@
+"""Server settings, read once from the environment (prefix ``WEBEYETRACK_``) or passed explicitly.
+
+``DATABASE_URL`` (without prefix) is honoured too, as is usual for hosted PostgreSQL. Without it the
+server uses an embedded SQLite database (WAL mode) at ``<data_dir>/webeyetrack.sqlite3``.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from pydantic import AliasChoices, Field, field_validator
+from pydantic_settings import BaseSettings, SettingsConfigDict
+
+from webeyetrack import paths
+
+
+class Settings(BaseSettings):
+    """Every tunable of the study server, with its default. Sizes in bytes, rates per second."""
+
+    model_config = SettingsConfigDict(env_prefix="WEBEYETRACK_", extra="ignore")
+
+    data_dir: Path = Field(default=paths.DEFAULT_DATA_DIR, description="SQLite database and uploaded stimuli")
+    database_url: str | None = Field(
+        default=None,
+        validation_alias=AliasChoices("WEBEYETRACK_DATABASE_URL", "DATABASE_URL"),
+        description="SQLAlchemy URL; postgresql://... selects PostgreSQL (driver psycopg 3)",
+    )
+    cors_origins: list[str] = Field(
+        default_factory=list,
+        description="extra origins allowed by CORS; empty = only the server's own origin (no CORS headers)",
+    )
+    public_base_url: str | None = Field(default=None, description="base URL printed in participant links")
+    run_migrations: bool = Field(default=True, description="apply Alembic migrations at startup")
+
+    # Size limits
+    max_request_bytes: int = Field(default=2_000_000, gt=0, description="any JSON request body")
+    max_upload_bytes: int = Field(default=8_000_000, gt=0, description="multipart body of an image upload")
+    max_image_bytes: int = Field(default=5_000_000, gt=0, description="one uploaded stimulus image")
+    max_image_pixels: int = Field(default=4096 * 4096, gt=0, description="width*height of a stimulus image")
+
+    # Rate limits (token buckets)
+    ingest_rate_per_s: float = Field(default=20.0, gt=0, description="requests per participant session")
+    ingest_burst: int = Field(default=60, gt=0)
+    session_create_per_min: float = Field(default=30.0, gt=0, description="new sessions per client IP")
+    session_create_burst: int = Field(default=30, gt=0)
+
+    @field_validator("database_url")
+    @classmethod
+    def _psycopg3(cls, value: str | None) -> str | None:
+        """``postgresql://`` and ``postgres://`` mean the installed driver, psycopg 3."""
+        if not value:
+            return None
+        for prefix in ("postgresql://", "postgres://"):
+            if value.startswith(prefix):
+                return "postgresql+psycopg://" + value[len(prefix) :]
+        return value
+
+    @property
+    def sqlalchemy_url(self) -> str:
+        if self.database_url:
+            return self.database_url
+        return f"sqlite:///{(Path(self.data_dir) / 'webeyetrack.sqlite3').resolve()}"
+
+    @property
+    def stimuli_dir(self) -> Path:
+        return Path(self.data_dir) / "stimuli"
