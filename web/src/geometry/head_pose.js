@@ -1,0 +1,367 @@
+// Metric face reconstruction and head pose from MediaPipe landmarks (paper, Method, "Metric Face
+// Reconstruction and Headpose"). Twin of webeyetrack/geometry/head_pose.py: same steps, same
+// constants, same order of operations (see that module's docstring for the derivation):
+//   1. reprojection onto camera rays (unitDepthCloud)
+//   2. face scale from the 1.2 cm iris (faceWidthFromIris; FaceScaleEstimator over time)
+//   3. depth by radial Procrustes (refineDepth)
+//   4. rotation by weighted Procrustes onto MediaPipe's canonical face (weightedProcrustes; Python
+//      uses an SVD (Umeyama), here Horn's quaternion method: the same optimum)
+//   5. face origin = midpoint of the eye centres (corners 33/133 and 362/263), camera frame, cm.
+
+import * as C from '../constants.js';
+import * as ids from '../landmark_ids.js';
+import { asLandmarks, asPoints } from './arrays.js';
+import { jacobiEigenSymmetric, quaternionToMatrix } from './linalg.js';
+
+/** The landmarks cannot give a metric pose (face too small, degenerate geometry). */
+export class MeasurementError extends RangeError {
+  constructor(message) {
+    super(message);
+    this.name = 'MeasurementError';
+  }
+}
+
+/**
+ * @typedef {import('./arrays.js').Mat3} Mat3
+ * @typedef {import('./arrays.js').Vec3} Vec3
+ * @typedef {import('./camera.js').Intrinsics} Intrinsics
+ * @typedef {import('./face_model.js').FaceModel} FaceModel
+ *
+ * @typedef {Object} FaceReconstruction  metric head pose and face geometry of one frame (camera frame, cm)
+ * @property {Mat3} R  head -> camera rotation
+ * @property {Vec3} tCm  head-frame origin in the camera frame, cm
+ * @property {number} scale  canonical face -> this face (X_cam = R (scale X_head) + t)
+ * @property {Vec3} faceOriginCm  midpoint of the eye centres, cm
+ * @property {{right: Vec3, left: Vec3}} eyeCentersCm
+ * @property {Float64Array} landmarksCm  478 x 3 metric landmarks in the camera frame (flat), cm
+ * @property {number} faceWidthCm  face width used (landmarks 127-356), cm
+ * @property {number} frameFaceWidthCm  this frame's own iris-based estimate, cm
+ * @property {number} irisDiameterPx
+ * @property {number} depthIterations
+ * @property {number} distanceCm  distance from the camera to the face origin, cm
+ */
+
+/**
+ * Similarity transform minimising sum_i w_i |dst_i - (s R src_i + t)|^2.
+ *
+ * Horn (1987): with centred points a_i (src), b_i (dst) and S = sum w a b^T, the optimal rotation
+ * is the unit quaternion of the largest eigenvalue of Horn's symmetric 4x4 matrix N(S); the scale
+ * is sum w b.(R a) / sum w |a|^2 and t = mu_dst - s R mu_src (as Umeyama's SVD solution).
+ *
+ * @param {ArrayLike<number> | number[][]} src  N x 3 (flat or rows)
+ * @param {ArrayLike<number> | number[][]} dst  N x 3
+ * @param {ArrayLike<number>} w  N non-negative weights
+ * @returns {[Mat3, number, Vec3]}  [R, s, t], R a proper rotation (det +1)
+ */
+export function weightedProcrustes(src, dst, w) {
+  const a0 = asPoints(src, 3);
+  const b0 = asPoints(dst, 3);
+  const n = a0.length / 3;
+  if (b0.length !== a0.length || w.length !== n) {
+    throw new RangeError(`weightedProcrustes: ${n} source points, ${b0.length / 3} targets, ${w.length} weights`);
+  }
+  let wsum = 0;
+  for (let i = 0; i < n; i++) wsum += w[i];
+  if (!(wsum > 0)) throw new RangeError('weightedProcrustes: weights must sum to a positive number');
+  const muS = [0, 0, 0], muD = [0, 0, 0];
+  for (let i = 0; i < n; i++) {
+    const wn = w[i] / wsum;
+    for (let k = 0; k < 3; k++) {
+      muS[k] += wn * a0[3 * i + k];
+      muD[k] += wn * b0[3 * i + k];
+    }
+  }
+  // S[j][k] = sum wn a_j b_k ; varS = sum wn |a|^2
+  const S = [[0, 0, 0], [0, 0, 0], [0, 0, 0]];
+  let varS = 0;
+  for (let i = 0; i < n; i++) {
+    const wn = w[i] / wsum;
+    const a = [a0[3 * i] - muS[0], a0[3 * i + 1] - muS[1], a0[3 * i + 2] - muS[2]];
+    const b = [b0[3 * i] - muD[0], b0[3 * i + 1] - muD[1], b0[3 * i + 2] - muD[2]];
+    for (let j = 0; j < 3; j++) for (let k = 0; k < 3; k++) S[j][k] += wn * a[j] * b[k];
+    varS += wn * (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]);
+  }
+  if (!(varS > 0)) throw new RangeError('weightedProcrustes: source points are all at one place');
+  const [[Sxx, Sxy, Sxz], [Syx, Syy, Syz], [Szx, Szy, Szz]] = S;
+  const N = [
+    [Sxx + Syy + Szz, Syz - Szy, Szx - Sxz, Sxy - Syx],
+    [Syz - Szy, Sxx - Syy - Szz, Sxy + Syx, Szx + Sxz],
+    [Szx - Sxz, Sxy + Syx, -Sxx + Syy - Szz, Syz + Szy],
+    [Sxy - Syx, Szx + Sxz, Syz + Szy, -Sxx - Syy + Szz],
+  ];
+  const { vectors } = jacobiEigenSymmetric(N);
+  const R = quaternionToMatrix(vectors[0][0], vectors[1][0], vectors[2][0], vectors[3][0]);
+  // sum wn b.(R a) = trace(R S) (S as defined above): the maximised objective.
+  let num = 0;
+  for (let j = 0; j < 3; j++) for (let k = 0; k < 3; k++) num += R[k][j] * S[j][k];
+  const s = num / varS;
+  const t = /** @type {Vec3} */ ([0, 1, 2].map(
+    (r) => muD[r] - s * (R[r][0] * muS[0] + R[r][1] * muS[1] + R[r][2] * muS[2]),
+  ));
+  return [R, s, t];
+}
+
+/**
+ * Landmarks lifted onto their camera rays with the nose at depth 1 (step 1).
+ * @param {import('./arrays.js').LandmarksInput} landmarksPx
+ * @param {Intrinsics} intr
+ * @returns {Float64Array}  478 x 3 flat
+ */
+export function unitDepthCloud(landmarksPx, intr) {
+  const lm = asLandmarks(landmarksPx);
+  const n = lm.length / 3;
+  const zNose = lm[3 * ids.NOSE_TIP + 2];
+  const out = new Float64Array(3 * n);
+  for (let i = 0; i < n; i++) {
+    const depth = 1.0 + (lm[3 * i + 2] - zNose) / intr.fx;
+    out[3 * i] = ((lm[3 * i] - intr.cx) / intr.fx) * depth;
+    out[3 * i + 1] = ((lm[3 * i + 1] - intr.cy) / intr.fy) * depth;
+    out[3 * i + 2] = depth;
+  }
+  return out;
+}
+
+function pdist(p, dim, i, j) {
+  let s = 0;
+  for (let k = 0; k < dim; k++) {
+    const d = p[dim * i + k] - p[dim * j + k];
+    s += d * d;
+  }
+  return Math.sqrt(s);
+}
+
+/**
+ * Mean iris diameter over both eyes (two diameters per iris) of a 478-point set.
+ * @param {ArrayLike<number>} points  flat, `dim` coordinates per point
+ * @param {number} [dim=3]  2 to use (u, v) only
+ * @returns {number}
+ */
+export function irisDiameter(points, dim = 3) {
+  let sum = 0;
+  for (const [a, b, c, d] of [ids.RIGHT_IRIS_RING, ids.LEFT_IRIS_RING]) {
+    sum += pdist(points, dim, a, c);
+    sum += pdist(points, dim, b, d);
+  }
+  return sum / 4;
+}
+
+/**
+ * Face width (landmarks 127-356) in cm implied by a 1.2 cm iris: alpha * d_w / d_iris.
+ * @param {ArrayLike<number>} cloud  478 x 3 flat
+ * @returns {number}
+ */
+export function faceWidthFromIris(cloud) {
+  const dIris = irisDiameter(cloud, 3);
+  const dW = pdist(cloud, 3, ids.FACE_LEFT_EDGE, ids.FACE_RIGHT_EDGE);
+  if (dIris <= 0 || dW <= 0) throw new MeasurementError('degenerate landmarks (zero iris or face width)');
+  return (C.IRIS_DIAMETER_CM * dW) / dIris;
+}
+
+/**
+ * Radial-Procrustes depth refinement (step 3). `metricShape` is nose-centred, in cm.
+ * @param {ArrayLike<number>} metricShape  478 x 3 flat, cm
+ * @param {ArrayLike<number>} observedPx  478 x 3 landmarks, px (only u, v used)
+ * @param {ArrayLike<number>} noseRay  the nose's camera ray with z = 1
+ * @param {Intrinsics} intr
+ * @param {number} [z0]  initial depth, cm
+ * @param {number} [stepCap]  cm
+ * @param {number} [tol]  cm
+ * @param {number} [maxIter]
+ * @returns {[number, number]}  [nose depth in cm, iterations used]
+ */
+export function refineDepth(
+  metricShape,
+  observedPx,
+  noseRay,
+  intr,
+  z0 = C.DEPTH_INIT_CM,
+  stepCap = C.DEPTH_STEP_CAP_CM,
+  tol = C.DEPTH_TOLERANCE_CM,
+  maxIter = C.DEPTH_MAX_ITERATIONS,
+) {
+  const n = metricShape.length / 3;
+  const nose = ids.NOSE_TIP;
+  const ou = observedPx[3 * nose], ov = observedPx[3 * nose + 1];
+  const cObs = new Float64Array(2 * n);
+  for (let i = 0; i < n; i++) {
+    cObs[2 * i] = observedPx[3 * i] - ou;
+    cObs[2 * i + 1] = observedPx[3 * i + 1] - ov;
+  }
+  const pts = new Float64Array(3 * n);
+  let z = Number(z0);
+  for (let it = 1; it <= maxIter; it++) {
+    for (let i = 0; i < n; i++) {
+      for (let k = 0; k < 3; k++) pts[3 * i + k] = metricShape[3 * i + k] + noseRay[k] * z;
+    }
+    const proj = intr.project(pts);
+    const pu = proj[2 * nose], pv = proj[2 * nose + 1];
+    let denom = 0, numer = 0;
+    for (let i = 0; i < n; i++) {
+      const cu = proj[2 * i] - pu, cv = proj[2 * i + 1] - pv;
+      denom += cu * cu + cv * cv;
+      numer += cu * cObs[2 * i] + cv * cObs[2 * i + 1];
+    }
+    if (denom <= 0) throw new MeasurementError('degenerate projection during depth refinement');
+    const k = numer / denom; // observed ~ k * projected
+    if (k <= 0) throw new MeasurementError('projected and observed faces disagree in orientation');
+    const step = Math.min(Math.max(z / k - z, -stepCap), stepCap);
+    z += step;
+    if (Math.abs(step) < tol) return [z, it];
+  }
+  return [z, maxIter];
+}
+
+/**
+ * (yaw, pitch, roll) in degrees of a head->camera rotation, R = Ry(yaw) Rx(pitch) Rz(roll).
+ * Positive yaw turns the face towards the camera's +x, positive pitch turns the face down.
+ * @param {Mat3} R
+ * @returns {[number, number, number]}
+ */
+export function eulerAnglesDeg(R) {
+  const deg = 180 / Math.PI;
+  const pitch = Math.asin(Math.max(-1.0, Math.min(1.0, -R[1][2])));
+  const yaw = Math.atan2(R[0][2], R[2][2]);
+  const roll = Math.atan2(R[1][0], R[1][1]);
+  return [yaw * deg, pitch * deg, roll * deg];
+}
+
+/**
+ * Inverse of eulerAnglesDeg: R = Ry(yaw) Rx(pitch) Rz(roll).
+ * @param {number} yaw @param {number} pitch @param {number} roll  degrees
+ * @returns {Mat3}
+ */
+export function rotationFromEulerDeg(yaw, pitch, roll) {
+  const [y, p, r] = [yaw, pitch, roll].map((v) => (v * Math.PI) / 180);
+  const Ry = [[Math.cos(y), 0, Math.sin(y)], [0, 1, 0], [-Math.sin(y), 0, Math.cos(y)]];
+  const Rx = [[1, 0, 0], [0, Math.cos(p), -Math.sin(p)], [0, Math.sin(p), Math.cos(p)]];
+  const Rz = [[Math.cos(r), -Math.sin(r), 0], [Math.sin(r), Math.cos(r), 0], [0, 0, 1]];
+  const mul = (A, B) => A.map((row) => [0, 1, 2].map((j) => row[0] * B[0][j] + row[1] * B[1][j] + row[2] * B[2][j]));
+  return mul(mul(Ry, Rx), Rz);
+}
+
+/**
+ * Robust running estimate of one person's metric face width (cm): the median of the last
+ * `window` accepted per-frame iris-based widths (frames with a strongly turned head, closed eyes
+ * or an implausible value are ignored). `value()` is null until a frame is accepted.
+ */
+export class FaceScaleEstimator {
+  /**
+   * @param {number} [window=FACE_SCALE_WINDOW]  frames kept
+   * @param {number} [maxAngleDeg=FACE_SCALE_MAX_ANGLE_DEG]  |yaw|, |pitch| limit, deg
+   * @param {readonly number[]} [widthRangeCm=FACE_WIDTH_RANGE_CM]  plausible widths, cm
+   */
+  constructor(window = C.FACE_SCALE_WINDOW, maxAngleDeg = C.FACE_SCALE_MAX_ANGLE_DEG, widthRangeCm = C.FACE_WIDTH_RANGE_CM) {
+    if (!Number.isInteger(window) || window < 1) throw new RangeError('window must be a positive integer');
+    this.window = window;
+    this.maxAngleDeg = maxAngleDeg;
+    this.widthRangeCm = widthRangeCm;
+    /** @type {number[]} */
+    this._values = [];
+  }
+
+  /**
+   * Add one frame's estimate if usable; returns whether it was accepted.
+   * @param {number} widthCm @param {Mat3} R @param {boolean} [eyesOpen=true]
+   */
+  offer(widthCm, R, eyesOpen = true) {
+    const [yaw, pitch] = eulerAnglesDeg(R);
+    const ok =
+      eyesOpen &&
+      Number.isFinite(widthCm) &&
+      this.widthRangeCm[0] <= widthCm &&
+      widthCm <= this.widthRangeCm[1] &&
+      Math.abs(yaw) <= this.maxAngleDeg &&
+      Math.abs(pitch) <= this.maxAngleDeg;
+    if (ok) {
+      this._values.push(Number(widthCm));
+      if (this._values.length > this.window) this._values.shift();
+    }
+    return ok;
+  }
+
+  /** Median of the kept values (mean of the middle two for an even count), or null. */
+  value() {
+    const n = this._values.length;
+    if (n === 0) return null;
+    const v = this._values.slice().sort((x, y) => x - y);
+    return n % 2 ? v[(n - 1) / 2] : (v[n / 2 - 1] + v[n / 2]) / 2;
+  }
+
+  reset() {
+    this._values.length = 0;
+  }
+
+  /** Number of kept values. */
+  get length() {
+    return this._values.length;
+  }
+}
+
+/**
+ * Metric head pose of one face. `faceWidthCm` is the person's face width (e.g. from a
+ * FaceScaleEstimator); null uses this frame's own iris-based width.
+ * @param {import('./arrays.js').LandmarksInput} landmarksPx  478 landmarks, px
+ * @param {Intrinsics} intr
+ * @param {FaceModel} faceModel
+ * @param {number | null} [faceWidthCm=null]
+ * @returns {FaceReconstruction}
+ */
+export function reconstructFace(landmarksPx, intr, faceModel, faceWidthCm = null) {
+  const lm = asLandmarks(landmarksPx);
+  const n = lm.length / 3;
+  const lm2 = new Float64Array(2 * n);
+  for (let i = 0; i < n; i++) {
+    lm2[2 * i] = lm[3 * i];
+    lm2[2 * i + 1] = lm[3 * i + 1];
+  }
+  const irisPx = irisDiameter(lm2, 2);
+  if (irisPx < C.MIN_IRIS_DIAMETER_PX) {
+    throw new MeasurementError(
+      `face too small to measure: iris diameter ${irisPx.toFixed(1)} px < ${C.MIN_IRIS_DIAMETER_PX} px`,
+    );
+  }
+  const unit = unitDepthCloud(lm, intr);
+  const frameWidth = faceWidthFromIris(unit);
+  const width = faceWidthCm ? Number(faceWidthCm) : frameWidth;
+  // Nose-centred, unit face width, then metric (paper eqs. for x^F and x^F').
+  const dW = pdist(unit, 3, ids.FACE_LEFT_EDGE, ids.FACE_RIGHT_EDGE);
+  const nose = ids.NOSE_TIP;
+  const shape = new Float64Array(3 * n);
+  for (let i = 0; i < n; i++) {
+    for (let k = 0; k < 3; k++) shape[3 * i + k] = ((unit[3 * i + k] - unit[3 * nose + k]) / dW) * width;
+  }
+  const nz = unit[3 * nose + 2];
+  const noseRay = [unit[3 * nose] / nz, unit[3 * nose + 1] / nz, unit[3 * nose + 2] / nz];
+  const [zNose, iters] = refineDepth(shape, lm, noseRay, intr);
+  const cloud = new Float64Array(3 * n);
+  for (let i = 0; i < n; i++) {
+    for (let k = 0; k < 3; k++) cloud[3 * i + k] = shape[3 * i + k] + noseRay[k] * zNose;
+  }
+  const sel = faceModel.procrustesIds;
+  const src = new Float64Array(3 * sel.length);
+  const dst = new Float64Array(3 * sel.length);
+  for (let j = 0; j < sel.length; j++) {
+    for (let k = 0; k < 3; k++) {
+      src[3 * j + k] = faceModel.vertices[3 * sel[j] + k];
+      dst[3 * j + k] = cloud[3 * sel[j] + k];
+    }
+  }
+  const [R, s, t] = weightedProcrustes(src, dst, faceModel.procrustesWeights);
+  const mid = (i, j) => /** @type {Vec3} */ ([0, 1, 2].map((k) => (cloud[3 * i + k] + cloud[3 * j + k]) / 2.0));
+  const right = mid(ids.RIGHT_EYE_OUTER, ids.RIGHT_EYE_INNER);
+  const left = mid(ids.LEFT_EYE_INNER, ids.LEFT_EYE_OUTER);
+  const origin = /** @type {Vec3} */ ([0, 1, 2].map((k) => (right[k] + left[k]) / 2.0));
+  return {
+    R,
+    tCm: t,
+    scale: s,
+    faceOriginCm: origin,
+    eyeCentersCm: { right, left },
+    landmarksCm: cloud,
+    faceWidthCm: width,
+    frameFaceWidthCm: frameWidth,
+    irisDiameterPx: irisPx,
+    depthIterations: iters,
+    distanceCm: Math.hypot(origin[0], origin[1], origin[2]),
+  };
+}

@@ -1,0 +1,25 @@
+// WebEyeTrack browser library: face landmarks and the shared face-geometry core.
+//
+//   import { createFaceLandmarker, FaceModel, Intrinsics, FrameGeometry } from '/static/webeyetrack.js';
+//   const landmarker = await createFaceLandmarker();              // assets from /vendor/face_mesh/
+//   const faceModel = await FaceModel.load();                      // /assets/face_geometry.json
+//   const geometry = new FrameGeometry(Intrinsics.fromFov(640, 480), faceModel);
+//   const lm = await landmarker.detect(video);
+//   const features = geometry.process(lm.landmarksPx, imageData, lm.numFaces);
+//
+// Conventions (same as the Python package, see webeyetrack/__init__.py): camera frame x right,
+// y down, z forward, cm; landmarks 478 x (u, v, z*width) px; "right eye" = the subject's right.
+
+export * from './geometry/index.js';
+export * as constants from './constants.js';
+export * as landmarkIds from './landmark_ids.js';
+export {
+  createFaceLandmarker,
+  largestFaceToPixels,
+  imageSize,
+  DEFAULT_FACE_MESH_BASE,
+  DEFAULT_TASKS_WASM_BASE,
+} from './landmarks.js';
+export { createGeometryWorker } from './geometry_client.js';
+
+export const VERSION = '0.1.0';

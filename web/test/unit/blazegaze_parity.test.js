@@ -1,0 +1,108 @@
+// BlazeGaze parity: the TF.js-converted model loaded in Node (@tensorflow/tfjs, cpu and wasm
+// backends) gives the Keras outputs within 1e-4, and one on-device adaptation run (the model card's
+// procedure: SGD on the gaze head, mean squared PoG error) ends at the Keras/Python head weights.
+// Fixture: tests/blazegaze/fixtures/parity/ (regenerate with
+// `.venv/bin/python tests/blazegaze/make_parity_fixture.py`).
+import { test } from 'node:test';
+import assert from 'node:assert/strict';
+import fs from 'node:fs';
+import path from 'node:path';
+import { createRequire } from 'node:module';
+import { fileURLToPath } from 'node:url';
+import * as tf from '@tensorflow/tfjs';
+import { setWasmPaths } from '@tensorflow/tfjs-backend-wasm';
+
+const here = path.dirname(fileURLToPath(import.meta.url));
+const root = path.resolve(here, '..', '..', '..');
+const fixDir = path.join(root, 'tests', 'blazegaze', 'fixtures', 'parity');
+const fixture = JSON.parse(fs.readFileSync(path.join(fixDir, 'fixture.json'), 'utf8'));
+const require = createRequire(import.meta.url);
+const wasmDir = path.dirname(require.resolve('@tensorflow/tfjs-backend-wasm/dist/tfjs-backend-wasm.wasm'));
+
+/** Load a TF.js LayersModel from a directory on disk (model.json + weight shards). */
+async function loadFromDisk(dir) {
+  const json = JSON.parse(fs.readFileSync(path.join(dir, 'model.json'), 'utf8'));
+  const specs = [];
+  const buffers = [];
+  for (const group of json.weightsManifest) {
+    specs.push(...group.weights);
+    for (const p of group.paths) buffers.push(fs.readFileSync(path.join(dir, p)));
+  }
+  const all = Buffer.concat(buffers);
+  const weightData = all.buffer.slice(all.byteOffset, all.byteOffset + all.byteLength);
+  return tf.loadLayersModel(tf.io.fromMemory({ modelTopology: json.modelTopology, weightSpecs: specs, weightData }));
+}
+
+/** The fixture's patch formula, exactly as in make_parity_fixture.py. */
+function patch(seed, h = 128, w = 512) {
+  const a = new Float32Array(h * w * 3);
+  let i = 0;
+  for (let y = 0; y < h; y++) for (let x = 0; x < w; x++) for (let c = 0; c < 3; c++) {
+    a[i++] = ((y * 7 + x * 13 + c * 29 + seed * 31) % 256) / 255;
+  }
+  return a;
+}
+
+function maxAbsDiff(a, b) {
+  const fa = a.flat(Infinity);
+  const fb = b.flat(Infinity);
+  assert.equal(fa.length, fb.length);
+  let m = 0;
+  for (let i = 0; i < fa.length; i++) m = Math.max(m, Math.abs(fa[i] - fb[i]));
+  return m;
+}
+
+for (const backend of ['cpu', 'wasm']) {
+  test(`BlazeGaze TF.js (${backend}) matches Keras within 1e-4`, async () => {
+    if (backend === 'wasm') setWasmPaths(wasmDir + path.sep);
+    assert.ok(await tf.setBackend(backend), `backend ${backend} did not start`);
+    await tf.ready();
+    const full = await loadFromDisk(path.join(fixDir, 'model'));
+    const encoder = await loadFromDisk(path.join(fixDir, 'model', 'encoder'));
+    const n = fixture.patch_seeds.length;
+    const data = new Float32Array(n * 128 * 512 * 3);
+    fixture.patch_seeds.forEach((s, i) => data.set(patch(s), i * 128 * 512 * 3));
+    const x = tf.tensor4d(data, [n, 128, 512, 3]);
+    const pose = tf.tensor2d(fixture.head_pose);
+    const pog = full.predict([x, pose]).arraySync();
+    const emb = encoder.predict(x).arraySync();
+    const dPog = maxAbsDiff(pog, fixture.keras_pog);
+    const dEmb = maxAbsDiff(emb, fixture.keras_embedding);
+    assert.ok(dPog < 1e-4, `pog differs from Keras by ${dPog}`);
+    assert.ok(dEmb < 1e-4, `embedding differs from Keras by ${dEmb}`);
+    tf.dispose([x, pose]);
+    full.dispose();
+    encoder.dispose();
+  });
+
+  test(`BlazeGaze head adaptation in TF.js (${backend}) ends at the Python weights`, async () => {
+    if (backend === 'wasm') setWasmPaths(wasmDir + path.sep);
+    await tf.setBackend(backend);
+    const a = fixture.adaptation;
+    assert.equal(a.optimizer, 'sgd');
+    const head = await loadFromDisk(path.join(fixDir, 'model', 'head'));
+    const start = head.getWeights().map((w) => w.arraySync());
+    assert.ok(maxAbsDiff(start, a.start_weights) < 1e-7, 'exported head weights differ from the fixture start');
+    const emb = tf.tensor2d(a.embedding);
+    const pose = tf.tensor2d(a.head_pose);
+    const target = tf.tensor2d(a.target);
+    const opt = tf.train.sgd(a.learning_rate);
+    const lossFn = () => tf.tidy(() => {
+      const pred = head.apply([emb, pose], { training: true });
+      return tf.mean(tf.sum(tf.square(tf.sub(pred, target)), -1));
+    });
+    // The layer variables are tf.Variables; optimise them in place.
+    const varList = head.trainableWeights.map((w) => w.read());
+    for (let i = 0; i < a.steps; i++) opt.minimize(lossFn, false, varList);
+    const final = head.getWeights().map((w) => w.arraySync());
+    const dW = maxAbsDiff(final, a.final_weights);
+    assert.ok(dW < 1e-5, `adapted weights differ from Python by ${dW}`);
+    const pred = head.predict([emb, pose]).arraySync();
+    assert.ok(maxAbsDiff(pred, a.final_pred) < 1e-5, 'adapted predictions differ');
+    const finalLoss = lossFn().dataSync()[0];
+    assert.ok(Math.abs(finalLoss - a.final_loss) < 1e-5, `loss ${finalLoss} vs ${a.final_loss}`);
+    assert.ok(finalLoss < a.start_loss, 'adaptation must lower the calibration loss');
+    tf.dispose([emb, pose, target]);
+    head.dispose();
+  });
+}
