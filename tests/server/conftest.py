@@ -13,7 +13,6 @@ from pathlib import Path
 
 import pytest
 from fastapi.testclient import TestClient
-
 from webeyetrack.server.app import create_app
 from webeyetrack.server.cli import create_researcher
 from webeyetrack.server.loadsim import free_port

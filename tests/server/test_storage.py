@@ -10,9 +10,9 @@ import zipfile
 
 import pandas as pd
 from sqlalchemy import inspect, text
+from webeyetrack.server import migrate
 
 from tests.server.conftest import batch, bearer
-from webeyetrack.server import migrate
 
 
 def test_migrations_create_schema_and_are_idempotent(backend_env):
