@@ -12,7 +12,6 @@ from pathlib import Path
 
 import cv2
 import numpy as np
-
 from webeyetrack.training.blazegaze.data import write_shard_dir
 
 SCREEN_CM = np.array([34.0, 19.0], dtype=np.float32)

@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import os
 
-
 _MODULES: tuple | None = None
 
 

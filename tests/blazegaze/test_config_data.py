@@ -1,0 +1,130 @@
+"""Config loading, contract-(2) shards, subject splits, sample weights, baselines (no TensorFlow)."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from webeyetrack.training.blazegaze.baselines import (
+    GeometryRidge,
+    WebGazerRidge,
+    ridge_fit,
+    webgazer_features,
+)
+from webeyetrack.training.blazegaze.config import load_config
+from webeyetrack.training.blazegaze.data import (
+    ShardDataset,
+    ShardFormatError,
+    screen_size_cm,
+    split_subjects,
+    write_shard_dir,
+)
+from webeyetrack.training.blazegaze.losses import grid_weights, lookup_weights
+
+from .toy_shards import SCREEN_CM, make_arrays
+
+
+def test_yaml_overrides_defaults_and_rejects_typos(tmp_path):
+    p = tmp_path / "exp.yaml"
+    p.write_text("stage1:\n  epochs: 3\nmaml:\n  inner_lr: 1\n")
+    cfg = load_config(p)
+    assert cfg.stage1.epochs == 3 and cfg.stage1.batch_size == 8  # paper default kept
+    assert cfg.maml.inner_lr == 1.0 and isinstance(cfg.maml.inner_lr, float)
+    assert cfg.maml.support_size == 9 and cfg.maml.query_size == 100
+    p.write_text("stage1:\n  epoch: 3\n")
+    with pytest.raises(ValueError, match="unknown option 'epoch'"):
+        load_config(p)
+    p.write_text("stage1:\n  epochs: many\n")
+    with pytest.raises(ValueError, match="expected int"):
+        load_config(p)
+    with pytest.raises(ValueError, match="support_mode"):
+        load_config(None, {"maml": {"support_mode": "bogus"}})
+
+
+def test_shards_round_trip_and_stream_by_shard(tmp_path):
+    arrays = make_arrays(n_subjects=3, groups=2, per_group=5)
+    write_shard_dir(tmp_path / "d", arrays, shard_size=7)
+    man = json.loads((tmp_path / "d" / "manifest.json").read_text())
+    assert man["format"] == "webeyetrack-shards/1" and man["num_samples"] == 30 and len(man["shards"]) == 5
+    ds = ShardDataset([tmp_path / "d"])
+    assert len(ds) == 30 and ds.subjects == ["toy-v000", "toy-v001", "toy-v002"]
+    idx = np.array([29, 0, 13, 8])
+    np.testing.assert_array_equal(ds.patches(idx), arrays["patch"][idx])
+    np.testing.assert_allclose(ds.frames["target_norm"], arrays["target_norm"])
+    chunks = list(ds.iter_shard_chunks(np.arange(30), np.random.default_rng(0)))
+    assert sorted(np.concatenate(chunks).tolist()) == list(range(30))
+    assert all(len(set(ds.frames.shard_file[c].tolist())) == 1 for c in chunks)
+    np.testing.assert_allclose(screen_size_cm(ds.frames), SCREEN_CM, rtol=1e-4)
+
+
+def test_bad_shards_fail_clearly(tmp_path):
+    arrays = make_arrays(n_subjects=1, groups=1, per_group=3)
+    bad = dict(arrays)
+    bad["head_R"] = bad["head_R"].astype(np.float64)
+    with pytest.raises(ShardFormatError, match="head_R has dtype float64"):
+        write_shard_dir(tmp_path / "x", bad)
+    bad = {k: v for k, v in arrays.items() if k != "pose_group"}
+    with pytest.raises(ShardFormatError, match="missing fields"):
+        write_shard_dir(tmp_path / "x", bad)
+    with pytest.raises(ShardFormatError, match="no manifest.json"):
+        ShardDataset([tmp_path / "nothing"])
+    write_shard_dir(tmp_path / "y", arrays)
+    m = json.loads((tmp_path / "y" / "manifest.json").read_text())
+    m["format"] = "other/1"
+    (tmp_path / "y" / "manifest.json").write_text(json.dumps(m))
+    with pytest.raises(ShardFormatError, match="format"):
+        ShardDataset([tmp_path / "y"])
+
+
+def test_subject_split_is_person_independent_and_stable():
+    subs = [f"s{i:02d}" for i in range(20)]
+    a = split_subjects(subs, 0.15, 0.15, seed=0)
+    assert set(a["train"]) | set(a["val"]) | set(a["test"]) == set(subs)
+    assert not (set(a["train"]) & set(a["test"])) and not (set(a["val"]) & set(a["test"]))
+    assert len(a["test"]) == 3 and len(a["val"]) == 3
+    assert split_subjects(list(reversed(subs)), 0.15, 0.15, seed=0) == a
+    b = split_subjects(subs + ["s99"], 0.15, 0.15, seed=0)
+    moved = [s for s in a["test"] if s not in b["test"]]
+    assert len(moved) <= 1  # adding a subject does not reshuffle the split
+    assert split_subjects(subs, 0.15, 0.15, seed=1) != a
+    assert len(split_subjects(["a", "b", "c"], 0.1, 0.1)["test"]) == 1
+    with pytest.raises(ValueError, match="too few"):
+        split_subjects(["a", "b"], 0.5, 0.5)
+
+
+def test_inverse_frequency_weights_balance_the_grid():
+    rng = np.random.default_rng(0)
+    t = np.concatenate([rng.uniform(-0.5, 0.0, (900, 2)), rng.uniform(0.0, 0.5, (100, 2))])
+    w, table = grid_weights(t, 2, clip=100)  # 2x2 grid: the two occupied cells are the quadrants
+    np.testing.assert_allclose(w[:900], 1000 / (2 * 900), rtol=1e-6)
+    np.testing.assert_allclose(w[900:], 1000 / (2 * 100), rtol=1e-6)
+    assert abs(w.mean() - 1) < 1e-5 and abs(w[900:].sum() / w[:900].sum() - 1) < 1e-5
+    np.testing.assert_allclose(lookup_weights(table, t), w)
+    w30, table30 = grid_weights(t, 30, clip=100)
+    assert table30.shape == (30, 30) and abs(w30.mean() - 1) < 1e-5
+    assert grid_weights(t, 30, clip=2.0)[0].max() <= 2.0
+
+
+def test_ridge_and_baseline_features():
+    rng = np.random.default_rng(1)
+    X = rng.normal(size=(50, 5))
+    W = rng.normal(size=(5, 2))
+    Y = X @ W + 0.3
+    Wf, b = ridge_fit(X, Y, 1e-8)
+    np.testing.assert_allclose(Wf, W, atol=1e-5)
+    np.testing.assert_allclose(b, 0.3, atol=1e-5)
+    # underdetermined (k < features): interpolates the calibration samples
+    Wf, b = ridge_fit(X[:3], Y[:3], 1e-8)
+    np.testing.assert_allclose(X[:3] @ Wf + b, Y[:3], atol=1e-4)
+    arr = make_arrays(n_subjects=1, groups=1, per_group=4)
+    f = webgazer_features(arr["patch"])
+    assert f.shape == (4, 120) and f.min() >= 0 and f.max() == 255  # equalised: full range
+    wg = WebGazerRidge(1e-5)
+    assert np.all(wg.predict(f) == 0)  # no calibration: screen centre
+    wg.fit(f[:1], arr["target_norm"][:1])
+    np.testing.assert_allclose(wg.predict(f[:1]), arr["target_norm"][:1], atol=1e-5)
+    g = GeometryRidge.population(X, Y, 1e-6)
+    np.testing.assert_allclose(g.predict(X), Y, atol=1e-3)
+    with pytest.raises(ValueError, match="uint8"):
+        webgazer_features(arr["patch"].astype(np.float32))

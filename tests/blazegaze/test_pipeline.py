@@ -1,0 +1,143 @@
+"""End to end on tiny toy shards: `webeyetrack train` (stage 1 + MAML) -> `eval` -> `export`."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from webeyetrack.cli import main
+
+from .toy_shards import write_toy_shards
+
+ROOT = Path(__file__).resolve().parents[2]
+TINY = ROOT / "training" / "configs" / "tiny.yaml"
+
+
+@pytest.fixture(scope="module")
+def run(tmp_path_factory):
+    base = tmp_path_factory.mktemp("bg")
+    data = write_toy_shards(base / "data")
+    out = base / "run"
+    sets = ["--set", f"data.dirs=[{data}]", "--set", f"out_dir={out}", "--set", f"export.out_dir={base / 'tfjs'}"]
+    assert main(["train", "--config", str(TINY), *sets]) == 0
+    assert main(["eval", "--config", str(TINY), *sets]) == 0
+    assert main(["export", "--config", str(TINY), *sets]) == 0
+    return {"base": base, "out": out, "sets": sets, "tfjs": base / "tfjs"}
+
+
+def test_train_writes_checkpoints_logs_and_resumes(run, capsys):
+    out = run["out"]
+    s1 = json.loads((out / "stage1" / "summary.json").read_text())
+    assert [h["epoch"] for h in s1["history"]] == [1, 2]
+    assert all(np.isfinite(h["train"]["loss"]) for h in s1["history"])
+    assert (out / "stage1" / "best.h5").exists() and list((out / "stage1" / "ckpt").glob("ckpt-*"))
+    assert list((out / "tb" / "stage1").glob("events.*"))
+    assert set(s1["data"]["subjects"]["test"]).isdisjoint(s1["data"]["subjects"]["train"])
+    # resuming continues from epoch 2 instead of starting over
+    assert main(["train", "--config", str(TINY), *run["sets"], "--stage", "1", "--set", "stage1.epochs=3"]) == 0
+    assert "resumed" in capsys.readouterr().out
+    s1b = json.loads((out / "stage1" / "summary.json").read_text())
+    assert [h["epoch"] for h in s1b["history"]] == [1, 2, 3]
+
+
+def test_stage2_compares_support_modes_and_inner_rates(run):
+    s2 = json.loads((run["out"] / "stage2" / "summary.json").read_text())
+    combos = {(r["support_mode"], r["inner_lr"]) for r in s2["runs"]}
+    assert combos == {("pose_group", 1e-5), ("pose_group", 0.01), ("random", 1e-5), ("random", 0.01)}
+    assert s2["chosen"]["support_mode"] == "pose_group" and s2["chosen"]["inner_lr"] in (1e-5, 0.01)
+    for r in s2["runs"]:
+        assert np.isfinite(r["val_pose_group"]["after"]) and np.isfinite(r["val_random"]["after"])
+    # a 1e-5 inner rate on the head does (almost) nothing: the measurement the sweep is there for
+    tiny = [r for r in s2["runs"] if r["inner_lr"] == 1e-5][0]["stage1_head_val_pose_group"]
+    assert abs(tiny["after"] - tiny["before"]) < 1e-3
+
+
+def test_eval_reports_all_methods_on_same_frames(run):
+    ev = run["out"] / "eval"
+    res = json.loads((ev / "results.json").read_text())
+    assert res["ks"] == [0, 1, 3, 5, 9]
+    assert set(res["methods"]) == {"blazegaze", "blazegaze_stage1_head", "webgazer", "geometry_ridge"}
+    for m in res["methods"]:
+        for k in res["ks"]:
+            v = res["mean"][m][str(k)]
+            assert np.isfinite(v["cm"]) and v["cm"] > 0 and 0 < v["deg"] < 90
+    # k=1 WebGazer (ridge with intercept on one sample) answers the calibration target everywhere,
+    # k=0 the screen centre: different numbers on the same query frames
+    assert res["mean"]["webgazer"]["0"]["cm"] != res["mean"]["webgazer"]["1"]["cm"]
+    assert (ev / "errors_vs_k.png").stat().st_size > 10_000
+    assert "| blazegaze |" in (ev / "table.md").read_text()
+    assert len((ev / "per_subject.csv").read_text().splitlines()) == 1 + len(res["subjects"]) * 4 * 5
+
+
+def test_export_writes_tfjs_models_and_card(run):
+    out = run["tfjs"]
+    for sub in ("", "encoder", "head"):
+        mj = json.loads((out / sub / "model.json").read_text())
+        assert mj["format"] == "layers-model"
+        assert "Lambda" not in json.dumps(mj["modelTopology"])
+        for g in mj["weightsManifest"]:
+            assert all((out / sub / p).exists() for p in g["paths"])
+    card = json.loads((out / "model_card.json").read_text())
+    a = card["adaptation"]
+    s2 = json.loads((run["out"] / "stage2" / "summary.json").read_text())
+    assert a["optimizer"] == "sgd" and a["learning_rate"] == s2["chosen"]["inner_lr"]
+    assert a["steps"] == 3 and a["adapt_layers"] == ["head_dense_1", "head_dense_2", "head_out"]
+    assert "uint8 / 255" in a["input_normalisation"]["patch"]
+    assert card["embedding_dim"] == 4 * 16 * 8
+    assert card["evaluation"]["mean"]["blazegaze"]["9"]["cm"] > 0
+    assert card["training"]["data"]["frames"]["train"] > 0
+    assert (out / "keras" / "blazegaze.h5").exists()
+
+
+def test_adaptation_matches_hand_written_sgd(run):
+    """HeadMAML.adapt_weights == plain NumPy backprop of the card's loss (the browser's procedure)."""
+    from webeyetrack.training.blazegaze.config import load_config
+    from webeyetrack.training.blazegaze.maml import HeadMAML
+    from webeyetrack.training.blazegaze.model import build_models, head_forward_np
+
+    cfg = load_config(TINY)
+    models = build_models(cfg.model)
+    maml = HeadMAML(models, cfg)
+    rng = np.random.default_rng(3)
+    x = rng.normal(size=(9, models.embedding_dim + 12)).astype(np.float32)
+    g = rng.uniform(-0.4, 0.4, (9, 2)).astype(np.float32)
+    ws = [w.astype(np.float64) for w in maml.get()]
+    lr, steps = 0.05, 4
+    for _ in range(steps):  # manual backprop of mean_i sum (pred - g)^2 through relu MLP
+        h0 = x.astype(np.float64)
+        a1 = h0 @ ws[0] + ws[1]
+        h1 = np.maximum(a1, 0)
+        a2 = h1 @ ws[2] + ws[3]
+        h2 = np.maximum(a2, 0)
+        out = h2 @ ws[4] + ws[5]
+        d = 2 * (out - g) / len(x)
+        gW3, gb3 = h2.T @ d, d.sum(0)
+        d2 = (d @ ws[4].T) * (a2 > 0)
+        gW2, gb2 = h1.T @ d2, d2.sum(0)
+        d1 = (d2 @ ws[2].T) * (a1 > 0)
+        gW1, gb1 = h0.T @ d1, d1.sum(0)
+        ws = [w - lr * gr for w, gr in zip(ws, [gW1, gb1, gW2, gb2, gW3, gb3], strict=True)]
+    got = maml.adapt_weights(x, g, lr, steps)
+    for a, b in zip(got, ws, strict=True):
+        np.testing.assert_allclose(a, b, atol=1e-5)
+    np.testing.assert_allclose(maml.predict(got, x), head_forward_np(got, x[:, :-12], x[:, -12:]), atol=1e-5)
+
+
+def test_default_model_meets_size_budget():
+    from webeyetrack.training.blazegaze.config import ModelConfig
+    from webeyetrack.training.blazegaze.model import build_models
+
+    m = build_models(ModelConfig())
+    assert m.embedding_dim == 512
+    assert m.inference_param_count() <= 200_000
+    assert m.inference_param_count() * 4 <= 700_000
+    assert m.full.output_shape == (None, 2)
+    assert not any(type(layer).__name__ == "Lambda" for layer in m.train.layers)
+
+
+def test_train_with_missing_shards_is_a_clear_error(tmp_path, capsys):
+    assert main(["train", "--config", str(TINY), "--set", f"data.dirs=[{tmp_path}]"]) == 2
+    assert "no manifest.json" in capsys.readouterr().err

@@ -1,0 +1,114 @@
+"""``webeyetrack train``, ``webeyetrack export`` and ``webeyetrack eval`` (BlazeGaze).
+
+    webeyetrack train --config training/configs/synth.yaml [--stage all|1|2] [--fresh]
+    webeyetrack export --config training/configs/synth.yaml [--out models_tfjs/blazegaze]
+    webeyetrack eval --config training/configs/synth.yaml
+
+``--set section.key=value`` (repeatable) overrides one option after the YAML file, e.g.
+``--set stage1.epochs=1 --set data.dirs=[data/synth]`` (values are parsed as YAML).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+
+def _add_common(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--config", help="YAML experiment file (defaults: training/blazegaze/config.py)")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="override one option, e.g. stage1.epochs=2 (repeatable)")
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser("train", help="train BlazeGaze (stage 1 representation + stage 2 MAML)")
+    _add_common(p)
+    p.add_argument("--stage", choices=["all", "1", "2"], default="all")
+    p.add_argument("--fresh", action="store_true", help="ignore stage-1 checkpoints and start over")
+    p.set_defaults(func=_train)
+    p = subparsers.add_parser("export", help="export a trained BlazeGaze run to TF.js + model card")
+    _add_common(p)
+    p.add_argument("--out", help="output directory (default: export.out_dir of the config)")
+    p.set_defaults(func=_export)
+    p = subparsers.add_parser("eval", help="evaluate BlazeGaze and the baselines on held-out subjects")
+    _add_common(p)
+    p.set_defaults(func=_eval)
+
+
+def _config(args):
+    import yaml
+
+    from webeyetrack.cli import CLIError
+
+    from .config import load_config
+
+    overrides: dict = {}
+    for item in args.set:
+        if "=" not in item:
+            raise CLIError(f"--set needs KEY=VALUE, got {item!r}")
+        key, value = item.split("=", 1)
+        node = overrides
+        parts = key.split(".")
+        for part in parts[:-1]:
+            node = node.setdefault(part, {})
+        node[parts[-1]] = yaml.safe_load(value)
+    try:
+        return load_config(args.config, overrides)
+    except (ValueError, FileNotFoundError) as exc:
+        raise CLIError(str(exc)) from exc
+
+
+def _train(args) -> int:
+    from webeyetrack.cli import CLIError
+
+    from .data import ShardFormatError
+
+    cfg = _config(args)
+    try:
+        from .maml import train_stage2
+        from .stage1 import Prepared, load_stage1, train_stage1
+
+        prep = Prepared(cfg)
+        print(f"data: {json.dumps(prep.summary()['frames'])} frames; "
+              f"subjects train/val/test = {len(prep.split['train'])}/{len(prep.split['val'])}/{len(prep.split['test'])}")
+        cfg.out_path.mkdir(parents=True, exist_ok=True)
+        (cfg.out_path / "config.json").write_text(json.dumps(cfg.to_dict(), indent=2))
+        if args.stage in ("all", "1"):
+            train_stage1(cfg, prep, resume=not args.fresh)
+        if args.stage in ("all", "2"):
+            models = load_stage1(cfg)
+            s2 = train_stage2(cfg, prep, models)
+            print(f"stage 2 chosen: {s2['chosen']}")
+    except (ShardFormatError, FileNotFoundError, ValueError) as exc:
+        raise CLIError(str(exc)) from exc
+    return 0
+
+
+def _export(args) -> int:
+    from webeyetrack.cli import CLIError
+
+    from .export import export_run
+
+    cfg = _config(args)
+    try:
+        out = export_run(cfg, out_dir=args.out)
+    except FileNotFoundError as exc:
+        raise CLIError(str(exc)) from exc
+    print(f"exported to {out}")
+    return 0
+
+
+def _eval(args) -> int:
+    from webeyetrack.cli import CLIError
+
+    from .data import ShardFormatError
+    from .evaluate import format_table, run_eval
+
+    cfg = _config(args)
+    try:
+        res = run_eval(cfg)
+    except (ShardFormatError, FileNotFoundError, ValueError) as exc:
+        raise CLIError(str(exc)) from exc
+    print(format_table(res))
+    print(f"reports in {cfg.out_path / 'eval'} (results.json, table.md, per_subject.csv, errors_vs_k.png)")
+    return 0

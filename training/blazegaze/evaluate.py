@@ -1,0 +1,190 @@
+"""Held-out evaluation: PoG error (cm and degrees) after k calibration samples, BlazeGaze vs baselines.
+
+For every held-out subject and repeat, nine calibration frames are picked as a 9-dot calibration
+would give them: in ``pose_group`` mode all from ONE head-pose cluster (a still head), the frame
+nearest each point of a 3x3 grid (+-0.35 normalised) in the order centre, four corners, four edge
+midpoints, so that k = 1, 3, 5, 9 use the first k. The query frames are the subject's other
+pose clusters (the head has moved since calibration); in ``random`` mode calibration frames come from
+all poses and the query is the rest. Every method sees exactly the same calibration and query frames:
+
+* ``blazegaze``: meta-learned head adapted with the model card's procedure (k = 0: no adaptation);
+* ``blazegaze_stage1_head``: the same adaptation from the stage-1 head (shows what MAML adds);
+* ``webgazer``: :class:`~.baselines.WebGazerRidge` (k = 0: screen centre);
+* ``geometry_ridge``: :class:`~.baselines.GeometryRidge` (k = 0: population fit on training subjects).
+
+Errors: cm = ||(pred - true) * screen size||, the screen size (cm) fitted per subject from
+``target_cm`` and ``target_norm``; degrees = atan(error_cm / true_eye_to_target_cm).
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from .baselines import GeometryRidge, WebGazerRidge, webgazer_features
+from .config import Config
+from .data import screen_size_cm
+from .maml import HeadMAML, compute_embeddings, load_stage2
+from .stage1 import Prepared, load_stage1
+
+GRID_ORDER = [(0, 0), (-1, -1), (1, 1), (1, -1), (-1, 1), (0, -1), (0, 1), (-1, 0), (1, 0)]
+GRID_STEP = 0.35
+METHODS = ["blazegaze", "blazegaze_stage1_head", "webgazer", "geometry_ridge"]
+
+
+def pick_calibration(
+    ids: np.ndarray, groups: np.ndarray, targets: np.ndarray, n: int, mode: str, rng: np.random.Generator
+) -> tuple[np.ndarray, np.ndarray]:
+    """(calibration ids ordered as a 9-dot sequence, query ids) for one subject.
+
+    ``ids`` are the subject's frame indices, ``groups`` their pose groups, ``targets`` the
+    normalised targets of ALL frames (indexed by ``ids``)."""
+    if mode == "pose_group":
+        uniq, counts = np.unique(groups, return_counts=True)
+        ok = uniq[counts >= n]
+        if len(ok) == 0:
+            raise ValueError(f"no pose group with {n} frames")
+        g = rng.choice(ok)
+        pool = ids[groups == g]
+        query = ids[groups != g]
+    else:
+        pool = ids
+        query = None
+    chosen: list[int] = []
+    pool_t = targets[pool]
+    for gx, gy in GRID_ORDER[:n]:
+        d = np.linalg.norm(pool_t - np.array([gx, gy]) * GRID_STEP, axis=1)
+        d[np.isin(pool, chosen)] = np.inf
+        chosen.append(int(pool[int(np.argmin(d))]))
+    cal = np.array(chosen)
+    if query is None or len(query) == 0:
+        query = np.setdiff1d(ids, cal)
+    return cal, query
+
+
+def run_eval(cfg: Config) -> dict:
+    """Evaluate the trained run in ``cfg.out_dir``; writes ``OUT/eval/*`` and returns the results."""
+    prep = Prepared(cfg)
+    models = load_stage1(cfg)
+    maml = HeadMAML(models, cfg)
+    stage1_head = maml.get()
+    s2 = load_stage2(cfg, models)
+    meta_head = maml.get()
+    lr, steps = float(s2["chosen"]["inner_lr"]), int(s2["chosen"]["inner_steps"])
+    emb_path = cfg.out_path / "stage2" / "embeddings.npy"
+    emb = np.load(emb_path) if emb_path.exists() else None
+    if emb is None or len(emb) != len(prep.ds):
+        emb = compute_embeddings(models, prep)
+    feats = np.concatenate([emb, prep.pose], axis=1).astype(np.float32)
+    f = prep.ds.frames
+    geo = np.concatenate([f["eye_features"], prep.pose], axis=1).astype(np.float64)
+    target = prep.target
+    e = cfg.eval
+    pop = GeometryRidge.population(geo[prep.idx["train"]], target[prep.idx["train"]], e.geometry_lambda)
+    subjects = prep.split[e.split] or prep.split["val"]
+    if not subjects:
+        raise ValueError(f"no subjects in split {e.split!r}")
+    n_cal = max(e.ks)
+    per: dict[str, dict[str, dict[int, list]]] = {}
+    rng = np.random.default_rng(cfg.seed + 99)
+    for s in tqdm(subjects, desc="eval subjects", unit="subject"):
+        ids = np.nonzero(f["subject"] == s)[0]
+        if e.max_frames_per_subject and len(ids) > e.max_frames_per_subject:
+            ids = np.sort(rng.choice(ids, e.max_frames_per_subject, replace=False))
+        if len(ids) <= n_cal:
+            continue
+        sub_frames = prep.ds.frames
+        size = screen_size_cm(type(sub_frames)(sub_frames.shard_file[ids], sub_frames.shard_row[ids],
+                                               {k: v[ids] for k, v in sub_frames.arrays.items()}))
+        wf_all = webgazer_features(prep.ds.patches(ids))
+        wf = {int(i): wf_all[j] for j, i in enumerate(ids)}
+        rec = per.setdefault(s, {m: {k: [] for k in e.ks} for m in METHODS})
+        for _ in range(e.repeats):
+            try:
+                cal, qry = pick_calibration(ids, f["pose_group"][ids], target, n_cal, e.calibration_mode, rng)
+            except ValueError:
+                cal, qry = pick_calibration(ids, f["pose_group"][ids], target, n_cal, "random", rng)
+            wq = np.stack([wf[int(i)] for i in qry])
+            for k in e.ks:
+                c = cal[:k]
+                preds = {
+                    "blazegaze": maml.predict(maml.adapt_weights(feats[c], target[c], lr, steps, meta_head), feats[qry]),
+                    "blazegaze_stage1_head": maml.predict(
+                        maml.adapt_weights(feats[c], target[c], lr, steps, stage1_head), feats[qry]),
+                    "webgazer": WebGazerRidge(e.webgazer_lambda).fit(
+                        np.stack([wf[int(i)] for i in c]) if k else np.zeros((0, wq.shape[1])), target[c]).predict(wq),
+                    "geometry_ridge": (pop if k == 0 else GeometryRidge(e.geometry_lambda, pop.mean, pop.std).fit(
+                        geo[c], target[c])).predict(geo[qry]),
+                }
+                for m, p in preds.items():
+                    err_cm = np.linalg.norm((p - target[qry]) * size, axis=1)
+                    err_deg = np.degrees(np.arctan2(err_cm, f["true_eye_to_target_cm"][qry]))
+                    rec[m][k].append((float(err_cm.mean()), float(err_deg.mean())))
+    maml.set(meta_head)
+    if not per:
+        raise ValueError("no evaluable subject (each needs more frames than the largest k)")
+    results = {"methods": METHODS, "ks": list(e.ks), "subjects": sorted(per), "per_subject": {}, "mean": {},
+               "protocol": {"calibration_mode": e.calibration_mode, "repeats": e.repeats, "split": e.split,
+                            "adaptation": {"inner_lr": lr, "inner_steps": steps}}}
+    for m in METHODS:
+        results["mean"][m] = {}
+        for k in e.ks:
+            cm = np.array([np.mean([x[0] for x in per[s][m][k]]) for s in per])
+            deg = np.array([np.mean([x[1] for x in per[s][m][k]]) for s in per])
+            results["mean"][m][str(k)] = {"cm": float(cm.mean()), "cm_std": float(cm.std()),
+                                          "deg": float(deg.mean()), "deg_std": float(deg.std())}
+            for s, c_, d_ in zip(per, cm, deg, strict=True):
+                results["per_subject"].setdefault(s, {}).setdefault(m, {})[str(k)] = {"cm": float(c_), "deg": float(d_)}
+    write_reports(results, cfg.out_path / "eval")
+    return results
+
+
+def format_table(results: dict) -> str:
+    ks = results["ks"]
+    head = "| method | " + " | ".join(f"k={k} cm (deg)" for k in ks) + " |"
+    lines = [head, "|" + "---|" * (len(ks) + 1)]
+    for m in results["methods"]:
+        cells = [f"{results['mean'][m][str(k)]['cm']:.2f} ({results['mean'][m][str(k)]['deg']:.2f})" for k in ks]
+        lines.append(f"| {m} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def write_reports(results: dict, out: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "results.json").write_text(json.dumps(results, indent=2))
+    table = format_table(results)
+    (out / "table.md").write_text(table + "\n")
+    with open(out / "per_subject.csv", "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["subject", "method", "k", "error_cm", "error_deg"])
+        for s, by_m in results["per_subject"].items():
+            for m, by_k in by_m.items():
+                for k, v in by_k.items():
+                    w.writerow([s, m, k, f"{v['cm']:.4f}", f"{v['deg']:.4f}"])
+    ks = results["ks"]
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4))
+    for ax, unit in zip(axes, ("cm", "deg"), strict=True):
+        for m in results["methods"]:
+            mu = np.array([results["mean"][m][str(k)][unit] for k in ks])
+            sd = np.array([results["mean"][m][str(k)][f"{unit}_std"] for k in ks])
+            ax.errorbar(ks, mu, yerr=sd, marker="o", capsize=3, label=m)
+        ax.set_xlabel("calibration samples k")
+        ax.set_ylabel(f"PoG error ({'cm' if unit == 'cm' else 'degrees'})")
+        ax.set_xticks(ks)
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=8)
+    p = results["protocol"]
+    fig.suptitle(f"Held-out subjects ({len(results['subjects'])}, split {p['split']}), calibration "
+                 f"{p['calibration_mode']}; mean ± std over subjects")
+    fig.tight_layout()
+    fig.savefig(out / "errors_vs_k.png", dpi=110)
+    plt.close(fig)

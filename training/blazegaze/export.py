@@ -1,0 +1,147 @@
+"""Export a trained run to TF.js LayersModels plus the model card the browser adapts by.
+
+Writes into ``export.out_dir`` (default ``models_tfjs/blazegaze/``)::
+
+    model.json + group1-shard*.bin     full model: (patch, head_pose) -> pog
+    encoder/model.json + shards        patch -> 512-d embedding
+    head/model.json + shards           (embedding, head_pose) -> pog   (what adapts on the device)
+    keras/blazegaze.h5, encoder.h5, head.h5   the tf_keras models these came from
+    model_card.json                    data, measured errors, inputs, and the adaptation procedure
+
+Conversion uses ``tensorflowjs.converters.save_keras_model`` (TF.js Layers format).
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import json
+import os
+import shutil
+import sys
+import types
+from pathlib import Path
+
+from . import keras_modules
+from .config import Config
+from .model import HEAD_LAYER_NAMES, POSE_DIM, BlazeGazeModels
+
+
+def _import_tfjs_converter():
+    """``tensorflowjs.converters.save_keras_model``.
+
+    tensorflowjs imports tensorflow_hub, which imports ``pkg_resources`` only for a version check;
+    setuptools >= 81 no longer ships ``pkg_resources``. If it is missing, a one-function stand-in
+    (``parse_version`` from ``packaging``) is registered so the converter imports.
+    """
+    keras_modules()
+    # tensorflow_decision_forests (imported by the converter) imports IPython to print a welcome
+    # banner whenever stdout is not a terminal (pytest, pipes) unless this is set.
+    os.environ.setdefault("TFDF_DISABLE_WELCOME_MESSAGE", "1")
+    try:
+        import pkg_resources  # noqa: F401
+    except ModuleNotFoundError:
+        from packaging.version import parse
+
+        shim = types.ModuleType("pkg_resources")
+        shim.parse_version = parse
+        sys.modules["pkg_resources"] = shim
+    from tensorflowjs.converters import save_keras_model
+
+    return save_keras_model
+
+
+def save_tfjs(model, out_dir: Path) -> None:
+    save_keras_model = _import_tfjs_converter()
+    if out_dir.exists():
+        for p in out_dir.glob("*.bin"):
+            p.unlink()
+        (out_dir / "model.json").unlink(missing_ok=True)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    save_keras_model(model, str(out_dir))
+
+
+def adaptation_procedure(lr: float, steps: int, support_mode: str, face_origin_scale_cm: float) -> dict:
+    """The on-device personalisation exactly as meta-training assumed it (model card section)."""
+    return {
+        "model": "head/model.json",
+        "adapt_layers": list(HEAD_LAYER_NAMES),
+        "frozen": "everything else (the encoder runs once per calibration frame; cache its embeddings)",
+        "optimizer": "sgd",
+        "learning_rate": lr,
+        "steps": steps,
+        "batch": "all calibration samples in one batch, every step",
+        "loss": "mean over samples of the squared PoG error: mean_i sum_xy (pred_i - target_i)^2 (unit weights)",
+        "start_from": "the shipped head weights (meta-learned initialisation) every time calibration restarts",
+        "support_size_trained": 9,
+        "calibration_protocol": (
+            "support drawn from one still-head pose window, query from other head poses"
+            if support_mode == "pose_group" else "support and query drawn at random (paper)"
+        ),
+        "input_normalisation": {
+            "patch": "RGB eye patch (128x512) from the geometry core, float32 = uint8 / 255",
+            "head_pose": f"[R row-major (9), face_origin_cm / {face_origin_scale_cm:g} (3)]; R maps head->camera, "
+                         "face origin in the camera frame (cm)",
+            "embedding": "output of encoder/model.json, no further normalisation",
+            "pog": "normalised point of gaze in [-0.5,0.5]^2, (0,0) screen centre, +x right, +y down",
+        },
+    }
+
+
+def export_run(cfg: Config, models: BlazeGazeModels | None = None, out_dir: str | Path | None = None) -> Path:
+    """Export the run in ``cfg.out_dir`` (stage 1 encoder + stage 2 head) and write the model card."""
+    from .maml import load_stage2
+    from .stage1 import load_stage1
+
+    out = Path(out_dir or cfg.export.out_dir)
+    run = cfg.out_path
+    if models is None:
+        models = load_stage1(cfg)
+        s2 = load_stage2(cfg, models)
+    else:
+        s2 = json.loads((run / "stage2" / "summary.json").read_text())
+    out.mkdir(parents=True, exist_ok=True)
+    kdir = out / "keras"
+    kdir.mkdir(exist_ok=True)
+    models.full.save(str(kdir / "blazegaze.h5"), include_optimizer=False)
+    models.encoder.save(str(kdir / "encoder.h5"), include_optimizer=False)
+    models.head.save(str(kdir / "head.h5"), include_optimizer=False)
+    save_tfjs(models.full, out)
+    save_tfjs(models.encoder, out / "encoder")
+    if cfg.export.export_head:
+        save_tfjs(models.head, out / "head")
+    s1 = json.loads((run / "stage1" / "summary.json").read_text())
+    eval_path = run / "eval" / "results.json"
+    evaluation = json.loads(eval_path.read_text()) if eval_path.exists() else None
+    weight_bytes = sum(p.stat().st_size for p in out.glob("*.bin"))
+    chosen = s2["chosen"]
+    card = {
+        "name": "BlazeGaze",
+        "format": "webeyetrack-model-card/1",
+        "exported_at": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
+        "files": {"full": "model.json", "encoder": "encoder/model.json",
+                  "head": "head/model.json" if cfg.export.export_head else None,
+                  "keras": ["keras/blazegaze.h5", "keras/encoder.h5", "keras/head.h5"]},
+        "inputs": {"patch": [cfg.model.patch_height, cfg.model.patch_width, 3], "head_pose": [POSE_DIM]},
+        "embedding_dim": models.embedding_dim,
+        "parameters": {"encoder": int(models.encoder.count_params()), "head": int(models.head.count_params()),
+                       "encoder_plus_head": models.inference_param_count()},
+        "weight_bytes_full_model": weight_bytes,
+        "architecture": cfg.to_dict()["model"],
+        "adaptation": adaptation_procedure(float(chosen["inner_lr"]), int(chosen["inner_steps"]),
+                                           chosen["support_mode"], cfg.data.face_origin_scale_cm),
+        "training": {
+            "data": s1.get("data"),
+            "stage1": {"epochs_run": len(s1.get("history", [])), "best_val_gaze_loss": s1.get("best_val_gaze_loss"),
+                       "config": cfg.to_dict()["stage1"], "last_epoch": (s1.get("history") or [None])[-1]},
+            "stage2": {"config": s2.get("config"), "chosen": chosen, "comparison": s2.get("runs")},
+        },
+        "evaluation": evaluation and {"protocol": evaluation["protocol"], "subjects": evaluation["subjects"],
+                                      "mean": evaluation["mean"]},
+    }
+    (out / "model_card.json").write_text(json.dumps(card, indent=2))
+    return out
+
+
+def clean_export(out: Path) -> None:
+    """Remove an export directory (used by tests)."""
+    shutil.rmtree(out, ignore_errors=True)
