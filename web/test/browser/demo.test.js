@@ -65,6 +65,44 @@ test('demo page tracks 478 landmarks on the fake webcam, offline', { timeout: 90
   await page.close();
 });
 
+test('the bundled library and its geometry Web Worker agree with the main thread', async () => {
+  const page = await browser.context.newPage();
+  await page.goto(`${server.url}/api/health`);
+  const out = await page.evaluate(async () => {
+    const wet = await import('/static/webeyetrack.js');
+    const faceModel = await wet.FaceModel.load();
+    // A synthetic frontal face: the canonical mesh, projected at 60 cm (iris ring added).
+    const intr = wet.Intrinsics.fromFov(640, 480);
+    const lm = new Float64Array(478 * 3);
+    for (let i = 0; i < 468; i++) {
+      const x = faceModel.vertices[3 * i], y = faceModel.vertices[3 * i + 1], z = faceModel.vertices[3 * i + 2] + 60;
+      lm[3 * i] = (intr.fx * x) / z + intr.cx;
+      lm[3 * i + 1] = (intr.fy * y) / z + intr.cy;
+      lm[3 * i + 2] = ((z - 60) * intr.fx) / 60;
+    }
+    for (const [centre, a, b] of [[468, 33, 133], [473, 362, 263]]) {
+      const cu = (lm[3 * a] + lm[3 * b]) / 2, cv = (lm[3 * a + 1] + lm[3 * b + 1]) / 2;
+      const r = (0.6 * intr.fx) / 60;
+      const ring = [[r, 0], [0, -r], [-r, 0], [0, r]];
+      lm[3 * centre] = cu;
+      lm[3 * centre + 1] = cv;
+      ring.forEach(([du, dv], k) => {
+        lm[3 * (centre + 1 + k)] = cu + du;
+        lm[3 * (centre + 1 + k) + 1] = cv + dv;
+      });
+    }
+    const main = new wet.FrameGeometry(intr, faceModel).process(lm);
+    const worker = await wet.createGeometryWorker({ workerUrl: '/static/geometry_worker.js', intrinsics: { ...intr } });
+    const viaWorker = await worker.process(lm);
+    worker.terminate();
+    return { main: { status: main.status, R: main.recon?.R, origin: main.recon?.faceOriginCm }, worker: { status: viaWorker.status, R: viaWorker.recon?.R, origin: viaWorker.recon?.faceOriginCm }, version: wet.VERSION };
+  });
+  assert.equal(out.main.status, 'ok');
+  assert.deepEqual(out.worker, out.main);
+  assert.ok(Math.abs(out.main.origin[2] - 60) < 6, `synthetic face at 60 cm measured at ${out.main.origin[2]} cm`);
+  await page.close();
+});
+
 test('the harness blocks and records requests outside 127.0.0.1', async () => {
   const page = await browser.context.newPage();
   await page.goto(`${server.url}/api/health`);

@@ -101,14 +101,16 @@ export async function startServer({ timeoutMs = 40000 } = {}) {
 }
 
 /**
- * Chromium with a fresh profile, optionally a fake webcam, and only 127.0.0.1 reachable.
- * @param {{fakeVideo?: string | null, fakeMedia?: boolean}} [opts]
+ * Chromium with a fresh profile, a fake camera device and only 127.0.0.1 reachable.
+ * `fakeVideo`: a .y4m clip the fake camera plays (default: Chromium's synthetic test pattern);
+ * `fakeUi`: grant the camera prompt automatically (otherwise the prompt is dismissed = denied).
+ * @param {{fakeVideo?: string | null, fakeUi?: boolean}} [opts]
  * @returns {Promise<{context: import('playwright-core').BrowserContext, blocked: string[], close: () => Promise<void>}>}
  */
-export async function launchBrowser({ fakeVideo = null, fakeMedia = true } = {}) {
+export async function launchBrowser({ fakeVideo = null, fakeUi = true } = {}) {
   const profile = tempDir('webeyetrack-chromium-');
-  const args = [...CHROMIUM_FLAGS];
-  if (fakeMedia) args.push('--use-fake-device-for-media-stream', '--use-fake-ui-for-media-stream');
+  const args = [...CHROMIUM_FLAGS, '--use-fake-device-for-media-stream'];
+  if (fakeUi) args.push('--use-fake-ui-for-media-stream');
   if (fakeVideo) args.push(`--use-file-for-fake-video-capture=${fakeVideo}`);
   const context = await chromium.launchPersistentContext(profile, {
     executablePath: CHROMIUM,
