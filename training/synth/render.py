@@ -60,6 +60,19 @@ class RenderResult:
 
 
 _NORMALS: dict[str, np.ndarray] = {}
+#: Head-frame forward (out of the face).
+_FORWARD = np.array([0.0, 0.0, -1.0])
+
+
+def _shortest_rotation(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Rotation matrix taking unit vector ``a`` onto unit vector ``b`` about ``a x b``."""
+    axis = np.cross(a, b)
+    s, c = np.linalg.norm(axis), float(a @ b)
+    if s < 1e-12:
+        return np.eye(3)
+    k = axis / s
+    K = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
+    return np.eye(3) + s * K + (1 - c) * (K @ K)
 
 
 def _vertex_normals(subject: Subject) -> np.ndarray:
@@ -87,7 +100,11 @@ def eye_geometry(subject: Subject, R: np.ndarray, t: np.ndarray, target_cm: np.n
         c = R @ eye.center + t
         v = np.asarray(target_cm, dtype=np.float64) - c
         v /= np.linalg.norm(v)
-        o_h = kappa_rotation(subject.variation, eye.temporal_sign) @ (R.T @ v)
+        v_h = R.T @ v
+        # kappa is fixed in the eyeball: turn the resting optical axis with the eye (the shortest
+        # rotation taking head-forward onto the visual axis, Listing's law).
+        o_rest = kappa_rotation(subject.variation, eye.temporal_sign) @ _FORWARD
+        o_h = _shortest_rotation(_FORWARD, v_h) @ o_rest
         out[side] = {"center": c, "visual": v, "optical": R @ o_h, "optical_head": o_h}
     return out
 
@@ -141,7 +158,7 @@ def render(
     shade = light.ambient + light.strength * np.clip(vn @ ldir, 0.0, 1.0)
     shade /= np.mean(shade[:468])
 
-    eye_px: dict[str, np.ndarray] = {}
+    eye_px: dict[str, int] = {"right": 0, "left": 0}
     if x1 > x0 and y1 > y0:
         bw, bh = x1 - x0, y1 - y0
         idx = np.nonzero(keep)[0]
@@ -206,7 +223,7 @@ def render(
             iris_diam_px = max(iris_diam_px, d_iris)
             col *= (1.0 - 0.45 * np.exp(-np.maximum(ey - y_lid, 0.0) / max(0.15 * d_iris, 0.3)))[:, None]
             face[ys[sel], xs[sel]] = col.astype(np.float32)
-            eye_px[side] = np.stack([ex, ey], axis=1)
+            eye_px[side] = int(len(ex))
         face *= np.asarray(light.rgb_gain, np.float32)
         # Anti-aliased silhouette without dark halos: only shrink the coverage smoothly.
         soft = cv2.GaussianBlur(alpha, (5, 5), 0.8)
@@ -241,7 +258,7 @@ def render(
         iris_px=iris_px,
         iris_diameter_px=float(np.mean(iris_d)),
         face_bbox=(int(x0), int(y0), int(x1), int(y1)),
-        extras={"blink": {s: float(blinks[s]) for s in SIDES}},
+        extras={"blink": {s: float(blinks[s]) for s in SIDES}, "eye_pixels": eye_px},
     )
 
 

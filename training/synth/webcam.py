@@ -109,13 +109,19 @@ def degrade(img: np.ndarray, deg: Degradation, rng: np.random.Generator) -> np.n
     out = img
     if deg.blur_sigma_px > 0.05:
         out = cv2.GaussianBlur(out, (0, 0), deg.blur_sigma_px)
-    x = out.astype(np.float32) * (np.float32(deg.gain) * np.asarray(deg.white_balance, np.float32))
-    if deg.gamma != 1.0:
-        x = 255.0 * (np.clip(x, 0, 255) / 255.0) ** np.float32(deg.gamma)
+    # Gain, white balance and gamma are per-channel point maps: one lookup table per channel.
+    levels = np.arange(256, dtype=np.float32)[:, None] * (np.float32(deg.gain) * np.asarray(deg.white_balance, np.float32))
+    levels = 255.0 * (np.clip(levels, 0, 255) / 255.0) ** np.float32(deg.gamma)
+    lut = np.clip(levels, 0, 255).astype(np.uint8).reshape(256, 1, 3)
+    out = cv2.LUT(out, lut)
     if deg.noise_sigma > 0 or deg.shot_noise > 0:
-        sigma = np.sqrt(deg.noise_sigma**2 + deg.shot_noise**2 * np.clip(x, 0, 255))
-        x = x + rng.standard_normal(x.shape, dtype=np.float32) * sigma
-    out = np.clip(x, 0, 255).astype(np.uint8)
+        # Read noise plus signal-dependent shot noise, sigma^2 = read^2 + shot^2 * value.
+        sig_lut = np.sqrt(deg.noise_sigma**2 + deg.shot_noise**2 * np.arange(256, dtype=np.float32))
+        sigma = sig_lut[out]
+        noise = np.empty(out.shape, np.float32)
+        cv2.setRNGSeed(int(rng.integers(1 << 31)))  # reproducible from the frame's generator
+        cv2.randn(noise, 0.0, 1.0)
+        out = np.clip(out + noise * sigma, 0, 255).astype(np.uint8)
     if deg.jpeg_quality:
         ok, buf = cv2.imencode(".jpg", out[..., ::-1], [cv2.IMWRITE_JPEG_QUALITY, int(deg.jpeg_quality)])
         if ok:

@@ -1,0 +1,113 @@
+"""Label geometry of the synthetic renders (issue #3): the labels must be exactly consistent."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from webeyetrack.training.synth.identity import make_subject
+from webeyetrack.training.synth.render import IRIS_IDS, render
+from webeyetrack.training.synth.scene import CameraRanges, FrameSampler, PoseRanges, head_pose_for
+
+from webeyetrack.geometry.camera import Intrinsics
+from webeyetrack.geometry.face_model import FaceModel
+from webeyetrack.geometry.head_pose import weighted_procrustes
+from webeyetrack.geometry.screen import Screen
+
+SMALL = CameraRanges(sizes=((320, 240),))
+
+
+@pytest.fixture(scope="module")
+def frames():
+    sampler = FrameSampler(seed=5, n_subjects=4, cameras=SMALL, degradation=0.0,
+                           poses=PoseRanges(yaw=(-25, 25), pitch=(-15, 15), distance=(45, 70)))
+    return [sampler.sample(frame=f"{i}.png") for i in range(4)]
+
+
+def _intr(lab):
+    return Intrinsics(lab["focal_px"], lab["focal_px"], *lab["principal_px"], lab["width"], lab["height"])
+
+
+def test_projected_3d_points_reproduce_2d_labels(frames):
+    for _img, lab, res in frames:
+        intr = _intr(lab)
+        np.testing.assert_allclose(intr.project(res.mesh_cm), np.asarray(lab["mesh_px"]), atol=0.01)
+        for side in ("right", "left"):
+            centre = res.mesh_cm[IRIS_IDS[side][0]]
+            np.testing.assert_allclose(intr.project(centre[None])[0], lab["iris_px"][side], atol=0.002)
+        # The rigid (non-eyelid) mesh is the subject's head-frame mesh under the labelled pose.
+        subj = make_subject(lab["identity"], lab["variation"])
+        R, t = np.asarray(lab["head_R"]), np.asarray(lab["head_t_cm"])
+        rigid = [4, 1, 10, 152, 33, 133, 362, 263, 127, 356]
+        np.testing.assert_allclose(subj.vertices[rigid] @ R.T + t, res.mesh_cm[rigid], atol=1e-3)
+
+
+def test_head_pose_label_is_in_the_estimators_head_frame(frames):
+    fm = FaceModel.load()
+    sel = fm.procrustes_ids
+    for _img, lab, res in frames:
+        R, s, t = weighted_procrustes(fm.vertices[sel], res.mesh_cm[sel], fm.procrustes_weights)
+        np.testing.assert_allclose(R, np.asarray(lab["head_R"]), atol=1e-5)
+        np.testing.assert_allclose(t, np.asarray(lab["head_t_cm"]), atol=1e-3)
+        assert 0.8 < s < 1.25
+
+
+def test_target_lies_on_the_screen_plane(frames):
+    for _img, lab, _res in frames:
+        screen = Screen(lab["screen"]["width_cm"], lab["screen"]["height_cm"],
+                        camera_offset_cm=lab["screen"]["camera_offset_cm"])
+        tc = np.asarray(lab["target_camera_cm"])
+        assert abs(tc[2]) < 1e-9
+        assert -0.5 <= lab["target_norm"][0] <= 0.5 and -0.5 <= lab["target_norm"][1] <= 0.5
+        np.testing.assert_allclose(screen.norm_to_cm(lab["target_norm"]), lab["target_cm"], atol=1e-4)
+        np.testing.assert_allclose(screen.camera_to_norm(tc), lab["target_norm"], atol=1e-5)
+
+
+def test_gaze_rays_from_the_eye_centres_hit_the_target(frames):
+    for _img, lab, _res in frames:
+        screen = Screen(lab["screen"]["width_cm"], lab["screen"]["height_cm"],
+                        camera_offset_cm=lab["screen"]["camera_offset_cm"])
+        for side in ("right", "left"):
+            c, g = np.asarray(lab["eye_centers_cm"][side]), np.asarray(lab["gaze_dir"][side])
+            assert abs(np.linalg.norm(g) - 1) < 1e-5
+            np.testing.assert_allclose(screen.ray_to_norm(c, g), lab["target_norm"], atol=1e-4)
+        # Vergence: the two visual axes are not parallel (they meet at the target).
+        gr, gl = (np.asarray(lab["gaze_dir"][s]) for s in ("right", "left"))
+        assert math.degrees(math.acos(np.clip(gr @ gl, -1, 1))) > 1.0
+
+
+def test_kappa_separates_visual_and_optical_axes(frames):
+    for _img, lab, _res in frames:
+        kh, kv = lab["kappa_deg"]
+        for side in ("right", "left"):
+            g, o = (np.asarray(lab[k][side]) for k in ("gaze_dir", "optical_axis"))
+            ang = math.degrees(math.acos(np.clip(g @ o, -1, 1)))
+            assert ang == pytest.approx(math.degrees(math.acos(math.cos(math.radians(kh)) * math.cos(math.radians(kv)))), abs=1e-3)
+
+
+def _render(subject, target, blink=0.0):
+    intr = Intrinsics.from_focal(320, 240, 300)
+    R, t = head_pose_for(subject, 5.0, -3.0, 0.0, np.array([0.0, 5.0, 50.0]))
+    return render(subject, intr, R, t, np.asarray(target, float), blink=blink), R, t
+
+
+def test_blink_hides_the_eyeballs_and_upper_lid_follows_gaze():
+    subj = make_subject("astronaut", 2)
+    open_, R, t = _render(subj, [0, 10, 0])
+    closed, _, _ = _render(subj, [0, 10, 0], blink=1.0)
+    assert min(open_.extras["eye_pixels"].values()) > 20
+    assert max(closed.extras["eye_pixels"].values()) <= 3
+    up, _, _ = _render(subj, [0, -25, 0])
+    down, _, _ = _render(subj, [0, 30, 0])
+    lid = subj.eyes["right"].upper[4]
+    y_up = (R.T @ (up.mesh_cm[lid] - t))[1]
+    y_down = (R.T @ (down.mesh_cm[lid] - t))[1]
+    assert y_up < y_down - 0.1  # head y points down: looking up raises the lid
+
+
+def test_same_seed_same_frames():
+    a = FrameSampler(seed=11, n_subjects=2, cameras=SMALL).sample()
+    b = FrameSampler(seed=11, n_subjects=2, cameras=SMALL).sample()
+    assert a[1] == b[1]
+    np.testing.assert_array_equal(a[0], b[0])
