@@ -18,6 +18,7 @@ COMMAND_MODULES = [
     "webeyetrack.commands.build_assets",
     "webeyetrack.preprocess",
     "webeyetrack.training.blazegaze.cli",
+    "webeyetrack.training.synth.cli",
 ]
 
 
