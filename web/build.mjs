@@ -8,13 +8,13 @@
 //   web/dist/geometry_worker.js / .min.js    Web Worker running the geometry core off the main thread
 //   web/dist/demo.js / .min.js               the demo page's script (web/public/index.html)
 //   web/dist/chunks/*                        lazily loaded code (the optional tasks-vision backend)
-//   web/dist/webeyetrack.d.ts                type declarations (hand-written web/src/index.d.ts)
+//   web/dist/webeyetrack.d.ts                type declarations (web/src/index.d.ts + generated namespaces)
 // MediaPipe's wasm/model files are NOT bundled: they are fetched at run time from a configurable
 // base URL (default /vendor/face_mesh/ and /vendor/tasks-vision/), served from node_modules.
 
-import { copyFile, mkdir, rm } from 'node:fs/promises';
+import { mkdir, readFile, rm, writeFile } from 'node:fs/promises';
 import path from 'node:path';
-import { fileURLToPath } from 'node:url';
+import { fileURLToPath, pathToFileURL } from 'node:url';
 import * as esbuild from 'esbuild';
 
 const here = path.dirname(fileURLToPath(import.meta.url));
@@ -52,11 +52,31 @@ function options(minify) {
   };
 }
 
+/** TypeScript type of a constant's value. */
+function tsType(value) {
+  if (Array.isArray(value)) return `readonly ${typeof value[0]}[]`;
+  return typeof value;
+}
+
+/**
+ * web/src/index.d.ts (hand-written) plus the `constants` and `landmarkIds` namespaces, generated
+ * from the modules themselves so that they cannot drift.
+ */
+async function declarations() {
+  let text = await readFile(path.join(src, 'index.d.ts'), 'utf8');
+  for (const [ns, file] of [['constants', 'constants.js'], ['landmarkIds', 'landmark_ids.js']]) {
+    const mod = await import(pathToFileURL(path.join(src, file)).href);
+    const lines = Object.entries(mod).map(([k, v]) => `  const ${k}: ${tsType(v)};`);
+    text += `\n/** Generated from web/src/${file}. */\nexport declare namespace ${ns} {\n${lines.join('\n')}\n}\n`;
+  }
+  return text;
+}
+
 export async function build() {
   await rm(dist, { recursive: true, force: true });
   await mkdir(dist, { recursive: true });
   const results = await Promise.all([esbuild.build(options(false)), esbuild.build(options(true))]);
-  await copyFile(path.join(src, 'index.d.ts'), path.join(dist, 'webeyetrack.d.ts'));
+  await writeFile(path.join(dist, 'webeyetrack.d.ts'), await declarations());
   const outputs = results.flatMap((r) => Object.entries(r.metafile.outputs));
   return outputs
     .filter(([file]) => file.endsWith('.js'))

@@ -192,5 +192,4 @@ export function quaternionToMatrix(w: number, x: number, y: number, z: number): 
 export function asLandmarks(landmarksPx: LandmarksInput): Float64Array;
 export function asPoints(points: ArrayLike<number> | ArrayLike<number>[], dim?: number): Float64Array;
 
-export * as constants from './constants.js';
-export * as landmarkIds from './landmark_ids.js';
+// The `constants` and `landmarkIds` namespaces are appended by web/build.mjs.

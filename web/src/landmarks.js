@@ -128,13 +128,20 @@ async function createTasksVisionLandmarker(opts) {
   // Loaded lazily (a separate chunk) so that deployments without a .task model never fetch it.
   const { FilesetResolver, FaceLandmarker } = await import('@mediapipe/tasks-vision');
   const fileset = await FilesetResolver.forVisionTasks(withSlash(opts.tasksWasmBase).replace(/\/$/, ''));
-  const landmarker = await FaceLandmarker.createFromOptions(fileset, {
-    baseOptions: { modelAssetPath: opts.taskModelUrl, delegate: opts.delegate },
-    runningMode: 'VIDEO',
-    numFaces: opts.maxFaces,
-    minFaceDetectionConfidence: opts.minDetectionConfidence,
-    minTrackingConfidence: opts.minTrackingConfidence,
-  });
+  let landmarker;
+  try {
+    landmarker = await FaceLandmarker.createFromOptions(fileset, {
+      baseOptions: { modelAssetPath: opts.taskModelUrl, delegate: opts.delegate },
+      runningMode: 'VIDEO',
+      numFaces: opts.maxFaces,
+      minFaceDetectionConfidence: opts.minDetectionConfidence,
+      minTrackingConfidence: opts.minTrackingConfidence,
+    });
+  } catch (err) {
+    throw new Error(`tasks-vision FaceLandmarker could not load the model ${opts.taskModelUrl}: ${err?.message ?? err}`, {
+      cause: err,
+    });
+  }
   let closed = false;
   let lastTs = -1;
   return {

@@ -103,6 +103,27 @@ test('the bundled library and its geometry Web Worker agree with the main thread
   await page.close();
 });
 
+test('the optional tasks-vision backend loads its wasm from our server and reports a missing model', async () => {
+  const page = await browser.context.newPage();
+  const requested = [];
+  page.on('request', (req) => requested.push(new URL(req.url()).pathname));
+  await page.goto(`${server.url}/api/health`);
+  const outcome = await page.evaluate(async () => {
+    const wet = await import('/static/webeyetrack.js');
+    try {
+      await wet.createFaceLandmarker({ taskModelUrl: '/models/no-such-model.task' });
+      return 'created';
+    } catch (err) {
+      return `rejected: ${err?.message ?? err}`;
+    }
+  });
+  assert.match(outcome, /^rejected: .*could not load the model \/models\/no-such-model\.task/);
+  assert.ok(requested.some((p) => /^\/vendor\/tasks-vision\/vision_wasm(_nosimd)?_internal\.js$/.test(p)), requested.join(' '));
+  assert.ok(requested.includes('/models/no-such-model.task'), requested.join(' '));
+  assert.deepEqual(browser.blocked, []);
+  await page.close();
+});
+
 test('the harness blocks and records requests outside 127.0.0.1', async () => {
   const page = await browser.context.newPage();
   await page.goto(`${server.url}/api/health`);
