@@ -12,7 +12,7 @@
 // MediaPipe's wasm/model files are NOT bundled: they are fetched at run time from a configurable
 // base URL (default /vendor/face_mesh/ and /vendor/tasks-vision/), served from node_modules.
 
-import { mkdir, readFile, rm, writeFile } from 'node:fs/promises';
+import { mkdir, readdir, readFile, rm, writeFile } from 'node:fs/promises';
 import path from 'node:path';
 import { fileURLToPath, pathToFileURL } from 'node:url';
 import * as esbuild from 'esbuild';
@@ -73,11 +73,18 @@ async function declarations() {
 }
 
 export async function build() {
-  await rm(dist, { recursive: true, force: true });
+  // Files are overwritten in place (never a moment without a bundle, should a server be serving
+  // web/dist meanwhile); chunks left over from earlier builds are removed afterwards.
   await mkdir(dist, { recursive: true });
   const results = await Promise.all([esbuild.build(options(false)), esbuild.build(options(true))]);
   await writeFile(path.join(dist, 'webeyetrack.d.ts'), await declarations());
   const outputs = results.flatMap((r) => Object.entries(r.metafile.outputs));
+  const current = new Set(outputs.map(([file]) => path.resolve(file)));
+  const chunkDir = path.join(dist, 'chunks');
+  for (const name of await readdir(chunkDir).catch(() => [])) {
+    const file = path.join(chunkDir, name);
+    if (!current.has(file)) await rm(file, { force: true });
+  }
   return outputs
     .filter(([file]) => file.endsWith('.js'))
     .map(([file, meta]) => ({ file: path.relative(process.cwd(), file), bytes: meta.bytes }));

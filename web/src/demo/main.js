@@ -8,7 +8,7 @@ import { FaceModel } from '../geometry/face_model.js';
 import { FrameGeometry } from '../geometry/frame.js';
 import { eulerAnglesDeg } from '../geometry/head_pose.js';
 import { eyePatchCornersCm, patchToRGBA } from '../geometry/eye_patch.js';
-import { LEFT_IRIS_CENTER, NUM_LANDMARKS, RIGHT_IRIS_CENTER } from '../landmark_ids.js';
+import { NUM_LANDMARKS } from '../landmark_ids.js';
 import { cameraErrorMessage, startCamera } from './camera.js';
 
 const $ = (id) => /** @type {any} */ (document.getElementById(id));
@@ -68,8 +68,6 @@ function drawOverlay(ctx, lm, features, intr) {
     ctx.lineTo(p[2 * (a + 1)], p[2 * (a + 1) + 1]);
     ctx.stroke();
   });
-  void RIGHT_IRIS_CENTER;
-  void LEFT_IRIS_CENTER;
 }
 
 function showReadouts(lm, features, ms) {
