@@ -158,3 +158,12 @@ def test_eye_of_the_typer_layout(tmp_path):
     assert s[0].image_path == p / "1491_3_-study-dot_test" / "f1.png"
     assert {x.pose_group for x in s} == {1}
     assert isinstance(s[0], RawSample)
+
+
+def test_convert_dataset_cli(tmp_path, capsys):
+    from webeyetrack.cli import main
+
+    root = _mpii(tmp_path / "MPII")
+    assert main(["convert-dataset", "mpiifacegaze", str(root), "--out", str(tmp_path / "s"), "--limit", "2"]) == 0
+    assert "wrote 2 frames" in capsys.readouterr().out
+    assert main(["convert-dataset", "gazecapture", str(tmp_path / "nothing"), "--out", str(tmp_path / "t")]) == 2

@@ -3,6 +3,9 @@
     webeyetrack train --config training/configs/synth.yaml [--stage all|1|2] [--fresh]
     webeyetrack export --config training/configs/synth.yaml [--out models_tfjs/blazegaze]
     webeyetrack eval --config training/configs/synth.yaml
+    webeyetrack convert-dataset mpiifacegaze /data/MPIIFaceGaze --out data/mpiifacegaze
+
+Run ``eval`` before ``export`` so that the model card carries the measured errors.
 
 ``--set section.key=value`` (repeatable) overrides one option after the YAML file, e.g.
 ``--set stage1.epochs=1 --set data.dirs=[data/synth]`` (values are parsed as YAML).
@@ -33,6 +36,15 @@ def register(subparsers) -> None:
     p = subparsers.add_parser("eval", help="evaluate BlazeGaze and the baselines on held-out subjects")
     _add_common(p)
     p.set_defaults(func=_eval)
+    p = subparsers.add_parser(
+        "convert-dataset",
+        help="preprocess a real gaze dataset (published layout) into training shards, as inference does")
+    p.add_argument("dataset", choices=["mpiifacegaze", "gazecapture", "eyediap", "eyeofthetyper"])
+    p.add_argument("root", help="the dataset's root folder")
+    p.add_argument("--out", required=True, help="output shard directory")
+    p.add_argument("--limit", type=int, default=0, help="stop after this many frames (0 = all)")
+    p.add_argument("--shard-size", type=int, default=1000)
+    p.set_defaults(func=_convert)
 
 
 def _config(args):
@@ -111,4 +123,21 @@ def _eval(args) -> int:
         raise CLIError(str(exc)) from exc
     print(format_table(res))
     print(f"reports in {cfg.out_path / 'eval'} (results.json, table.md, per_subject.csv, errors_vs_k.png)")
+    return 0
+
+
+def _convert(args) -> int:
+    from webeyetrack.cli import CLIError
+
+    from ..datasets import eye_of_the_typer, eyediap, gazecapture, mpiifacegaze
+    from ..datasets.common import convert_to_shards
+
+    loaders = {"mpiifacegaze": mpiifacegaze.load, "gazecapture": gazecapture.load, "eyediap": eyediap.load,
+               "eyeofthetyper": eye_of_the_typer.load}
+    try:
+        res = convert_to_shards(loaders[args.dataset](args.root), args.out, shard_size=args.shard_size,
+                                limit=args.limit)
+    except (FileNotFoundError, ValueError) as exc:
+        raise CLIError(str(exc)) from exc
+    print(f"wrote {res['written']} frames to {args.out}; dropped {res['dropped']}")
     return 0
