@@ -2,7 +2,7 @@
 // Conventions: camera frame x right, y down, z forward, cm; landmarks 478 x (u, v, z*width) px,
 // flat row-major Float64Array(1434); 3x3 matrices as three row arrays; "right" = subject's right.
 
-export const VERSION: string;
+export declare const VERSION: string;
 
 export type Mat3 = number[][];
 export type Vec3 = [number, number, number];
@@ -45,14 +45,14 @@ export interface FaceLandmarker {
   detect(image: ImageSource): Promise<LandmarkResult>;
   close(): void;
 }
-export function createFaceLandmarker(options?: FaceLandmarkerOptions): Promise<FaceLandmarker>;
-export function largestFaceToPixels(faces: Array<Array<{ x: number; y: number; z: number }>>, width: number, height: number): LandmarkResult;
-export function imageSize(image: ImageSource): { width: number; height: number };
-export const DEFAULT_FACE_MESH_BASE: string;
-export const DEFAULT_TASKS_WASM_BASE: string;
+export declare function createFaceLandmarker(options?: FaceLandmarkerOptions): Promise<FaceLandmarker>;
+export declare function largestFaceToPixels(faces: Array<Array<{ x: number; y: number; z: number }>>, width: number, height: number): LandmarkResult;
+export declare function imageSize(image: ImageSource): { width: number; height: number };
+export declare const DEFAULT_FACE_MESH_BASE: string;
+export declare const DEFAULT_TASKS_WASM_BASE: string;
 
 // ---- camera ----
-export class Intrinsics {
+export declare class Intrinsics {
   constructor(fx: number, fy: number, cx: number, cy: number, width: number, height: number);
   readonly fx: number;
   readonly fy: number;
@@ -70,8 +70,8 @@ export class Intrinsics {
 }
 
 // ---- face model ----
-export const DEFAULT_FACE_GEOMETRY_URL: string;
-export class FaceModel {
+export declare const DEFAULT_FACE_GEOMETRY_URL: string;
+export declare class FaceModel {
   constructor(vertices: Float64Array, uv: Float64Array, triangles: Int32Array, procrustesIds: Int32Array, procrustesWeights: Float64Array);
   /** 468 x 3 flat, head frame (x subject's left, y down, z into the head), cm */
   readonly vertices: Float64Array;
@@ -84,11 +84,11 @@ export class FaceModel {
 }
 
 // ---- eye state ----
-export function eyeAspectRatio(landmarksPx: LandmarksInput): [number, number];
-export function eyeState(ears: [number, number], threshold?: number): 'open' | 'closed';
+export declare function eyeAspectRatio(landmarksPx: LandmarksInput): [number, number];
+export declare function eyeState(ears: [number, number], threshold?: number): 'open' | 'closed';
 
 // ---- head pose ----
-export class MeasurementError extends RangeError {}
+export declare class MeasurementError extends RangeError {}
 export interface FaceReconstruction {
   R: Mat3;
   tCm: Vec3;
@@ -103,37 +103,37 @@ export interface FaceReconstruction {
   depthIterations: number;
   distanceCm: number;
 }
-export function weightedProcrustes(src: ArrayLike<number> | number[][], dst: ArrayLike<number> | number[][], w: ArrayLike<number>): [Mat3, number, Vec3];
-export function unitDepthCloud(landmarksPx: LandmarksInput, intr: Intrinsics): Float64Array;
-export function irisDiameter(points: ArrayLike<number>, dim?: number): number;
-export function faceWidthFromIris(cloud: ArrayLike<number>): number;
-export function refineDepth(
+export declare function weightedProcrustes(src: ArrayLike<number> | number[][], dst: ArrayLike<number> | number[][], w: ArrayLike<number>): [Mat3, number, Vec3];
+export declare function unitDepthCloud(landmarksPx: LandmarksInput, intr: Intrinsics): Float64Array;
+export declare function irisDiameter(points: ArrayLike<number>, dim?: number): number;
+export declare function faceWidthFromIris(cloud: ArrayLike<number>): number;
+export declare function refineDepth(
   metricShape: ArrayLike<number>, observedPx: ArrayLike<number>, noseRay: ArrayLike<number>, intr: Intrinsics,
   z0?: number, stepCap?: number, tol?: number, maxIter?: number,
 ): [number, number];
-export function eulerAnglesDeg(R: Mat3): [number, number, number];
-export function rotationFromEulerDeg(yaw: number, pitch: number, roll: number): Mat3;
-export class FaceScaleEstimator {
+export declare function eulerAnglesDeg(R: Mat3): [number, number, number];
+export declare function rotationFromEulerDeg(yaw: number, pitch: number, roll: number): Mat3;
+export declare class FaceScaleEstimator {
   constructor(window?: number, maxAngleDeg?: number, widthRangeCm?: readonly number[]);
   offer(widthCm: number, R: Mat3, eyesOpen?: boolean): boolean;
   value(): number | null;
   reset(): void;
   readonly length: number;
 }
-export function reconstructFace(landmarksPx: LandmarksInput, intr: Intrinsics, faceModel: FaceModel, faceWidthCm?: number | null): FaceReconstruction;
+export declare function reconstructFace(landmarksPx: LandmarksInput, intr: Intrinsics, faceModel: FaceModel, faceWidthCm?: number | null): FaceReconstruction;
 
 // ---- eye patch ----
-export const PATCH_H: number;
-export const PATCH_W: number;
-export function eyePatchCornersCm(recon: FaceReconstruction): Vec3[];
-export function eyePatchHomography(recon: FaceReconstruction, intr: Intrinsics): Mat3;
-export function homographyFromPoints(src: ArrayLike<number>, dst: ArrayLike<number>): Mat3;
+export declare const PATCH_H: number;
+export declare const PATCH_W: number;
+export declare function eyePatchCornersCm(recon: FaceReconstruction): Vec3[];
+export declare function eyePatchHomography(recon: FaceReconstruction, intr: Intrinsics): Mat3;
+export declare function homographyFromPoints(src: ArrayLike<number>, dst: ArrayLike<number>): Mat3;
 /** 128 x 512 x 3 RGB, bit-exact with cv2.warpPerspective(INTER_LINEAR, BORDER_CONSTANT 0) */
-export function warpEyePatch(image: RGBImage, H: Mat3, out?: Uint8Array): Uint8Array;
-export function patchToRGBA(patch: Uint8Array): Uint8ClampedArray;
+export declare function warpEyePatch(image: RGBImage, H: Mat3, out?: Uint8Array): Uint8Array;
+export declare function patchToRGBA(patch: Uint8Array): Uint8ClampedArray;
 
 // ---- screen ----
-export class Screen {
+export declare class Screen {
   constructor(opts?: { widthCm?: number; heightCm?: number; widthPx?: number; heightPx?: number; cameraOffsetCm?: number });
   readonly widthCm: number;
   readonly heightCm: number;
@@ -148,10 +148,10 @@ export class Screen {
   cameraToNorm(pointCm: ArrayLike<number>): Vec2;
   rayToNorm(originCm: ArrayLike<number>, direction: ArrayLike<number>): Vec2;
 }
-export function angularErrorDeg(errCm: number, distanceCm: number): number;
+export declare function angularErrorDeg(errCm: number, distanceCm: number): number;
 
 // ---- per-frame geometry ----
-export const EYE_FEATURE_NAMES: readonly string[];
+export declare const EYE_FEATURE_NAMES: readonly string[];
 export interface FrameFeatures {
   status: 'ok' | 'no_face' | 'too_small';
   face: boolean;
@@ -164,8 +164,8 @@ export interface FrameFeatures {
   eyeFeatures: Float64Array | null;
   message: string;
 }
-export function irisOffsets(landmarksPx: LandmarksInput): Float64Array;
-export class FrameGeometry {
+export declare function irisOffsets(landmarksPx: LandmarksInput): Float64Array;
+export declare class FrameGeometry {
   constructor(intrinsics: Intrinsics, faceModel: FaceModel, earThreshold?: number, scaleEstimator?: FaceScaleEstimator | null);
   readonly intrinsics: Intrinsics;
   readonly faceModel: FaceModel;
@@ -179,7 +179,7 @@ export interface GeometryWorker {
   reset(): void;
   terminate(): void;
 }
-export function createGeometryWorker(options: {
+export declare function createGeometryWorker(options: {
   workerUrl?: string | URL;
   intrinsics: { fx: number; fy: number; cx: number; cy: number; width: number; height: number };
   faceGeometryUrl?: string;
@@ -187,9 +187,9 @@ export function createGeometryWorker(options: {
 }): Promise<GeometryWorker>;
 
 // ---- small linear algebra and array helpers ----
-export function jacobiEigenSymmetric(A: number[][], opts?: { tol?: number; maxSweeps?: number }): { values: number[]; vectors: number[][] };
-export function quaternionToMatrix(w: number, x: number, y: number, z: number): Mat3;
-export function asLandmarks(landmarksPx: LandmarksInput): Float64Array;
-export function asPoints(points: ArrayLike<number> | ArrayLike<number>[], dim?: number): Float64Array;
+export declare function jacobiEigenSymmetric(A: number[][], opts?: { tol?: number; maxSweeps?: number }): { values: number[]; vectors: number[][] };
+export declare function quaternionToMatrix(w: number, x: number, y: number, z: number): Mat3;
+export declare function asLandmarks(landmarksPx: LandmarksInput): Float64Array;
+export declare function asPoints(points: ArrayLike<number> | ArrayLike<number>[], dim?: number): Float64Array;
 
 // The `constants` and `landmarkIds` namespaces are appended by web/build.mjs.
