@@ -2,12 +2,12 @@
 // landmarks, the geometry core must give a pose, and nothing may be fetched outside 127.0.0.1.
 
 import assert from 'node:assert/strict';
-import { rmSync } from 'node:fs';
+import { readFileSync, rmSync } from 'node:fs';
 import path from 'node:path';
 import { after, before, test } from 'node:test';
 
 import { build } from '../../build.mjs';
-import { launchBrowser, makeFakeWebcam, startServer, tempDir } from './harness.js';
+import { REPO_ROOT, launchBrowser, makeFakeWebcam, startServer, tempDir } from './harness.js';
 
 let server, browser, clipDir;
 
@@ -62,6 +62,53 @@ test('demo page tracks 478 landmarks on the fake webcam, offline', { timeout: 90
   if (process.env.WEBEYETRACK_SCREENSHOT) await page.screenshot({ path: process.env.WEBEYETRACK_SCREENSHOT, fullPage: true });
   assert.deepEqual(pageErrors, []);
   assert.deepEqual(browser.blocked, [], `requests outside 127.0.0.1: ${browser.blocked.join(', ')}`);
+  await page.close();
+});
+
+test('browser landmarks agree with Python MediaPipe on the same photo (same pixel convention)', { timeout: 60000 }, async (t) => {
+  const golden = JSON.parse(readFileSync(path.join(REPO_ROOT, 'tests', 'golden', 'geometry_vectors.json'), 'utf8'));
+  const c = golden.cases.find((k) => k.name === 'astronaut');
+  const page = await browser.context.newPage();
+  // The raw RGB photo, served on our own origin by the test itself.
+  await page.route('**/__test__/image.rgb.gz', (route) =>
+    route.fulfill({ body: readFileSync(path.join(REPO_ROOT, 'tests', 'golden', c.image.file)), contentType: 'application/gzip' }),
+  );
+  await page.goto(`${server.url}/api/health`);
+  const got = await page.evaluate(async ({ width, height }) => {
+    const res = await fetch('/__test__/image.rgb.gz');
+    const rgb = new Uint8Array(await new Response(res.body.pipeThrough(new DecompressionStream('gzip'))).arrayBuffer());
+    const canvas = document.createElement('canvas');
+    canvas.width = width;
+    canvas.height = height;
+    const img = new ImageData(width, height);
+    for (let i = 0; i < width * height; i++) {
+      img.data.set([rgb[3 * i], rgb[3 * i + 1], rgb[3 * i + 2], 255], 4 * i);
+    }
+    canvas.getContext('2d').putImageData(img, 0, 0);
+    const wet = await import('/static/webeyetrack.js');
+    const lm = await wet.createFaceLandmarker({ maxFaces: 2 });
+    const r = await lm.detect(canvas);
+    lm.close();
+    return { ...r, landmarksPx: r.landmarksPx && Array.from(r.landmarksPx) };
+  }, c.image);
+  assert.equal(got.facePresent, true);
+  assert.equal(got.numFaces, 1);
+  assert.equal(got.width, c.image.width);
+  assert.equal(got.landmarksPx.length, 478 * 3);
+  let duv = 0, dz = 0, zScale = 0;
+  c.landmarks_px.forEach(([u, v, z], i) => {
+    duv += Math.hypot(got.landmarksPx[3 * i] - u, got.landmarksPx[3 * i + 1] - v);
+    dz += Math.abs(got.landmarksPx[3 * i + 2] - z);
+    zScale += Math.abs(z);
+  });
+  duv /= 478;
+  dz /= 478;
+  zScale /= 478;
+  // Two builds of the same MediaPipe face model (npm 0.4 WebGL vs the 0.10.21 wheel on CPU).
+  // Measured: 0.53 px and 0.36 px (mean |z| 8.4 px).
+  t.diagnostic(`JS vs Python landmarks on astronaut: mean |duv| ${duv.toFixed(2)} px, mean |dz| ${dz.toFixed(2)} px, mean |z| ${zScale.toFixed(1)} px`);
+  assert.ok(duv < 2, `mean landmark distance ${duv.toFixed(2)} px`);
+  assert.ok(dz < 2 && dz < 0.25 * zScale, `mean |dz| ${dz.toFixed(2)} px vs mean |z| ${zScale.toFixed(2)} px`);
   await page.close();
 });
 
