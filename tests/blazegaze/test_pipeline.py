@@ -87,7 +87,7 @@ def test_export_writes_tfjs_models_and_card(run):
     assert a["steps"] == 3 and a["adapt_layers"] == ["head_dense_1", "head_dense_2", "head_out"]
     assert "uint8 / 255" in a["input_normalisation"]["patch"]
     assert card["embedding_dim"] == 4 * 16 * 8
-    assert card["evaluation"]["mean"]["blazegaze"]["9"]["cm"] > 0
+    assert card["evaluation"]["pose_group"]["mean"]["blazegaze"]["9"]["cm"] > 0
     assert card["training"]["data"]["frames"]["train"] > 0
     assert (out / "keras" / "blazegaze.h5").exists()
 

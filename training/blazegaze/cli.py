@@ -114,7 +114,7 @@ def _eval(args) -> int:
     from webeyetrack.cli import CLIError
 
     from .data import ShardFormatError
-    from .evaluate import format_table, run_eval
+    from .evaluate import eval_dir, format_table, run_eval
 
     cfg = _config(args)
     try:
@@ -122,7 +122,7 @@ def _eval(args) -> int:
     except (ShardFormatError, FileNotFoundError, ValueError) as exc:
         raise CLIError(str(exc)) from exc
     print(format_table(res))
-    print(f"reports in {cfg.out_path / 'eval'} (results.json, table.md, per_subject.csv, errors_vs_k.png)")
+    print(f"reports in {eval_dir(cfg)} (results.json, table.md, per_subject.csv, errors_vs_k.png)")
     return 0
 
 

@@ -92,7 +92,8 @@ def run_eval(cfg: Config) -> dict:
     per: dict[str, dict[str, dict[int, list]]] = {}
     rng = np.random.default_rng(cfg.seed + 99)
     for s in tqdm(subjects, desc="eval subjects", unit="subject"):
-        ids = np.nonzero(f["subject"] == s)[0]
+        ids = prep.idx[e.split if prep.split[e.split] else "val"]
+        ids = ids[f["subject"][ids] == s]
         if e.max_frames_per_subject and len(ids) > e.max_frames_per_subject:
             ids = np.sort(rng.choice(ids, e.max_frames_per_subject, replace=False))
         if len(ids) <= n_cal:
@@ -139,8 +140,14 @@ def run_eval(cfg: Config) -> dict:
                                           "deg": float(deg.mean()), "deg_std": float(deg.std())}
             for s, c_, d_ in zip(per, cm, deg, strict=True):
                 results["per_subject"].setdefault(s, {}).setdefault(m, {})[str(k)] = {"cm": float(c_), "deg": float(d_)}
-    write_reports(results, cfg.out_path / "eval")
+    write_reports(results, eval_dir(cfg))
     return results
+
+
+def eval_dir(cfg: Config, mode: str | None = None) -> Path:
+    """``OUT/eval`` for the deployment protocol (pose_group), ``OUT/eval-random`` for the paper's."""
+    mode = mode or cfg.eval.calibration_mode
+    return cfg.out_path / ("eval" if mode == "pose_group" else f"eval-{mode}")
 
 
 def format_table(results: dict) -> str:

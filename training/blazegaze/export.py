@@ -110,8 +110,12 @@ def export_run(cfg: Config, models: BlazeGazeModels | None = None, out_dir: str 
     if cfg.export.export_head:
         save_tfjs(models.head, out / "head")
     s1 = json.loads((run / "stage1" / "summary.json").read_text())
-    eval_path = run / "eval" / "results.json"
-    evaluation = json.loads(eval_path.read_text()) if eval_path.exists() else None
+    evaluations = {}
+    for mode, sub in (("pose_group", "eval"), ("random", "eval-random")):
+        p = run / sub / "results.json"
+        if p.exists():
+            r = json.loads(p.read_text())
+            evaluations[mode] = {"protocol": r["protocol"], "subjects": r["subjects"], "mean": r["mean"]}
     weight_bytes = sum(p.stat().st_size for p in out.glob("*.bin"))
     chosen = s2["chosen"]
     card = {
@@ -135,8 +139,8 @@ def export_run(cfg: Config, models: BlazeGazeModels | None = None, out_dir: str 
                        "config": cfg.to_dict()["stage1"], "last_epoch": (s1.get("history") or [None])[-1]},
             "stage2": {"config": s2.get("config"), "chosen": chosen, "comparison": s2.get("runs")},
         },
-        "evaluation": evaluation and {"protocol": evaluation["protocol"], "subjects": evaluation["subjects"],
-                                      "mean": evaluation["mean"]},
+        # PoG error on held-out subjects (cm, degrees) per calibration protocol, mean and std over subjects
+        "evaluation": evaluations or None,
     }
     (out / "model_card.json").write_text(json.dumps(card, indent=2))
     return out

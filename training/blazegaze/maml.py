@@ -27,16 +27,17 @@ from .model import BlazeGazeModels
 
 
 def compute_embeddings(models: BlazeGazeModels, prep, batch: int = 64) -> np.ndarray:
-    """Frozen-encoder embeddings (N, D) of every frame of ``prep.ds`` (patches / 255)."""
+    """Frozen-encoder embeddings (N, D) of the frames the run uses (``prep.idx`` of all splits;
+    rows of frames left out by ``data.max_per_subject`` stay zero). Patches are divided by 255."""
     tf, _ = keras_modules()
 
     @tf.function(reduce_retracing=True)
     def enc(x):
         return models.encoder(tf.cast(x, tf.float32) / 255.0, training=False)
 
-    n = len(prep.ds)
-    out = np.zeros((n, models.embedding_dim), dtype=np.float32)
-    all_idx = np.arange(n)
+    out = np.zeros((len(prep.ds), models.embedding_dim), dtype=np.float32)
+    all_idx = np.unique(np.concatenate(list(prep.idx.values())))
+    n = len(all_idx)
     with tqdm(total=n, desc="embeddings", unit="frame", leave=False) as bar:
         for chunk in prep.ds.iter_shard_chunks(all_idx, None):
             patches = prep.ds.patches(chunk)
