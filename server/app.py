@@ -8,7 +8,6 @@ the study pages and the static assets (``static_assets.mount_static``).
 from __future__ import annotations
 
 import logging
-import time
 from contextlib import asynccontextmanager
 
 from fastapi import FastAPI, Request
@@ -18,7 +17,7 @@ from fastapi.responses import JSONResponse
 from webeyetrack.server import migrate
 from webeyetrack.server.db import database_from_settings
 from webeyetrack.server.routers import pages, participant, researchers, sessions, studies
-from webeyetrack.server.security import BodySizeLimit, RateLimiter, SessionCache
+from webeyetrack.server.security import BodySizeLimit, RateLimiter, SecurityHeaders, SessionCache
 from webeyetrack.server.settings import Settings
 from webeyetrack.server.static_assets import mount_static
 
@@ -56,15 +55,6 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     def health() -> dict:
         return {"status": "ok", "version": __version__}
 
-    @app.middleware("http")
-    async def security_headers(request: Request, call_next):
-        t0 = time.perf_counter()
-        response = await call_next(request)
-        response.headers.setdefault("X-Content-Type-Options", "nosniff")
-        response.headers.setdefault("X-Frame-Options", "DENY")
-        response.headers["Server-Timing"] = f"app;dur={(time.perf_counter() - t0) * 1000:.2f}"
-        return response
-
     @app.exception_handler(RequestValidationError)
     async def invalid_request(_request: Request, exc: RequestValidationError):
         """422 with where and why, but without echoing the input (it may be huge, NaN or secret)."""
@@ -84,5 +74,6 @@ def create_app(settings: Settings | None = None) -> FastAPI:
                            allow_methods=["GET", "POST", "PATCH", "DELETE"],
                            allow_headers=["Authorization", "Content-Type"])
     app.add_middleware(BodySizeLimit, limit=settings.max_request_bytes, upload_limit=settings.max_upload_bytes)
+    app.add_middleware(SecurityHeaders)
     mount_static(app)
     return app

@@ -7,7 +7,7 @@ import threading
 from collections.abc import Iterator
 from pathlib import Path
 
-from sqlalchemy import Engine, create_engine, event
+from sqlalchemy import Connection, Engine, create_engine, event
 from sqlalchemy.orm import Session, sessionmaker
 from webeyetrack.server.settings import Settings
 
@@ -30,6 +30,18 @@ class Database:
         lock = self._write_lock or contextlib.nullcontext()
         with lock, self.sessionmaker() as session, session.begin():
             yield session
+
+    @contextlib.contextmanager
+    def write_connection(self) -> Iterator[Connection]:
+        """Like :meth:`write` but a Core connection (the ingestion fast path)."""
+        lock = self._write_lock or contextlib.nullcontext()
+        with lock, self.engine.begin() as conn:
+            yield conn
+
+    @property
+    def placeholder(self) -> str:
+        """The DBAPI's positional parameter marker (sqlite3: ``?``, psycopg: ``%s``)."""
+        return "?" if self.engine.dialect.paramstyle == "qmark" else "%s"
 
     def read(self) -> Session:
         return self.sessionmaker()

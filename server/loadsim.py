@@ -11,6 +11,7 @@ Everything runs on loopback against a server started here in a subprocess.
 from __future__ import annotations
 
 import asyncio
+import json
 import os
 import random
 import signal
@@ -95,7 +96,74 @@ class Participant:
     errors: dict[str, int] = field(default_factory=dict)
 
 
-def _server_timing(headers: httpx.Headers) -> float | None:
+@dataclass
+class RawResponse:
+    status_code: int
+    headers: dict[str, str]
+    body: bytes
+
+    def json(self):
+        return json.loads(self.body)
+
+    @property
+    def text(self) -> str:
+        return self.body.decode("utf-8", "replace")
+
+
+class RawConnection:
+    """A minimal keep-alive HTTP/1.1 client on asyncio streams (one per simulated participant).
+
+    httpx costs several ms of CPU per request, which on a small machine makes the load generator,
+    not the server, the bottleneck; this sends the same bytes a browser would, for far less."""
+
+    def __init__(self, base_url: str, timeout_s: float = 10.0):
+        hostport = base_url.split("://", 1)[1].rstrip("/")
+        self.host, port = hostport.rsplit(":", 1)
+        self.port, self.timeout_s = int(port), timeout_s
+        self.reader: asyncio.StreamReader | None = None
+        self.writer: asyncio.StreamWriter | None = None
+
+    async def post(self, path: str, payload: dict, headers: dict[str, str]) -> RawResponse:
+        try:
+            return await asyncio.wait_for(self._post(path, json.dumps(payload).encode(), headers), self.timeout_s)
+        except (TimeoutError, OSError, asyncio.IncompleteReadError, ValueError) as exc:
+            await self.close()
+            raise ConnectionError(type(exc).__name__) from exc
+
+    async def _post(self, path: str, body: bytes, headers: dict[str, str]) -> RawResponse:
+        if self.writer is None:
+            self.reader, self.writer = await asyncio.open_connection(self.host, self.port)
+        head = [f"POST {path} HTTP/1.1", f"Host: {self.host}:{self.port}", "Content-Type: application/json",
+                f"Content-Length: {len(body)}", *(f"{k}: {v}" for k, v in headers.items())]
+        self.writer.write(("\r\n".join(head) + "\r\n\r\n").encode() + body)
+        await self.writer.drain()
+        status_line = await self.reader.readline()
+        if not status_line:
+            raise asyncio.IncompleteReadError(b"", None)
+        status = int(status_line.split()[1])
+        resp_headers: dict[str, str] = {}
+        while True:
+            line = await self.reader.readline()
+            if line in (b"\r\n", b"\n", b""):
+                break
+            k, _, v = line.decode("latin-1").partition(":")
+            resp_headers[k.strip().lower()] = v.strip()
+        data = await self.reader.readexactly(int(resp_headers.get("content-length", "0")))
+        if resp_headers.get("connection", "").lower() == "close":
+            await self.close()
+        return RawResponse(status, resp_headers, data)
+
+    async def close(self) -> None:
+        if self.writer is not None:
+            self.writer.close()
+            try:
+                await self.writer.wait_closed()
+            except OSError:
+                pass
+        self.reader = self.writer = None
+
+
+def _server_timing(headers) -> float | None:
     value = headers.get("server-timing", "")
     if "dur=" in value:
         try:
@@ -105,16 +173,16 @@ def _server_timing(headers: httpx.Headers) -> float | None:
     return None
 
 
-async def _post_with_retry(client: httpx.AsyncClient, p: Participant, url: str, json: dict, headers: dict,
-                           stop_at: float, ok=(200, 201)) -> httpx.Response | None:
+async def _post_with_retry(conn: RawConnection, p: Participant, path: str, payload: dict, headers: dict,
+                           stop_at: float, ok=(200, 201)) -> RawResponse | None:
     """POST until an accepted status arrives (or ``stop_at``); backoff 0.1 s * 2^k, capped at 3 s."""
     attempt = 0
     while time.monotonic() < stop_at:
         t0 = time.perf_counter()
         try:
-            r = await client.post(url, json=json, headers=headers)
-        except httpx.HTTPError as exc:
-            key = type(exc).__name__
+            r = await conn.post(path, payload, headers)
+        except ConnectionError as exc:
+            key = str(exc)
         else:
             if r.status_code in ok:
                 p.latencies_ms.append((time.perf_counter() - t0) * 1000)
@@ -123,7 +191,7 @@ async def _post_with_retry(client: httpx.AsyncClient, p: Participant, url: str, 
                     p.server_ms.append(st)
                 return r
             if 400 <= r.status_code < 500 and r.status_code not in (408, 429):
-                raise RuntimeError(f"participant {p.index}: {url} answered {r.status_code}: {r.text[:200]}")
+                raise RuntimeError(f"participant {p.index}: {path} answered {r.status_code}: {r.text[:200]}")
             key = f"http_{r.status_code}"
         p.errors[key] = p.errors.get(key, 0) + 1
         p.retries += 1
@@ -133,12 +201,13 @@ async def _post_with_retry(client: httpx.AsyncClient, p: Participant, url: str, 
     return None
 
 
-async def run_participant(client: httpx.AsyncClient, base_url: str, link_token: str, p: Participant,
+async def run_participant(base_url: str, link_token: str, p: Participant,
                           duration_s: float, rate_hz: float, batch_interval_s: float, drain_timeout_s: float,
                           seed: int = 0) -> Participant:
     rng = np.random.default_rng(seed + p.index)
     give_up = time.monotonic() + duration_s + drain_timeout_s
-    r = await _post_with_retry(client, p, base_url + "/api/participant/sessions", {
+    conn = RawConnection(base_url)
+    r = await _post_with_retry(conn, p, "/api/participant/sessions", {
         "link_token": link_token, "consent": True, "gaze_source": "loadsim",
         "device": {"user_agent": "loadsim"}, "screen": {"width_px": 1920, "height_px": 1080},
     }, {}, give_up, ok=(201,))
@@ -153,8 +222,9 @@ async def run_participant(client: httpx.AsyncClient, base_url: str, link_token: 
         t_start = time.monotonic()
         n_per_batch = max(1, round(rate_hz * batch_interval_s))
         x, y = 0.0, 0.0
-        while time.monotonic() - t_start < duration_s:
-            await asyncio.sleep(batch_interval_s)
+        for k in range(max(1, round(duration_s / batch_interval_s))):
+            # absolute schedule: a late wake-up does not shift the following batches
+            await asyncio.sleep(max(0.0, t_start + (k + 1) * batch_interval_s - time.monotonic()))
             samples = []
             for _ in range(n_per_batch):
                 t_ms = len(p.produced_t_ms) * 1000.0 / rate_hz
@@ -182,8 +252,7 @@ async def run_participant(client: httpx.AsyncClient, base_url: str, link_token: 
                 await new_batch.wait()
                 continue
             batch = p.queue[0]
-            r = await _post_with_retry(client, p, base_url + "/api/participant/session/batches", batch, headers,
-                                       give_up)
+            r = await _post_with_retry(conn, p, "/api/participant/session/batches", batch, headers, give_up)
             if r is None:
                 return  # gave up: the verification will report the missing samples
             if r.json().get("duplicate"):
@@ -192,6 +261,7 @@ async def run_participant(client: httpx.AsyncClient, base_url: str, link_token: 
             p.acked += 1
 
     await asyncio.gather(record(), send())
+    await conn.close()
     return p
 
 
@@ -207,19 +277,18 @@ def setup_study(base_url: str, researcher_token: str, n_sessions: int) -> str:
 async def simulate(base_url: str, link_token: str, n: int, duration_s: float, rate_hz: float = 30.0,
                    batch_interval_s: float = 1.0, drain_timeout_s: float = 60.0, progress=None) -> list[Participant]:
     participants = [Participant(i) for i in range(n)]
-    limits = httpx.Limits(max_connections=n + 10, max_keepalive_connections=n + 10)
-    async with httpx.AsyncClient(timeout=httpx.Timeout(10.0), limits=limits) as client:
-        async def one(p):
-            await asyncio.sleep(random.random() * batch_interval_s)  # spread the starts
-            return await run_participant(client, base_url, link_token, p, duration_s, rate_hz, batch_interval_s,
-                                         drain_timeout_s)
 
-        tasks = [asyncio.create_task(one(p)) for p in participants]
-        if progress is not None:
-            progress_task = asyncio.create_task(progress(participants))
-        await asyncio.gather(*tasks)
-        if progress is not None:
-            progress_task.cancel()
+    async def one(p):
+        await asyncio.sleep(random.random() * batch_interval_s)  # spread the starts
+        return await run_participant(base_url, link_token, p, duration_s, rate_hz, batch_interval_s,
+                                     drain_timeout_s)
+
+    tasks = [asyncio.create_task(one(p)) for p in participants]
+    if progress is not None:
+        progress_task = asyncio.create_task(progress(participants))
+    await asyncio.gather(*tasks)
+    if progress is not None:
+        progress_task.cancel()
     return participants
 
 
@@ -229,7 +298,7 @@ def verify_exactly_once(database_url: str, participants: list[Participant]) -> d
     from webeyetrack.server.security import hash_token
 
     engine = create_engine(database_url)
-    missing = duplicated = extra = 0
+    missing = duplicated = extra = n_stored = 0
     bad_sessions = 0
     with engine.connect() as conn:
         for p in participants:
@@ -244,7 +313,7 @@ def verify_exactly_once(database_url: str, participants: list[Participant]) -> d
                 missing += len(e_set - s_set)
                 extra += len(s_set - e_set)
                 duplicated += len(stored) - len(s_set)
-        n_stored = conn.execute(text("SELECT count(*) FROM gaze_samples")).scalar_one()
+            n_stored += len(stored)
     engine.dispose()
     return {"produced": sum(len(p.produced_t_ms) for p in participants), "stored": int(n_stored),
             "missing": missing, "duplicated": duplicated, "unexpected": extra, "bad_sessions": bad_sessions}
@@ -256,3 +325,64 @@ def latency_summary(values: list[float]) -> dict:
     a = np.asarray(values)
     return {"n": int(a.size), "p50_ms": float(np.percentile(a, 50)), "p95_ms": float(np.percentile(a, 95)),
             "p99_ms": float(np.percentile(a, 99)), "max_ms": float(a.max())}
+
+
+def prepare_server(data_dir: Path, env: dict[str, str] | None = None) -> tuple[ServerProcess, str, str]:
+    """Migrate the database in ``data_dir`` (or ``DATABASE_URL`` in ``env``), create a researcher,
+    and return (server, researcher token, SQLAlchemy URL) with the server not yet started."""
+    from webeyetrack.server import migrate
+    from webeyetrack.server.cli import create_researcher
+    from webeyetrack.server.db import database_from_settings
+    from webeyetrack.server.settings import Settings
+
+    env = {"WEBEYETRACK_SESSION_CREATE_BURST": "100000", "WEBEYETRACK_SESSION_CREATE_PER_MIN": "100000", **(env or {})}
+    overrides = {"data_dir": data_dir}
+    if env.get("DATABASE_URL"):
+        overrides["database_url"] = env["DATABASE_URL"]
+    settings = Settings(**overrides)
+    db = database_from_settings(settings)
+    migrate.upgrade(db.engine)
+    token = create_researcher(db, f"loadsim-{random.randrange(1 << 30)}")
+    db.dispose()
+    return ServerProcess(data_dir, env=env), token, settings.sqlalchemy_url
+
+
+async def kill_and_restart(server: ServerProcess, kill_at_s: float, down_s: float, log=print) -> dict:
+    """SIGKILL the server ``kill_at_s`` after the call, keep it down ``down_s``, start it again."""
+    await asyncio.sleep(kill_at_s)
+    t0 = time.monotonic()
+    server.kill()
+    log(f"server killed (SIGKILL) at t={kill_at_s:.1f} s")
+    await asyncio.sleep(down_s)
+    await asyncio.to_thread(server.start)
+    log(f"server restarted, down for {time.monotonic() - t0:.1f} s")
+    return {"downtime_s": time.monotonic() - t0}
+
+
+def run_fault_test(data_dir: Path, n: int, duration_s: float, kill_at_s: float, down_s: float,
+                   rate_hz: float = 30.0, batch_interval_s: float = 0.5, env: dict[str, str] | None = None,
+                   log=print) -> dict:
+    """Participants stream while the server is killed and restarted; returns the verification."""
+    server, token, url = prepare_server(data_dir, env)
+    server.start()
+    try:
+        link = setup_study(server.url, token, n)
+
+        async def main():
+            killer = asyncio.create_task(kill_and_restart(server, kill_at_s, down_s, log))
+            parts = await simulate(server.url, link, n, duration_s, rate_hz, batch_interval_s, drain_timeout_s=60)
+            return parts, await killer
+
+        parts, fault = asyncio.run(main())
+    finally:
+        server.stop()
+    result = verify_exactly_once(url, parts)
+    result.update(fault)
+    result["retries"] = sum(p.retries for p in parts)
+    result["duplicate_acks"] = sum(p.duplicates for p in parts)
+    errors: dict[str, int] = {}
+    for p in parts:
+        for k, v in p.errors.items():
+            errors[k] = errors.get(k, 0) + v
+    result["errors"] = errors
+    return result

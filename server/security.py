@@ -18,6 +18,7 @@ import time
 from dataclasses import dataclass
 
 from fastapi import Depends, HTTPException, Request, status
+from fastapi.concurrency import run_in_threadpool
 from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
 from sqlalchemy import select
 from starlette.types import ASGIApp, Receive, Scope, Send
@@ -81,7 +82,7 @@ class CurrentSession:
     token_hash: str
 
 
-def require_session(
+async def require_session(
     request: Request, creds: HTTPAuthorizationCredentials | None = Depends(_bearer)
 ) -> CurrentSession:
     token = _bearer_token(creds, SESSION_PREFIX, "session")
@@ -93,17 +94,21 @@ def require_session(
     cached = cache.get(th)
     if cached is not None:
         return cached
-    with request.app.state.db.read() as s:
-        row = s.execute(
-            select(models.StudySession.id, models.StudySession.study_id, models.StudySession.status).where(
-                models.StudySession.token_hash == th
-            )
-        ).first()
+    row = await run_in_threadpool(_session_row, request.app.state.db, th)
     if row is None:
         raise _unauthorized("invalid session token")
     current = CurrentSession(id=row.id, study_id=row.study_id, status=row.status, token_hash=th)
     cache.put(th, current)
     return current
+
+
+def _session_row(db, token_hash: str):
+    with db.read() as s:
+        return s.execute(
+            select(models.StudySession.id, models.StudySession.study_id, models.StudySession.status).where(
+                models.StudySession.token_hash == token_hash
+            )
+        ).first()
 
 
 class SessionCache:
@@ -197,6 +202,34 @@ class BodySizeLimit:
         except _BodyTooLarge:
             if not started:
                 await _send_413(send, limit)
+
+
+class SecurityHeaders:
+    """ASGI middleware: ``nosniff`` and ``DENY`` framing on every response, plus a ``Server-Timing``
+    header with the time the app spent on the request (ms; the load test reads it)."""
+
+    def __init__(self, app: ASGIApp):
+        self.app = app
+
+    async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
+        if scope["type"] != "http":
+            await self.app(scope, receive, send)
+            return
+        t0 = time.perf_counter()
+
+        async def wrapped(message):
+            if message["type"] == "http.response.start":
+                headers = list(message.get("headers", []))
+                names = {k.lower() for k, _ in headers}
+                if b"x-content-type-options" not in names:
+                    headers.append((b"x-content-type-options", b"nosniff"))
+                if b"x-frame-options" not in names:
+                    headers.append((b"x-frame-options", b"DENY"))
+                headers.append((b"server-timing", f"app;dur={(time.perf_counter() - t0) * 1000:.2f}".encode()))
+                message = {**message, "headers": headers}
+            await send(message)
+
+        await self.app(scope, receive, wrapped)
 
 
 class _BodyTooLarge(Exception):

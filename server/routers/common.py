@@ -10,7 +10,7 @@ from webeyetrack.server.db import Database
 from webeyetrack.server.security import CurrentResearcher
 
 
-def get_db(request: Request) -> Database:
+async def get_db(request: Request) -> Database:
     return request.app.state.db
 
 

@@ -12,6 +12,7 @@ from __future__ import annotations
 from typing import Annotated
 
 from fastapi import APIRouter, Depends, HTTPException, Request, Response
+from fastapi.concurrency import run_in_threadpool
 from fastapi.responses import FileResponse
 from sqlalchemy import select, update
 from webeyetrack.server import models, schemas
@@ -111,10 +112,10 @@ def post_validation(body: schemas.ValidationResult, me: Participant, db: DB):
 
 @router.post("/session/batches", response_model=schemas.BatchAck,
              responses={409: {"description": "same seq stored before with different content"}})
-def post_batch(body: schemas.BatchIn, me: Participant, db: DB, response: Response):
+async def post_batch(body: schemas.BatchIn, me: Participant, db: DB, response: Response):
     """Store one batch exactly once. Retrying an acknowledged batch is safe (``duplicate: true``)."""
     try:
-        ack = store_batch(db, me.id, body)
+        ack = await run_in_threadpool(store_batch, db, me.id, body)
     except BatchConflict as exc:
         raise HTTPException(409, str(exc)) from None
     response.status_code = 200 if ack.duplicate else 201

@@ -1,0 +1,43 @@
+"""Fault test of gaze ingestion: the server is killed (SIGKILL) mid-stream and restarted; after
+the clients' retries every sample must be stored exactly once. Loopback only, bounded in time.
+
+    .venv/bin/python benchmarks/fault_ingest.py                     # 50 participants x 30 s, kill at 10 s
+    .venv/bin/python benchmarks/fault_ingest.py --kills 3           # several kills
+    DATABASE_URL=postgresql://... .venv/bin/python benchmarks/fault_ingest.py
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import tempfile
+from pathlib import Path
+
+from webeyetrack.server.loadsim import run_fault_test
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("-n", "--participants", type=int, default=50)
+    ap.add_argument("-d", "--duration", type=float, default=30.0)
+    ap.add_argument("--kill-at", type=float, default=10.0, help="seconds after the start")
+    ap.add_argument("--down", type=float, default=3.0, help="seconds the server stays down")
+    ap.add_argument("--out", type=Path, default=None)
+    args = ap.parse_args()
+    if not (0 < args.kill_at < args.duration <= 600):
+        ap.error("need 0 < --kill-at < --duration <= 600")
+    out = args.out or Path(tempfile.mkdtemp(prefix="wet-fault-"))
+    env = {"DATABASE_URL": os.environ["DATABASE_URL"]} if os.environ.get("DATABASE_URL") else {}
+    result = run_fault_test(out / "data", args.participants, args.duration, args.kill_at, args.down, env=env,
+                            log=lambda m: print(m, file=sys.stderr))
+    result["participants"], result["duration_s"] = args.participants, args.duration
+    print(json.dumps(result, indent=2))
+    ok = result["stored"] == result["produced"] and not (result["missing"] or result["duplicated"] or result["unexpected"])
+    print("EXACTLY ONCE AFTER KILL/RESTART: " + ("yes" if ok else "NO"), file=sys.stderr)
+    return 0 if ok else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
