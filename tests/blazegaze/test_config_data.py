@@ -128,3 +128,26 @@ def test_ridge_and_baseline_features():
     np.testing.assert_allclose(g.predict(X), Y, atol=1e-3)
     with pytest.raises(ValueError, match="uint8"):
         webgazer_features(arr["patch"].astype(np.float32))
+
+
+def test_calibration_pick_uses_one_still_pose_and_tests_on_the_others():
+    from webeyetrack.training.blazegaze.evaluate import GRID_STEP, pick_calibration
+
+    rng = np.random.default_rng(0)
+    ids = np.arange(100, 140)
+    groups = np.repeat([0, 1, 2, 3], 10)
+    targets = np.zeros((200, 2), np.float32)
+    targets[ids] = rng.uniform(-0.5, 0.5, (40, 2))
+    cal, qry = pick_calibration(ids, groups, targets, 9, "pose_group", rng)
+    g = groups[np.searchsorted(ids, cal)]
+    assert len(set(cal.tolist())) == 9 and len(set(g.tolist())) == 1
+    assert set(groups[np.searchsorted(ids, qry)].tolist()) == {0, 1, 2, 3} - {int(g[0])}
+    # first calibration sample is the frame nearest the screen centre within that pose group
+    pool = ids[groups == g[0]]
+    assert cal[0] == pool[np.argmin(np.linalg.norm(targets[pool], axis=1))]
+    rest = pool[pool != cal[0]]
+    assert cal[1] == rest[np.argmin(np.linalg.norm(targets[rest] - [-GRID_STEP, -GRID_STEP], axis=1))]  # top-left dot
+    cal_r, qry_r = pick_calibration(ids, groups, targets, 9, "random", rng)
+    assert not set(cal_r.tolist()) & set(qry_r.tolist()) and len(cal_r) + len(qry_r) == 40
+    with pytest.raises(ValueError, match="no pose group"):
+        pick_calibration(ids, groups, targets, 11, "pose_group", rng)

@@ -53,7 +53,7 @@ function maxAbsDiff(a, b) {
 }
 
 for (const backend of ['cpu', 'wasm']) {
-  test(`BlazeGaze TF.js (${backend}) matches Keras within 1e-4`, async () => {
+  test(`BlazeGaze TF.js (${backend}) matches Keras within 1e-4`, async (t) => {
     if (backend === 'wasm') setWasmPaths(wasmDir + path.sep);
     assert.ok(await tf.setBackend(backend), `backend ${backend} did not start`);
     await tf.ready();
@@ -68,6 +68,7 @@ for (const backend of ['cpu', 'wasm']) {
     const emb = encoder.predict(x).arraySync();
     const dPog = maxAbsDiff(pog, fixture.keras_pog);
     const dEmb = maxAbsDiff(emb, fixture.keras_embedding);
+    t.diagnostic(`max |pog - keras| = ${dPog.toExponential(2)}, max |embedding - keras| = ${dEmb.toExponential(2)}`);
     assert.ok(dPog < 1e-4, `pog differs from Keras by ${dPog}`);
     assert.ok(dEmb < 1e-4, `embedding differs from Keras by ${dEmb}`);
     tf.dispose([x, pose]);
@@ -75,7 +76,7 @@ for (const backend of ['cpu', 'wasm']) {
     encoder.dispose();
   });
 
-  test(`BlazeGaze head adaptation in TF.js (${backend}) ends at the Python weights`, async () => {
+  test(`BlazeGaze head adaptation in TF.js (${backend}) ends at the Python weights`, async (t) => {
     if (backend === 'wasm') setWasmPaths(wasmDir + path.sep);
     await tf.setBackend(backend);
     const a = fixture.adaptation;
@@ -96,6 +97,7 @@ for (const backend of ['cpu', 'wasm']) {
     for (let i = 0; i < a.steps; i++) opt.minimize(lossFn, false, varList);
     const final = head.getWeights().map((w) => w.arraySync());
     const dW = maxAbsDiff(final, a.final_weights);
+    t.diagnostic(`max |adapted weight - python| = ${dW.toExponential(2)} after ${a.steps} SGD steps at ${a.learning_rate}`);
     assert.ok(dW < 1e-5, `adapted weights differ from Python by ${dW}`);
     const pred = head.predict([emb, pose]).arraySync();
     assert.ok(maxAbsDiff(pred, a.final_pred) < 1e-5, 'adapted predictions differ');
