@@ -1,0 +1,71 @@
+"""`webeyetrack synth session`: video files and the per-frame truth agree with the script."""
+
+from __future__ import annotations
+
+import csv
+import math
+
+import numpy as np
+import pytest
+from webeyetrack.training.synth.session import SessionScriptError, load_script, render_session
+
+from webeyetrack.cli import main
+
+SCRIPT = """
+fps: 10
+width: 160
+height: 120
+hfov_deg: 40
+degradation: 0.0
+blink_rate_hz: 0
+head: {distance_cm: 45}
+phases:
+  - {type: calibration, grid: 2, dot_ms: 500}
+  - {type: free, duration_ms: 600}
+  - {type: validation, points: 1, dot_ms: 500}
+"""
+
+
+def test_session_writes_videos_and_truth(tmp_path):
+    script = tmp_path / "s.yaml"
+    script.write_text(SCRIPT)
+    out = tmp_path / "out"
+    summary = render_session(script, out, progress=False)
+    n = summary["frames"]
+    assert n == int((4 * 500 + 600 + 500) * 10 / 1000)
+    with (out / "truth.csv").open() as f:
+        rows = list(csv.DictReader(f))
+    assert len(rows) == n
+    assert [r["phase"] for r in rows[:20]] == ["calibration"] * 20
+    assert {r["phase"] for r in rows} == {"calibration", "free", "validation"}
+    # Calibration dots form a 2x2 grid; once the eyes arrive (saccade = 0) they look at the dot.
+    dots = {(r["dot_x"], r["dot_y"]) for r in rows if r["phase"] == "calibration"}
+    assert len(dots) == 4
+    settled = [r for r in rows if r["phase"] == "calibration" and r["saccade"] == "0"]
+    assert settled
+    for r in settled:
+        assert abs(float(r["target_x"]) - float(r["dot_x"])) < 0.02
+        assert abs(float(r["target_y"]) - float(r["dot_y"])) < 0.02
+    assert all(math.isnan(float(r["dot_x"])) for r in rows if r["phase"] == "free")
+    # Y4M: header + n frames of I420.
+    data = (out / "session.y4m").read_bytes()
+    header = data.split(b"\n", 1)[0].decode()
+    assert header.startswith("YUV4MPEG2 W160 H120 F10:1") and "C420" in header
+    assert data.count(b"FRAME") >= n
+    frame_bytes = 6 + 160 * 120 * 3 // 2
+    assert len(data) == len(header) + 1 + n * frame_bytes
+    assert (out / "session.webm").stat().st_size > 1000
+    assert np.isfinite([float(r["head_tz_cm"]) for r in rows]).all()
+
+
+def test_bad_script_is_a_clear_error(tmp_path, capsys):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("phases:\n  - {type: dance}\n")
+    with pytest.raises(SessionScriptError, match="type"):
+        load_script(bad)
+    assert main(["synth", "session", "--script", str(bad), "--out", str(tmp_path / "o")]) == 2
+    assert "phase 0" in capsys.readouterr().err
+    typo = tmp_path / "typo.yaml"
+    typo.write_text("fsp: 30\n")
+    with pytest.raises(SessionScriptError, match="unknown keys"):
+        load_script(typo)
