@@ -21,6 +21,10 @@ DEPTH_TOLERANCE_CM = 0.25
 #: Iteration cap of the depth refinement (paper).
 DEPTH_MAX_ITERATIONS = 10
 
+#: Orthogonal-iteration steps refining the head rotation in perspective (ours; see head_pose.py).
+#: A fixed count, not a tolerance, so Python and JavaScript take exactly the same steps.
+ROTATION_REFINE_ITERATIONS = 20
+
 # --- Face scale over time (ours: the paper freezes nothing explicitly; per-frame iris sizes are a
 # few pixels and noisy, so the per-person face width is a robust running median) --------------
 #: Frames kept by the running face-width median.

@@ -53,7 +53,7 @@ def test_reconstruction_is_exact_on_ideal_landmarks(face_model, seed, synth_lm):
     t = np.array([rng.uniform(-8, 8), rng.uniform(-4, 6), rng.uniform(45, 75)])
     lm, P = synth_lm(face_model, intr, R, t)
     rec = reconstruct_face(lm, intr, face_model)
-    assert rot_err_deg(rec.R, R) < 1e-3
+    assert rot_err_deg(rec.R, R) < 0.02  # orthogonal iteration: fixed step count
     true_origin = (P[33] + P[133] + P[362] + P[263]) / 4
     assert abs(rec.face_origin_cm[2] - true_origin[2]) / true_origin[2] < 2e-3
     np.testing.assert_allclose(rec.face_origin_cm, true_origin, atol=0.2)

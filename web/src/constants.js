@@ -15,6 +15,8 @@ export const DEPTH_STEP_CAP_CM = 5.0;
 export const DEPTH_TOLERANCE_CM = 0.25;
 /** Iteration cap of the depth refinement. */
 export const DEPTH_MAX_ITERATIONS = 10;
+/** Orthogonal-iteration steps refining the head rotation in perspective (ours; fixed count for parity). */
+export const ROTATION_REFINE_ITERATIONS = 20;
 
 // --- Face scale over time (ours) ---
 /** Frames kept by the running face-width median. */

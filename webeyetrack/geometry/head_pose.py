@@ -17,7 +17,12 @@ Steps (each a function below; :func:`reconstruct_face` runs them in order):
    each step clipped to 5 cm, until the step is below 0.25 cm or after 10 iterations
    (:func:`refine_depth`). XY follow the nose's ray, so the projected nose stays on the observed.
 4. **Rotation by weighted Procrustes** of MediaPipe's canonical face (33 weighted landmarks from its
-   geometry pipeline metadata) onto the metric cloud (:func:`weighted_procrustes`).
+   geometry pipeline metadata) onto the metric cloud (:func:`weighted_procrustes`), then refined
+   in perspective by orthogonal iteration (Lu, Hager & Mjolsness 2000; :func:`refine_rotation`):
+   repeated weighted Procrustes of the (metric-scaled) canonical face onto its own points projected
+   onto the observed landmarks' lines of sight. This uses MediaPipe's ``u, v`` only; its relative
+   depth ``z`` is noisy and compressed (on renders with known depth it came out ~0.84 of the true
+   depth offsets and biased pitch by ~6 deg, against ~4 deg after this step).
 5. **Face origin**: midpoint of the two eye centres, eye centre = midpoint of corners 33/133 and
    362/263, in the camera frame (cm).
 """
@@ -61,10 +66,12 @@ class FaceReconstruction:
         return float(np.linalg.norm(self.face_origin_cm))
 
 
-def weighted_procrustes(src: np.ndarray, dst: np.ndarray, w: np.ndarray) -> tuple[np.ndarray, float, np.ndarray]:
+def weighted_procrustes(
+    src: np.ndarray, dst: np.ndarray, w: np.ndarray, with_scale: bool = True
+) -> tuple[np.ndarray, float, np.ndarray]:
     """Similarity transform minimising ``sum_i w_i |dst_i - (s R src_i + t)|^2`` (Umeyama).
 
-    Returns ``(R, s, t)`` with ``R`` a proper rotation (det +1).
+    Returns ``(R, s, t)`` with ``R`` a proper rotation (det +1); ``with_scale=False`` fixes s = 1.
     """
     src = np.asarray(src, dtype=np.float64)
     dst = np.asarray(dst, dtype=np.float64)
@@ -79,10 +86,35 @@ def weighted_procrustes(src: np.ndarray, dst: np.ndarray, w: np.ndarray) -> tupl
     d = np.sign(np.linalg.det(u @ vt)) or 1.0
     D = np.diag([1.0, 1.0, d])
     R = u @ D @ vt
-    var_s = float(wn @ (a * a).sum(axis=1))
-    s = float((sv * np.diag(D)).sum() / var_s)
+    if with_scale:
+        var_s = float(wn @ (a * a).sum(axis=1))
+        s = float((sv * np.diag(D)).sum() / var_s)
+    else:
+        s = 1.0
     t = mu_d - s * R @ mu_s
     return R, s, t
+
+
+def refine_rotation(
+    rays: np.ndarray,
+    model: np.ndarray,
+    w: np.ndarray,
+    R: np.ndarray,
+    t: np.ndarray,
+    iterations: int = constants.ROTATION_REFINE_ITERATIONS,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Orthogonal iteration: the pose ``(R, t)`` of the metric ``model`` points (N, 3) whose
+    projections best fit the observed lines of sight ``rays`` (N, 3), weighted by ``w``.
+
+    Each step projects the posed model points onto their lines of sight and solves a weighted
+    Procrustes (rotation and translation, no scale) onto those projections.
+    """
+    rays = np.asarray(rays, dtype=np.float64)
+    V = np.einsum("ni,nj->nij", rays, rays) / (rays * rays).sum(axis=1)[:, None, None]
+    for _ in range(iterations):
+        q = np.einsum("nij,nj->ni", V, model @ R.T + t)
+        R, _, t = weighted_procrustes(model, q, w, with_scale=False)
+    return R, t
 
 
 def unit_depth_cloud(landmarks_px: np.ndarray, intr: Intrinsics) -> np.ndarray:
@@ -239,7 +271,9 @@ def reconstruct_face(
     z_nose, iters = refine_depth(shape, lm, nose_ray, intr)
     cloud = shape + nose_ray * z_nose
     sel = face_model.procrustes_ids
-    R, s, t = weighted_procrustes(face_model.vertices[sel], cloud[sel], face_model.procrustes_weights)
+    w = face_model.procrustes_weights
+    R, s, t = weighted_procrustes(face_model.vertices[sel], cloud[sel], w)
+    R, t = refine_rotation(intr.rays(lm[sel, :2]), s * face_model.vertices[sel], w, R, t)
     right = (cloud[ids.RIGHT_EYE_OUTER] + cloud[ids.RIGHT_EYE_INNER]) / 2.0
     left = (cloud[ids.LEFT_EYE_INNER] + cloud[ids.LEFT_EYE_OUTER]) / 2.0
     return FaceReconstruction(

@@ -5,7 +5,8 @@
 //   2. face scale from the 1.2 cm iris (faceWidthFromIris; FaceScaleEstimator over time)
 //   3. depth by radial Procrustes (refineDepth)
 //   4. rotation by weighted Procrustes onto MediaPipe's canonical face (weightedProcrustes; Python
-//      uses an SVD (Umeyama), here Horn's quaternion method: the same optimum)
+//      uses an SVD (Umeyama), here Horn's quaternion method: the same optimum), refined in
+//      perspective by orthogonal iteration from the landmarks' lines of sight (refineRotation)
 //   5. face origin = midpoint of the eye centres (corners 33/133 and 362/263), camera frame, cm.
 
 import * as C from '../constants.js';
@@ -51,9 +52,10 @@ export class MeasurementError extends RangeError {
  * @param {ArrayLike<number> | number[][]} src  N x 3 (flat or rows)
  * @param {ArrayLike<number> | number[][]} dst  N x 3
  * @param {ArrayLike<number>} w  N non-negative weights
+ * @param {boolean} [withScale=true]  false fixes s = 1 (rotation and translation only)
  * @returns {[Mat3, number, Vec3]}  [R, s, t], R a proper rotation (det +1)
  */
-export function weightedProcrustes(src, dst, w) {
+export function weightedProcrustes(src, dst, w, withScale = true) {
   const a0 = asPoints(src, 3);
   const b0 = asPoints(dst, 3);
   const n = a0.length / 3;
@@ -94,11 +96,44 @@ export function weightedProcrustes(src, dst, w) {
   // sum wn b.(R a) = trace(R S) (S as defined above): the maximised objective.
   let num = 0;
   for (let j = 0; j < 3; j++) for (let k = 0; k < 3; k++) num += R[k][j] * S[j][k];
-  const s = num / varS;
+  const s = withScale ? num / varS : 1.0;
   const t = /** @type {Vec3} */ ([0, 1, 2].map(
     (r) => muD[r] - s * (R[r][0] * muS[0] + R[r][1] * muS[1] + R[r][2] * muS[2]),
   ));
   return [R, s, t];
+}
+
+/**
+ * Orthogonal iteration (Lu, Hager & Mjolsness 2000): the pose of the metric `model` points whose
+ * projections best fit the lines of sight `rays`, weighted by `w`. Each step projects the posed
+ * model points onto their lines of sight and solves a weighted Procrustes (no scale) onto them.
+ * Python: head_pose.refine_rotation.
+ * @param {Float64Array} rays  N x 3 flat
+ * @param {Float64Array} model  N x 3 flat, cm
+ * @param {ArrayLike<number>} w  N weights
+ * @param {Mat3} R
+ * @param {Vec3} t
+ * @param {number} [iterations]
+ * @returns {[Mat3, Vec3]}
+ */
+export function refineRotation(rays, model, w, R, t, iterations = C.ROTATION_REFINE_ITERATIONS) {
+  const n = w.length;
+  const q = new Float64Array(3 * n);
+  for (let it = 0; it < iterations; it++) {
+    for (let i = 0; i < n; i++) {
+      const r0 = rays[3 * i], r1 = rays[3 * i + 1], r2 = rays[3 * i + 2];
+      const m0 = model[3 * i], m1 = model[3 * i + 1], m2 = model[3 * i + 2];
+      const p0 = R[0][0] * m0 + R[0][1] * m1 + R[0][2] * m2 + t[0];
+      const p1 = R[1][0] * m0 + R[1][1] * m1 + R[1][2] * m2 + t[1];
+      const p2 = R[2][0] * m0 + R[2][1] * m1 + R[2][2] * m2 + t[2];
+      const k = (r0 * p0 + r1 * p1 + r2 * p2) / (r0 * r0 + r1 * r1 + r2 * r2);
+      q[3 * i] = k * r0;
+      q[3 * i + 1] = k * r1;
+      q[3 * i + 2] = k * r2;
+    }
+    [R, , t] = weightedProcrustes(model, q, w, false);
+  }
+  return [R, t];
 }
 
 /**
@@ -346,7 +381,18 @@ export function reconstructFace(landmarksPx, intr, faceModel, faceWidthCm = null
       dst[3 * j + k] = cloud[3 * sel[j] + k];
     }
   }
-  const [R, s, t] = weightedProcrustes(src, dst, faceModel.procrustesWeights);
+  const w = faceModel.procrustesWeights;
+  const [R0, s, t0] = weightedProcrustes(src, dst, w);
+  // Perspective refinement of the rotation from the landmarks' lines of sight (u, v only).
+  const rays = new Float64Array(3 * sel.length);
+  const model = new Float64Array(3 * sel.length);
+  for (let j = 0; j < sel.length; j++) {
+    rays[3 * j] = (lm[3 * sel[j]] - intr.cx) / intr.fx;
+    rays[3 * j + 1] = (lm[3 * sel[j] + 1] - intr.cy) / intr.fy;
+    rays[3 * j + 2] = 1.0;
+    for (let k = 0; k < 3; k++) model[3 * j + k] = s * src[3 * j + k];
+  }
+  const [R, t] = refineRotation(rays, model, w, R0, t0);
   const mid = (i, j) => /** @type {Vec3} */ ([0, 1, 2].map((k) => (cloud[3 * i + k] + cloud[3 * j + k]) / 2.0));
   const right = mid(ids.RIGHT_EYE_OUTER, ids.RIGHT_EYE_INNER);
   const left = mid(ids.LEFT_EYE_INNER, ids.LEFT_EYE_OUTER);
