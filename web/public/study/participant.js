@@ -1,0 +1,225 @@
+// Participant flow: consent -> camera check -> calibration -> validation -> stimuli -> thank you.
+// The link token comes in the URL #fragment (never sent to the server in a URL, so it is not in
+// any access log); it is exchanged for a session token that can only append to this session.
+
+import { loadGazeSource, targetGrid } from './gaze_source.js';
+import { IndexedDBStore, MemoryStore, UploadQueue, httpSender } from './upload_queue.js';
+
+const $ = (id) => document.getElementById(id);
+const sleep = (ms) => new Promise((r) => setTimeout(r, ms));
+
+function show(step) {
+  document.querySelectorAll('.step').forEach((el) => el.classList.toggle('active', el.id === `step-${step}`));
+}
+
+function fail(message) {
+  $('stage').hidden = true;
+  $('error-text').textContent = message;
+  show('error');
+}
+
+async function postJSON(url, body, token) {
+  const headers = { 'Content-Type': 'application/json' };
+  if (token) headers.Authorization = `Bearer ${token}`;
+  const r = await fetch(url, { method: 'POST', headers, body: JSON.stringify(body) });
+  if (!r.ok) {
+    let detail = `HTTP ${r.status}`;
+    try { const j = await r.json(); detail = typeof j.detail === 'string' ? j.detail : detail; } catch { /* keep */ }
+    const err = new Error(detail);
+    err.status = r.status;
+    throw err;
+  }
+  return r.status === 204 ? null : r.json();
+}
+
+function waitClick(id) { return new Promise((resolve) => $(id).addEventListener('click', resolve, { once: true })); }
+
+/** Target display on the full-screen stage (TargetUI of the gaze-source contract). */
+function targetUI(pointMs) {
+  const dot = $('target');
+  return {
+    pointMs,
+    async show({ x, y }) {
+      $('stage').hidden = false;
+      dot.style.left = `${(x + 0.5) * 100}%`;
+      dot.style.top = `${(y + 0.5) * 100}%`;
+      dot.classList.add('visible');
+      await new Promise((r) => requestAnimationFrame(() => r()));
+    },
+    hide() { dot.classList.remove('visible'); },
+  };
+}
+
+async function main() {
+  const params = new URLSearchParams(location.search);
+  const linkToken = location.hash.slice(1) || sessionStorage.getItem('wet-link') || '';
+  if (location.hash) {
+    sessionStorage.setItem('wet-link', linkToken);
+    history.replaceState(null, '', location.pathname + location.search); // drop the token from the address bar
+  }
+  if (!linkToken) return fail('This page needs a participant link from the researchers.');
+
+  let study;
+  try {
+    study = await postJSON('/api/participant/study', { link_token: linkToken });
+  } catch (e) {
+    return fail(e.status === 404 ? 'This link is not valid (any more).' : `Could not load the study: ${e.message}`);
+  }
+  $('study-name').textContent = study.name;
+  $('study-description').textContent = study.description;
+  $('consent-text').textContent = study.consent_text;
+  show('consent');
+  const agreed = await Promise.race([waitClick('consent-yes').then(() => true), waitClick('consent-no').then(() => false)]);
+  if (!agreed) { sessionStorage.removeItem('wet-link'); return show('declined'); }
+
+  // Camera check: the stream is shown locally and handed to the gaze source, never uploaded.
+  show('camera');
+  const pilot = params.get('source') === 'pointer';
+  let stream = null;
+  if (!pilot) {
+    try {
+      stream = await navigator.mediaDevices.getUserMedia({ video: { width: 640, height: 480, facingMode: 'user' }, audio: false });
+      $('camera-preview').srcObject = stream;
+      const s = stream.getVideoTracks()[0].getSettings();
+      $('camera-status').textContent = `Camera ready (${s.width}x${s.height}).`;
+    } catch (e) {
+      return fail(`The camera could not be opened (${e.name}). The study needs a webcam.`);
+    }
+  } else {
+    $('camera-status').textContent = 'Pilot mode: the mouse pointer stands in for gaze (no camera used).';
+  }
+  const minW = study.screen.min_width_px;
+  const minH = study.screen.min_height_px;
+  const sizeOk = () => innerWidth >= minW && innerHeight >= minH;
+  const updateSize = () => {
+    $('screen-status').textContent = sizeOk() ? `Window ${innerWidth}x${innerHeight}: fine.`
+      : `Please enlarge the window to at least ${minW}x${minH} (now ${innerWidth}x${innerHeight}).`;
+    $('camera-ok').disabled = !sizeOk();
+  };
+  updateSize();
+  addEventListener('resize', updateSize);
+  await waitClick('camera-ok');
+  removeEventListener('resize', updateSize);
+  if (study.screen.require_fullscreen && document.documentElement.requestFullscreen) {
+    try { await document.documentElement.requestFullscreen(); } catch { /* allowed to refuse */ }
+  }
+
+  let source;
+  try {
+    source = await loadGazeSource(pilot ? 'pointer' : 'tracker', { stream });
+  } catch (e) {
+    return fail(e.message);
+  }
+
+  // Session + upload queue
+  const track = stream?.getVideoTracks()[0]?.getSettings() ?? {};
+  let created;
+  try {
+    created = await postJSON('/api/participant/sessions', {
+      link_token: linkToken, consent: true, gaze_source: String(source.name || 'unknown').slice(0, 100),
+      device: {
+        user_agent: navigator.userAgent.slice(0, 500), platform: (navigator.platform || '').slice(0, 100),
+        language: (navigator.language || '').slice(0, 50), hardware_concurrency: navigator.hardwareConcurrency ?? null,
+        device_pixel_ratio: devicePixelRatio, camera_label: (stream?.getVideoTracks()[0]?.label ?? '').slice(0, 200),
+        camera_width_px: track.width ?? null, camera_height_px: track.height ?? null,
+      },
+      screen: { width_px: innerWidth, height_px: innerHeight },
+    });
+  } catch (e) {
+    return fail(e.status === 409 ? 'This link has already been used.' : `Could not start the session: ${e.message}`);
+  }
+  sessionStorage.removeItem('wet-link');
+  const token = created.session_token;
+  const t0 = performance.now();
+  const now = () => performance.now() - t0;
+  let store;
+  try { store = new IndexedDBStore(); await store.open(); } catch { store = new MemoryStore(); }
+  const sessionKey = token.slice(-16);
+  const queue = await new UploadQueue({
+    session: sessionKey, store, send: httpSender('/api/participant/session/batches', token),
+    onState: (s) => { $('queue-status').textContent = `uploaded ${s.acked}, waiting ${s.pending}${s.lastError ? ` (${s.lastError})` : ''}`; },
+  }).init();
+  queue.start();
+  const marker = (kind, extra = {}) => queue.addMarker({ t_ms: now(), kind, ...extra });
+  source.onGaze((s) => {
+    const t = s.t_ms - t0;
+    if (t < 0) return;
+    const ok = (v) => (Number.isFinite(v) ? Math.max(-2, Math.min(2, v)) : null);
+    queue.addSample({ t_ms: t, x: ok(s.x), y: ok(s.y), state: s.state ?? 'open', fixation_id: s.fixation_id ?? null,
+      confidence: Number.isFinite(s.confidence) ? s.confidence : null, distance_cm: Number.isFinite(s.distance_cm) ? s.distance_cm : null });
+  });
+  await source.start({ stream, video: $('camera-preview') });
+
+  // Calibration + validation (re-calibrate once when the accuracy is worse than the study allows)
+  const cal = study.calibration;
+  const ui = targetUI(cal.point_duration_ms);
+  for (let attempt = 0; attempt < 2; attempt += 1) {
+    show('instructions');
+    await waitClick('instructions-go');
+    show('none'); // only the stage is visible while targets are shown
+    if (source.calibrate) {
+      marker('calibration_start');
+      const result = await source.calibrate(targetGrid(cal.n_calibration_points), ui);
+      marker('calibration_end');
+      await postJSON('/api/participant/session/calibration', { points: result.points.slice(0, 50) }, token);
+    }
+    marker('validation_start');
+    const quality = await source.validate(targetGrid(cal.n_validation_points), ui);
+    marker('validation_end');
+    $('stage').hidden = true;
+    const summary = await postJSON('/api/participant/session/validation', quality, token);
+    if (summary.accuracy_deg !== null && summary.accuracy_deg <= cal.max_accuracy_deg) break;
+    $('instructions-title').textContent = 'Once more, please';
+    $('instructions-text').textContent = 'The calibration was not accurate enough. Sit still, keep your face lit, and look at each dot again.';
+  }
+
+  // Stimuli
+  $('stage').hidden = false;
+  const img = $('stimulus-image');
+  const frame = $('stimulus-frame');
+  for (const st of created.stimuli) {
+    let blobUrl = null;
+    if (st.kind === 'image') {
+      const r = await fetch(`/api/participant/stimuli/${st.id}/image`, { headers: { Authorization: `Bearer ${token}` } });
+      blobUrl = URL.createObjectURL(await r.blob());
+      img.src = blobUrl;
+      await img.decode().catch(() => {});
+      img.hidden = false;
+    } else if (/\.(png|jpe?g|gif|webp|svg)(\?|$)/i.test(st.url)) {
+      img.src = st.url;
+      await img.decode().catch(() => {});
+      img.hidden = false;
+    } else {
+      frame.src = st.url;
+      frame.hidden = false;
+    }
+    marker('stimulus_onset', { stimulus_id: st.id, label: st.name.slice(0, 200) });
+    await sleep(st.duration_ms);
+    marker('stimulus_offset', { stimulus_id: st.id });
+    img.hidden = true;
+    frame.hidden = true;
+    frame.removeAttribute('src');
+    if (blobUrl) URL.revokeObjectURL(blobUrl);
+  }
+  $('stage').hidden = true;
+  await source.stop();
+  stream?.getTracks().forEach((t) => t.stop());
+  if (document.fullscreenElement) document.exitFullscreen().catch(() => {});
+
+  show('thanks');
+  for (;;) {
+    if (await queue.flush(10000)) break;
+    $('upload-status').textContent = `Still uploading (${queue.pending} part(s) left, retrying)…`;
+    if (queue.halted) break;
+  }
+  if (queue.halted) {
+    $('upload-status').textContent = `The upload was refused (${queue.stats.lastError}). Please tell the researchers.`;
+    return;
+  }
+  await postJSON('/api/participant/session/finish', { status: 'completed' }, token).catch(() => {});
+  await queue.stop();
+  $('upload-status').textContent = 'All data uploaded. You can close this page now.';
+  document.body.dataset.done = 'true';
+}
+
+main().catch((e) => fail(`Unexpected error: ${e.message}`));
