@@ -17,6 +17,7 @@ COMMAND_MODULES = [
     "webeyetrack.commands.serve",
     "webeyetrack.commands.build_assets",
     "webeyetrack.preprocess",
+    "webeyetrack.server.cli",
     "webeyetrack.training.blazegaze.cli",
     "webeyetrack.training.synth.cli",
 ]
