@@ -124,7 +124,8 @@ def summarise(rows: list[dict]) -> dict:
 
 
 def render_speed(frames: int = 60, seed: int = 0) -> dict:
-    """Frames per second of render + webcam degradation at 640x480 on one thread."""
+    """Frames per second of render + webcam degradation at 640x480 on one thread (per CPU
+    second of this process, and per wall-clock second)."""
     prev = cv2.getNumThreads()
     cv2.setNumThreads(1)
     try:
@@ -132,13 +133,15 @@ def render_speed(frames: int = 60, seed: int = 0) -> dict:
         for name in sampler.names:  # subjects are built once and cached; time the frames only
             sampler.subject(name)
         sampler.sample()
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         for _ in range(frames):
             sampler.sample()
-        dt = time.perf_counter() - t0
+        dt, dc = time.perf_counter() - t0, time.process_time() - c0
     finally:
         cv2.setNumThreads(prev)
-    return {"frames": frames, "seconds": dt, "fps_per_core": frames / dt, "size": [640, 480]}
+    # CPU time of this process is the per-core cost even when other jobs share the machine.
+    return {"frames": frames, "wall_seconds": dt, "cpu_seconds": dc, "fps_per_core": frames / dc,
+            "fps_wall": frames / dt, "size": [640, 480]}
 
 
 def contact_sheet(path: Path, n_subjects: int = 60, seed: int = 0, cols: int = 10, cell: int = 160,
@@ -257,7 +260,7 @@ def _print(rep: dict) -> None:
     if "head_rotation_error_deg_median" in m:
         t.add_row("head pose (reconstruct_face) median rotation error", f"{m['head_rotation_error_deg_median']:.2f} deg", "")
         t.add_row("face origin median error", f"{m['face_origin_error_cm_median']:.2f} cm", "")
-    t.add_row("render speed, 640x480, 1 thread", f"{s['fps_per_core']:.1f} frames/s", ">= 15")
+    t.add_row("render speed, 640x480, 1 thread", f"{s['fps_per_core']:.1f} frames/CPU-s ({s['fps_wall']:.1f}/wall-s)", ">= 15")
     cs = rep["contact_sheet"]
     t.add_row("contact sheet", f"{cs['subjects']} subjects, {cs['detected']} detected -> {cs['path']}", ">= 50")
     Console().print(t)

@@ -56,7 +56,7 @@ IRIS_RINGS = {"right": ids.RIGHT_IRIS_RING, "left": ids.LEFT_IRIS_RING}
 
 #: Head rings outside the face oval: (scale of the oval about its centre in x/y, extra depth into
 #: the head in cm, opacity). They carry hair, ears, neck and some photo background.
-HEAD_RINGS = ((1.15, 1.2, 1.0), (1.38, 3.5, 1.0), (1.7, 6.0, 0.9), (2.15, 8.0, 0.0))
+HEAD_RINGS = ((1.15, 1.2, 1.0), (1.36, 3.2, 1.0), (1.52, 4.8, 0.6), (1.75, 6.5, 0.0))
 
 #: Triangle kinds.
 KIND_FACE, KIND_EYE_RIGHT, KIND_EYE_LEFT, KIND_HEAD = 0, 1, 2, 3

@@ -64,6 +64,14 @@ _NORMALS: dict[str, np.ndarray] = {}
 _FORWARD = np.array([0.0, 0.0, -1.0])
 
 
+def _inv3(M: np.ndarray) -> np.ndarray:
+    """Inverses of a stack of 3x3 matrices (U, 3, 3) by the adjugate (faster than LAPACK here)."""
+    c0, c1, c2 = M[:, :, 0], M[:, :, 1], M[:, :, 2]
+    r0, r1, r2 = np.cross(c1, c2), np.cross(c2, c0), np.cross(c0, c1)
+    det = np.einsum("ij,ij->i", c0, r0)
+    return np.stack([r0, r1, r2], axis=1) / det[:, None, None]
+
+
 def _shortest_rotation(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Rotation matrix taking unit vector ``a`` onto unit vector ``b`` about ``a x b``."""
     axis = np.cross(a, b)
@@ -172,7 +180,7 @@ def render(
         # Affine maps pixel -> barycentric, per used triangle.
         used, inv_idx = np.unique(tri, return_inverse=True)
         P = np.concatenate([p[used].transpose(0, 2, 1), np.ones((len(used), 1, 3))], axis=1)  # (U, 3, 3)
-        Minv = np.linalg.inv(P)
+        Minv = _inv3(P)
         vt = T[used]
         attr = np.stack(
             [subject.src_px[vt][:, :, 0], subject.src_px[vt][:, :, 1], subject.alpha[vt], shade[vt]], axis=1

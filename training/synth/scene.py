@@ -32,14 +32,15 @@ MAX_EYE_IN_HEAD_DEG = 38.0
 
 @dataclass(frozen=True)
 class PoseRanges:
-    """Sampling ranges (deg, cm). ``x``/``y``: eye-midpoint position in the camera frame."""
+    """Sampling ranges (deg, cm). ``x``/``y``: eye-midpoint position in the camera frame (a
+    person usually sits with their face near the middle of the webcam picture, a little below)."""
 
     yaw: tuple[float, float] = (-30.0, 30.0)
     pitch: tuple[float, float] = (-20.0, 20.0)
     roll: tuple[float, float] = (-8.0, 8.0)
     distance: tuple[float, float] = (40.0, 80.0)
     x: tuple[float, float] = (-7.0, 7.0)
-    y: tuple[float, float] = (2.0, 14.0)
+    y: tuple[float, float] = (-2.0, 9.0)
 
 
 @dataclass(frozen=True)

@@ -12,7 +12,7 @@ defaults (all optional)::
     height: 480
     hfov_deg: 60                      # or focal_px: 554.3
     screen: {width_cm: 34, height_cm: 19, camera_offset_cm: 1}
-    head: {x_cm: 0, y_cm: 8, distance_cm: 60, yaw_deg: 0, pitch_deg: 0, sway_cm: 0.4, sway_deg: 1.5}
+    head: {x_cm: 0, y_cm: 4, distance_cm: 60, yaw_deg: 0, pitch_deg: 0, sway_cm: 0.4, sway_deg: 1.5}
     degradation: 0.6                  # webcam degradation strength (0 = clean)
     blink_rate_hz: 0.25               # spontaneous blinks (Poisson), 150 ms each
     phases:
@@ -57,7 +57,7 @@ DEFAULT_SCRIPT = {
     "height": 480,
     "hfov_deg": 60.0,
     "screen": {"width_cm": 34.0, "height_cm": 19.0, "camera_offset_cm": 1.0},
-    "head": {"x_cm": 0.0, "y_cm": 8.0, "distance_cm": 60.0, "yaw_deg": 0.0, "pitch_deg": 0.0,
+    "head": {"x_cm": 0.0, "y_cm": 4.0, "distance_cm": 60.0, "yaw_deg": 0.0, "pitch_deg": 0.0,
              "sway_cm": 0.4, "sway_deg": 1.5},
     "degradation": 0.6,
     "blink_rate_hz": 0.25,
