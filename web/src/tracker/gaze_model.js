@@ -1,0 +1,204 @@
+// BlazeGaze in TF.js: encoder (eye patch -> embedding), gaze head ((embedding, pose) -> point of
+// gaze), and on-device personalisation exactly as the model card's `adaptation` section says.
+// TF.js is passed in (`tf`), so this module runs in a Web Worker, on the main thread or in Node.
+//
+// Model directory layout (training/blazegaze/export.py): model_card.json, encoder/model.json,
+// head/model.json (+ weight shards). The card's `adaptation` gives: adapt_layers (head layer names
+// that adapt; every other weight is frozen), optimizer ('sgd'), learning_rate, steps, the loss
+// (mean over samples of the squared PoG error, all samples in one batch every step), start_from
+// (the shipped head weights, every time calibration restarts) and input_normalisation
+// (patch = uint8 / 255; head pose = [R row-major (9), face_origin_cm / S (3)]).
+
+/**
+ * @typedef {Object} ModelCard  the parts of webeyetrack-model-card/1 the tracker uses
+ * @property {string} name
+ * @property {string} format
+ * @property {boolean} [test_fixture]
+ * @property {{encoder: string, head: string | null}} files
+ * @property {{patch: number[], head_pose: number[]}} inputs
+ * @property {number} embedding_dim
+ * @property {{adapt_layers: string[], optimizer: string, learning_rate: number, steps: number,
+ *             input_normalisation: {head_pose: string}}} adaptation
+ *
+ * @typedef {{embedding: Float32Array, pose: Float32Array, target: [number, number]}} AdaptSample
+ * @typedef {{name: string, shape: number[], data: Float32Array}} NamedWeight
+ * @typedef {{samples: number, steps: number, learningRate: number, startLoss: number, finalLoss: number, ms: number}} AdaptResult
+ */
+
+/** Read the face-origin scale S (cm) from the card's head-pose normalisation text. */
+export function faceOriginScale(card) {
+  const text = card?.adaptation?.input_normalisation?.head_pose ?? '';
+  const m = /face_origin_cm\s*\/\s*([0-9.eE+-]+)/.exec(text);
+  if (!m || !(Number(m[1]) > 0)) {
+    throw new Error(`model card: cannot read the face-origin scale from adaptation.input_normalisation.head_pose (${JSON.stringify(text)})`);
+  }
+  return Number(m[1]);
+}
+
+/** Check the card has what the tracker needs; throws a clear error otherwise. @param {any} card */
+export function checkCard(card) {
+  if (!card || card.format !== 'webeyetrack-model-card/1') {
+    throw new Error(`not a BlazeGaze model card (format ${JSON.stringify(card?.format)}; expected "webeyetrack-model-card/1")`);
+  }
+  if (!card.files?.encoder || !card.files?.head) throw new Error('model card: files.encoder and files.head are required (export with export.export_head)');
+  const a = card.adaptation;
+  if (!a || !Array.isArray(a.adapt_layers) || !a.adapt_layers.length) throw new Error('model card: adaptation.adapt_layers missing');
+  if (a.optimizer !== 'sgd') throw new Error(`model card: optimizer ${a.optimizer} is not supported (only sgd)`);
+  if (!(a.learning_rate > 0) || !(Number.isInteger(a.steps) && a.steps > 0)) throw new Error('model card: adaptation.learning_rate and steps must be positive');
+  faceOriginScale(card);
+  return card;
+}
+
+/**
+ * Pose input of the gaze head.
+ * @param {number[][]} R 3x3 rows (head -> camera) @param {ArrayLike<number>} faceOriginCm @param {number} scaleCm
+ * @returns {Float32Array} 12
+ */
+export function poseVector(R, faceOriginCm, scaleCm) {
+  return Float32Array.from([...R[0], ...R[1], ...R[2], faceOriginCm[0] / scaleCm, faceOriginCm[1] / scaleCm, faceOriginCm[2] / scaleCm]);
+}
+
+export class GazeModel {
+  /**
+   * @param {any} tf  the @tensorflow/tfjs module
+   * @param {ModelCard} card
+   * @param {any} encoder  tf.LayersModel
+   * @param {any} head  tf.LayersModel
+   */
+  constructor(tf, card, encoder, head) {
+    this.tf = tf;
+    this.card = checkCard(card);
+    this.encoder = encoder;
+    this.head = head;
+    this.poseScaleCm = faceOriginScale(card);
+    const [h, w, c] = card.inputs.patch;
+    this.patchShape = [h, w, c];
+    const names = new Set(head.layers.map((l) => l.name));
+    for (const n of card.adaptation.adapt_layers) {
+      if (!names.has(n)) throw new Error(`model card: adapt layer ${n} is not in the head model (${[...names].join(', ')})`);
+    }
+    /** @type {NamedWeight[]} the shipped head weights (start of every adaptation) */
+    this.initialHead = this.getHeadWeights();
+    /** true once adapt() or setHeadWeights() gave a personalised head */
+    this.personalised = false;
+  }
+
+  /**
+   * Load from a model directory URL (with model_card.json) or from explicit IO handlers.
+   * @param {any} tf
+   * @param {{baseUrl?: string, card?: ModelCard, encoder?: any, head?: any, fetch?: typeof fetch}} src
+   *   baseUrl: directory URL ending in '/'; or card + encoder + head (URLs or tf.io.IOHandlers)
+   */
+  static async load(tf, src) {
+    let { card, encoder, head } = src;
+    if (src.baseUrl) {
+      const base = src.baseUrl.endsWith('/') ? src.baseUrl : `${src.baseUrl}/`;
+      const f = src.fetch ?? fetch;
+      const res = await f(`${base}model_card.json`);
+      if (!res.ok) throw new Error(`no BlazeGaze model at ${base}: model_card.json answered HTTP ${res.status}`);
+      card = checkCard(await res.json());
+      encoder = `${base}${card.files.encoder}`;
+      head = `${base}${card.files.head}`;
+    }
+    checkCard(card);
+    const enc = await tf.loadLayersModel(encoder);
+    const hd = await tf.loadLayersModel(head);
+    return new GazeModel(tf, /** @type {ModelCard} */ (card), enc, hd);
+  }
+
+  /**
+   * Embedding of one eye patch.
+   * @param {Uint8Array | Uint8ClampedArray} patch  H x W x 3 RGB uint8
+   * @returns {Float32Array}
+   */
+  embed(patch) {
+    const tf = this.tf;
+    const [h, w, c] = this.patchShape;
+    if (patch.length !== h * w * c) throw new RangeError(`eye patch has ${patch.length} values, expected ${h * w * c}`);
+    return tf.tidy(() => {
+      const x = tf.div(tf.tensor4d(Float32Array.from(patch), [1, h, w, c]), 255);
+      return /** @type {Float32Array} */ (this.encoder.predict(x).dataSync().slice());
+    });
+  }
+
+  /** Point of gaze from the current head. @param {Float32Array} embedding @param {Float32Array} pose @returns {[number, number]} */
+  predict(embedding, pose) {
+    const tf = this.tf;
+    return tf.tidy(() => {
+      const out = this.head.predict([tf.tensor2d(embedding, [1, embedding.length]), tf.tensor2d(pose, [1, pose.length])]).dataSync();
+      return [out[0], out[1]];
+    });
+  }
+
+  /** @returns {NamedWeight[]} copies of the head weights, in layer order */
+  getHeadWeights() {
+    return this.head.weights.map((w) => ({ name: w.originalName ?? w.name, shape: w.shape.slice(), data: Float32Array.from(w.read().dataSync()) }));
+  }
+
+  /** Replace the head weights (e.g. restored from IndexedDB); shapes must match. @param {NamedWeight[]} weights */
+  setHeadWeights(weights, personalised = true) {
+    const cur = this.head.weights;
+    if (!Array.isArray(weights) || weights.length !== cur.length) {
+      throw new Error(`head weights: expected ${cur.length} arrays, got ${weights?.length}`);
+    }
+    const tf = this.tf;
+    const tensors = weights.map((w, i) => {
+      if (w.shape.join('x') !== cur[i].shape.join('x')) throw new Error(`head weight ${i} has shape ${w.shape}, expected ${cur[i].shape}`);
+      return tf.tensor(w.data, w.shape);
+    });
+    this.head.setWeights(tensors);
+    tf.dispose(tensors);
+    this.personalised = personalised;
+  }
+
+  /** Back to the shipped head (uncalibrated). */
+  resetHead() {
+    this.setHeadWeights(this.initialHead, false);
+  }
+
+  /**
+   * Personalise: the card's procedure from the shipped head weights on all samples in one batch.
+   * @param {AdaptSample[]} samples
+   * @returns {AdaptResult}
+   */
+  adapt(samples) {
+    if (!samples.length) throw new Error('adapt: no calibration samples');
+    const tf = this.tf;
+    const a = this.card.adaptation;
+    const t0 = Date.now();
+    this.setHeadWeights(this.initialHead, false);
+    const n = samples.length;
+    const embDim = samples[0].embedding.length;
+    const embData = new Float32Array(n * embDim);
+    const poseData = new Float32Array(n * 12);
+    const tgtData = new Float32Array(n * 2);
+    samples.forEach((s, i) => {
+      embData.set(s.embedding, i * embDim);
+      poseData.set(s.pose, i * 12);
+      tgtData.set(s.target, i * 2);
+    });
+    const emb = tf.tensor2d(embData, [n, embDim]);
+    const pose = tf.tensor2d(poseData, [n, 12]);
+    const target = tf.tensor2d(tgtData, [n, 2]);
+    const adaptNames = new Set(a.adapt_layers);
+    const varList = this.head.layers.filter((l) => adaptNames.has(l.name)).flatMap((l) => l.trainableWeights.map((w) => w.read()));
+    const loss = () => tf.tidy(() => tf.mean(tf.sum(tf.square(tf.sub(this.head.apply([emb, pose], { training: true }), target)), -1)));
+    const opt = tf.train.sgd(a.learning_rate);
+    let startLoss, finalLoss;
+    try {
+      startLoss = tf.tidy(() => loss().dataSync()[0]);
+      for (let i = 0; i < a.steps; i++) opt.minimize(loss, false, varList);
+      finalLoss = tf.tidy(() => loss().dataSync()[0]);
+    } finally {
+      opt.dispose();
+      tf.dispose([emb, pose, target]);
+    }
+    this.personalised = true;
+    return { samples: n, steps: a.steps, learningRate: a.learning_rate, startLoss, finalLoss, ms: Date.now() - t0 };
+  }
+
+  dispose() {
+    this.encoder.dispose();
+    this.head.dispose();
+  }
+}
