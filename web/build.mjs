@@ -25,6 +25,7 @@ const dist = path.join(here, 'dist');
 export const ENTRIES = {
   webeyetrack: path.join(src, 'index.js'),
   geometry_worker: path.join(src, 'geometry_worker.js'),
+  tracker_worker: path.join(src, 'tracker_worker.js'),
   demo: path.join(src, 'demo', 'main.js'),
 };
 

@@ -192,4 +192,190 @@ export declare function quaternionToMatrix(w: number, x: number, y: number, z: n
 export declare function asLandmarks(landmarksPx: LandmarksInput): Float64Array;
 export declare function asPoints(points: ArrayLike<number> | ArrayLike<number>[], dim?: number): Float64Array;
 
+// ---- the tracker (web/src/tracker/) ----
+export type GazeState = 'ok' | 'blink' | 'noFace' | 'uncalibrated';
+export interface HeadPose {
+  yawDeg: number; pitchDeg: number; rollDeg: number;
+  /** head -> camera rotation, row-major (9) */
+  R: number[];
+  /** midpoint of the eye centres, camera frame, cm */
+  faceOriginCm: [number, number, number];
+}
+export interface GazeSample {
+  /** ms (the source video's media time when it has one) */
+  t: number;
+  /** normalised point of gaze in [-0.5, 0.5], +x right, +y down; null unless state is 'ok' */
+  x: number | null;
+  y: number | null;
+  /** px from the screen's top-left; null unless state is 'ok' */
+  xPx: number | null;
+  yPx: number | null;
+  state: GazeState;
+  headPose: HeadPose | null;
+  faceDistanceCm: number | null;
+  fixationId: number | null;
+  /** heuristic in [0, 1]; 0 unless state is 'ok' */
+  confidence: number;
+}
+export declare const GAZE_STATES: readonly GazeState[];
+export declare function makeGazeSample(f: {
+  t: number; state: GazeState; x?: number | null; y?: number | null;
+  screen: { widthPx: number; heightPx: number }; headPose?: HeadPose | null;
+  faceDistanceCm?: number | null; fixationId?: number | null; confidence?: number;
+}): GazeSample;
+export declare function gazeConfidence(ear: [number, number] | null, earThreshold: number, pose: HeadPose | null): number;
+export declare function headPoseFrom(R: number[][], faceOriginCm: ArrayLike<number>): HeadPose;
+
+export interface OneEuroOptions {
+  /** cutoff while still, Hz (default 1.0) */ minCutoffHz?: number;
+  /** cutoff increase per normalised-unit/s (default 3.0) */ beta?: number;
+  /** cutoff of the speed estimate, Hz (default 1.0) */ dCutoffHz?: number;
+  /** restart after a gap longer than this, ms (default 250) */ resetAfterMs?: number;
+}
+export declare const ONE_EURO_DEFAULTS: Readonly<Required<OneEuroOptions>>;
+export declare function smoothingAlpha(fcHz: number, dtS: number): number;
+export declare class OneEuroFilter {
+  constructor(options?: OneEuroOptions);
+  readonly options: Readonly<Required<OneEuroOptions>>;
+  reset(): void;
+  filter(tMs: number, x: ArrayLike<number>): number[];
+}
+
+export interface FixationOptions {
+  /** I-VT threshold, deg/s (default 30) */ velocityThresholdDegS?: number;
+  /** shortest reported fixation, ms (default 60) */ minDurationMs?: number;
+  /** longer gaps end a fixation, ms (default 75) */ maxGapMs?: number;
+  /** face distance when a sample has none, cm (default 60) */ defaultDistanceCm?: number;
+}
+export interface FixationEvent {
+  type: 'start' | 'end'; id: number; t: number; startMs: number; durationMs: number;
+  x: number; y: number; samples: number;
+}
+export declare const FIXATION_DEFAULTS: Readonly<Required<FixationOptions>>;
+export declare function angularVelocityDegS(a: [number, number], b: [number, number], dtMs: number, distanceCm: number, screen: Screen): number;
+export declare class FixationDetector {
+  constructor(options?: FixationOptions, screen?: Screen);
+  readonly currentId: number | null;
+  push(tMs: number, x: number | null, y: number | null, distanceCm?: number | null): { fixationId: number | null; events: FixationEvent[] };
+  flush(): FixationEvent[];
+  reset(): void;
+}
+
+export interface ErrorFigures { cm: number | null; deg: number | null; px: number | null }
+export interface PointReport {
+  target: [number, number]; samples: number; valid: number; dataLossPct: number;
+  accuracy: ErrorFigures; precision: ErrorFigures;
+}
+export interface ValidationReport {
+  points: PointReport[];
+  overall: { accuracy: ErrorFigures; precision: ErrorFigures; dataLossPct: number; samples: number; valid: number };
+}
+export declare function validationMetrics(
+  points: { target: [number, number]; samples: Pick<GazeSample, 'state' | 'x' | 'y' | 'faceDistanceCm'>[] }[],
+  screen: { widthCm: number; heightCm: number; widthPx: number; heightPx: number },
+  opts?: { defaultDistanceCm?: number },
+): ValidationReport;
+export declare function targetGrid(n: 5 | 9, margin?: number): [number, number][];
+
+export interface CalibrationOptions {
+  bufferMs?: number; maxHeadSpeedCmS?: number; maxHeadRotDegS?: number; maxSamplesPerPoint?: number;
+  clickWindowMs?: number; clickTtlMs?: number; clickCap?: number;
+}
+export interface FrameRecord {
+  t: number; usable: boolean; faceOriginCm: [number, number, number] | null;
+  anglesDeg: [number, number, number] | null; payload?: unknown; still?: boolean;
+}
+export interface CalibrationPoint { target: [number, number]; records: FrameRecord[]; source: 'window' | 'click'; t: number }
+export declare const CALIBRATION_DEFAULTS: Readonly<Required<CalibrationOptions>>;
+export declare class CalibrationCollector {
+  constructor(options?: CalibrationOptions);
+  addFrame(rec: FrameRecord): FrameRecord;
+  samplesIn(fromMs: number, toMs: number): FrameRecord[];
+  addPoint(target: [number, number], fromMs: number, toMs: number): CalibrationPoint;
+  addClick(target: [number, number], tMs: number): CalibrationPoint;
+  activePoints(nowMs: number): CalibrationPoint[];
+  clearPoints(): void;
+}
+
+export interface FrameSummary {
+  status: 'ok' | 'no_face' | 'too_small'; eyeState: 'open' | 'closed' | null; ear: [number, number] | null;
+  R: number[][] | null; faceOriginCm: [number, number, number] | null;
+}
+export interface PipelineOptions { smoothing?: OneEuroOptions | false; fixation?: FixationOptions; earThreshold?: number }
+export declare class GazePipeline {
+  constructor(screen: Screen, options?: PipelineOptions);
+  step(tMs: number, frame: FrameSummary, rawPog: [number, number] | null): { sample: GazeSample; events: FixationEvent[] };
+  reset(): FixationEvent[];
+}
+
+export interface NamedWeight { name: string; shape: number[]; data: Float32Array }
+export interface AdaptResult { samples: number; steps: number; learningRate: number; startLoss: number; finalLoss: number; ms: number }
+export declare function checkCard(card: unknown): object;
+export declare function poseVector(R: number[][], faceOriginCm: ArrayLike<number>, scaleCm: number): Float32Array;
+export declare class GazeModel {
+  static load(tf: unknown, src: { baseUrl?: string; card?: object; encoder?: unknown; head?: unknown; fetch?: typeof fetch }): Promise<GazeModel>;
+  readonly personalised: boolean;
+  readonly poseScaleCm: number;
+  embed(patch: Uint8Array | Uint8ClampedArray): Float32Array;
+  predict(embedding: Float32Array, pose: Float32Array): [number, number];
+  adapt(samples: { embedding: Float32Array; pose: Float32Array; target: [number, number] }[]): AdaptResult;
+  getHeadWeights(): NamedWeight[];
+  setHeadWeights(weights: NamedWeight[], personalised?: boolean): void;
+  resetHead(): void;
+  dispose(): void;
+}
+
+export interface TrackerOptions {
+  /** BlazeGaze export directory (default '/models/blazegaze/'); null: no model, gaze stays 'uncalibrated' */
+  modelUrl?: string | null;
+  /** default '/static/tracker_worker.js' */ workerUrl?: string;
+  /** default '/vendor/face_mesh/' */ faceMeshBase?: string;
+  /** default '/assets/face_geometry.json' */ faceGeometryUrl?: string;
+  /** default '/vendor/tfjs-backend-wasm/' */ tfjsWasmBase?: string;
+  /** TF.js backend in the worker (default 'wasm') */ backend?: 'wasm' | 'webgl' | 'cpu';
+  /** default 34 x 19 cm, window.screen px, camera 1 cm above the top edge */
+  screen?: { widthCm?: number; heightCm?: number; widthPx?: number; heightPx?: number; cameraOffsetCm?: number };
+  /** getUserMedia video constraints (default {width: 640, height: 480, facingMode: 'user'}) */ camera?: MediaTrackConstraints;
+  /** focal length in px (default null: from hfovDeg) */ focalPx?: number | null;
+  /** default 60 */ hfovDeg?: number;
+  /** One Euro options, or false to disable */ smoothing?: OneEuroOptions | false;
+  fixation?: FixationOptions;
+  calibration?: CalibrationOptions;
+  /** clicks add calibration points (default false) */ clickstream?: boolean;
+  /** default 0.2 */ earThreshold?: number;
+  /** default 'default' */ userId?: string;
+  /** default null: camera label and resolution */ deviceId?: string | null;
+  /** GazeSamples kept for validationReport(), ms (default 120000) */ historyMs?: number;
+}
+export interface CalibrationResult { points: { target: [number, number]; samples: number }[]; adapt: AdaptResult }
+export declare class WebEyeTrack {
+  static create(options?: TrackerOptions): Promise<WebEyeTrack>;
+  readonly status: 'idle' | 'running' | 'paused' | 'stopped' | 'disposed';
+  readonly info: { backend: string; model: { name: string; testFixture: boolean; embeddingDim: number } | null };
+  readonly screen: Screen;
+  readonly lastSample: GazeSample | null;
+  readonly lastTimings: { landmarks: number; geometry: number; eyePatch: number; model: number; worker: number; total: number } | null;
+  readonly fps: number;
+  readonly frames: number;
+  readonly dropped: number;
+  start(source?: MediaStream | HTMLVideoElement): Promise<void>;
+  pause(): void;
+  resume(): void;
+  stop(): Promise<void>;
+  dispose(): Promise<void>;
+  onGaze(cb: (sample: GazeSample) => void): () => void;
+  onFixation(cb: (event: FixationEvent) => void): () => void;
+  calibrate(opts?: { points?: 5 | 9; dotMs?: number; settleMs?: number; margin?: number; container?: HTMLElement }): Promise<CalibrationResult>;
+  addCalibrationSample(target: [number, number] | { x: number; y: number }, window: { fromMs: number; toMs: number }):
+    Promise<{ samples: number; points: number; adapt: AdaptResult | null }>;
+  addClick(clientX: number, clientY: number): Promise<{ samples: number; points: number; adapt: AdaptResult | null }>;
+  resetCalibration(): Promise<void>;
+  validate(opts?: { points?: 5 | 9; dotMs?: number; settleMs?: number; margin?: number; container?: HTMLElement }): Promise<ValidationReport>;
+  validationReport(windows: { target: [number, number]; fromMs: number; toMs: number }[]): ValidationReport;
+  saveCalibration(): Promise<string>;
+  loadCalibration(): Promise<boolean>;
+  clearCalibration(): Promise<void>;
+  memory(): Promise<{ numTensors: number; numBytes: number; jsHeapBytes: number | null }>;
+}
+
 // The `constants` and `landmarkIds` namespaces are appended by web/build.mjs.

@@ -22,4 +22,14 @@ export {
 } from './landmarks.js';
 export { createGeometryWorker } from './geometry_client.js';
 
+// The tracker (issue 5): WebEyeTrack plus its pipeline pieces, usable on their own.
+export { WebEyeTrack } from './tracker/tracker.js';
+export { OneEuroFilter, ONE_EURO_DEFAULTS, smoothingAlpha } from './tracker/one_euro.js';
+export { FixationDetector, FIXATION_DEFAULTS, angularVelocityDegS } from './tracker/fixation.js';
+export { makeGazeSample, gazeConfidence, headPoseFrom, GAZE_STATES } from './tracker/sample.js';
+export { validationMetrics, targetGrid } from './tracker/metrics.js';
+export { CalibrationCollector, CALIBRATION_DEFAULTS } from './tracker/calibration.js';
+export { GazePipeline } from './tracker/pipeline.js';
+export { GazeModel, poseVector, checkCard } from './tracker/gaze_model.js';
+
 export const VERSION = '0.1.0';

@@ -1,0 +1,91 @@
+// TrackerCore end to end in Node on a real face (golden astronaut landmarks + image) with the test
+// fixture model (tests/tracker/fixtures/test_model: random weights, NOT a gaze model): states go
+// uncalibrated -> ok after calibration points, noFace without landmarks, no gaze without a model,
+// and the tensor count is stable over many frames and re-calibrations.
+import { test } from 'node:test';
+import assert from 'node:assert/strict';
+import fs from 'node:fs';
+import path from 'node:path';
+import { createRequire } from 'node:module';
+import * as tf from '@tensorflow/tfjs';
+import { setWasmPaths } from '@tensorflow/tfjs-backend-wasm';
+import { TrackerCore } from '../../src/tracker/core.js';
+import { GazeModel } from '../../src/tracker/gaze_model.js';
+import { Screen } from '../../src/geometry/screen.js';
+import { REPO_ROOT, loadFaceModel, loadGolden, readRGB } from './golden.js';
+
+const modelDir = path.join(REPO_ROOT, 'tests', 'tracker', 'fixtures', 'test_model');
+
+function diskHandler(dir) {
+  const json = JSON.parse(fs.readFileSync(path.join(dir, 'model.json'), 'utf8'));
+  const specs = [];
+  const bufs = [];
+  for (const g of json.weightsManifest) {
+    specs.push(...g.weights);
+    for (const p of g.paths) bufs.push(fs.readFileSync(path.join(dir, p)));
+  }
+  const all = Buffer.concat(bufs);
+  return tf.io.fromMemory({ modelTopology: json.modelTopology, weightSpecs: specs, weightData: all.buffer.slice(all.byteOffset, all.byteOffset + all.byteLength) });
+}
+
+const wasmDir = path.dirname(createRequire(import.meta.url).resolve('@tensorflow/tfjs-backend-wasm/dist/tfjs-backend-wasm.wasm'));
+
+async function loadTestModel() {
+  setWasmPaths(wasmDir + path.sep);
+  assert.ok(await tf.setBackend('wasm'));
+  const card = JSON.parse(fs.readFileSync(path.join(modelDir, 'model_card.json'), 'utf8'));
+  assert.equal(card.test_fixture, true);
+  return GazeModel.load(tf, { card, encoder: diskHandler(path.join(modelDir, 'encoder')), head: diskHandler(path.join(modelDir, 'head')) });
+}
+
+const golden = loadGolden();
+const c = golden.cases.find((x) => x.name === 'astronaut');
+const lm = Float64Array.from(c.landmarks_px.flat());
+const image = readRGB(c.image.file, c.image.width, c.image.height);
+
+test('states and calibration through TrackerCore; tensors stable', async (t) => {
+  const model = await loadTestModel();
+  const core = new TrackerCore(loadFaceModel(), new Screen(), model, { calibration: { maxSamplesPerPoint: 3 } });
+  assert.throws(() => core.process(0, lm, image), /configure/);
+  core.configure(c.intrinsics);
+  let tMs = 0;
+  const frame = (landmarks = lm) => core.process((tMs += 33), landmarks, image, 1);
+  const first = frame();
+  assert.equal(first.sample.state, 'uncalibrated');
+  assert.equal(first.sample.x, null);
+  assert.ok(first.sample.faceDistanceCm > 20 && first.sample.faceDistanceCm < 200, `distance ${first.sample.faceDistanceCm}`);
+  assert.ok(first.timings.model > 0 && first.timings.eyePatch > 0);
+  assert.equal(frame(null).sample.state, 'noFace');
+  for (let i = 0; i < 10; i++) frame();
+  const targets = [[-0.4, -0.4], [0.4, -0.4], [0, 0], [-0.4, 0.4], [0.4, 0.4]];
+  let res;
+  for (const target of targets) {
+    const from = tMs;
+    for (let i = 0; i < 6; i++) frame();
+    res = core.addCalibrationPoint(target, from + 1, tMs);
+    assert.equal(res.samples, 3, 'a still face with open eyes: every frame usable, capped at 3');
+  }
+  t.diagnostic(`adaptation on ${res.adapt.samples} samples: loss ${res.adapt.startLoss.toFixed(4)} -> ${res.adapt.finalLoss.toFixed(4)}`);
+  assert.equal(res.adapt.samples, 15);
+  assert.ok(res.adapt.finalLoss < res.adapt.startLoss);
+  const s = frame().sample;
+  assert.equal(s.state, 'ok');
+  assert.ok(Number.isFinite(s.x) && Number.isFinite(s.xPx));
+  const before = tf.memory().numTensors;
+  for (let i = 0; i < 30; i++) frame(i % 7 === 0 ? null : lm);
+  core.addCalibrationPoint([0, 0], tMs - 200, tMs);
+  for (let i = 0; i < 30; i++) frame();
+  assert.equal(tf.memory().numTensors, before, 'no tensor leaks over frames and re-calibration');
+  core.resetCalibration();
+  assert.equal(frame().sample.state, 'uncalibrated');
+  core.dispose();
+});
+
+test('without a model: faces tracked, gaze uncalibrated, calibration refused', () => {
+  const core = new TrackerCore(loadFaceModel(), new Screen(), null);
+  core.configure(c.intrinsics);
+  const r = core.process(0, lm, image);
+  assert.equal(r.sample.state, 'uncalibrated');
+  assert.ok(r.sample.headPose);
+  assert.throws(() => core.addCalibrationPoint([0, 0], 0, 10), /no gaze model/);
+});
