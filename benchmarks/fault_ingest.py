@@ -2,7 +2,7 @@
 the clients' retries every sample must be stored exactly once. Loopback only, bounded in time.
 
     .venv/bin/python benchmarks/fault_ingest.py                     # 50 participants x 30 s, kill at 10 s
-    .venv/bin/python benchmarks/fault_ingest.py --kills 3           # several kills
+    .venv/bin/python benchmarks/fault_ingest.py -n 100 -d 40 --kills 4   # several kills
     DATABASE_URL=postgresql://... .venv/bin/python benchmarks/fault_ingest.py
 """
 
@@ -24,14 +24,18 @@ def main() -> int:
     ap.add_argument("-d", "--duration", type=float, default=30.0)
     ap.add_argument("--kill-at", type=float, default=10.0, help="seconds after the start")
     ap.add_argument("--down", type=float, default=3.0, help="seconds the server stays down")
+    ap.add_argument("--kills", type=int, default=1, help="how many kill/restart cycles")
+    ap.add_argument("--every", type=float, default=6.0, help="seconds from one kill to the next")
     ap.add_argument("--out", type=Path, default=None)
     args = ap.parse_args()
-    if not (0 < args.kill_at < args.duration <= 600):
-        ap.error("need 0 < --kill-at < --duration <= 600")
+    if not (0 < args.kill_at < args.duration <= 600) or args.kills < 1:
+        ap.error("need 0 < --kill-at < --duration <= 600 and --kills >= 1")
+    if args.kill_at + (args.kills - 1) * args.every >= args.duration:
+        ap.error("the last kill must fall inside the recording (--kill-at + (kills-1)*--every < --duration)")
     out = args.out or Path(tempfile.mkdtemp(prefix="wet-fault-"))
     env = {"DATABASE_URL": os.environ["DATABASE_URL"]} if os.environ.get("DATABASE_URL") else {}
     result = run_fault_test(out / "data", args.participants, args.duration, args.kill_at, args.down, env=env,
-                            log=lambda m: print(m, file=sys.stderr))
+                            log=lambda m: print(m, file=sys.stderr), kills=args.kills, every_s=args.every)
     result["participants"], result["duration_s"] = args.participants, args.duration
     print(json.dumps(result, indent=2))
     ok = result["stored"] == result["produced"] and not (result["missing"] or result["duplicated"] or result["unexpected"])

@@ -16,6 +16,7 @@ from fastapi.middleware.cors import CORSMiddleware
 from fastapi.responses import JSONResponse
 from webeyetrack.server import migrate
 from webeyetrack.server.db import database_from_settings
+from webeyetrack.server.ingest import GroupWriter
 from webeyetrack.server.routers import pages, participant, researchers, sessions, studies
 from webeyetrack.server.security import BodySizeLimit, RateLimiter, SecurityHeaders, SessionCache
 from webeyetrack.server.settings import Settings
@@ -42,12 +43,14 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     @asynccontextmanager
     async def lifespan(_app: FastAPI):
         yield
+        app.state.ingest_writer.close()
         db.dispose()
 
     app = FastAPI(title="WebEyeTrack", version=__version__, description=DESCRIPTION, lifespan=lifespan)
     app.state.settings = settings
     app.state.db = db
     app.state.session_cache = SessionCache()
+    app.state.ingest_writer = GroupWriter(db)
     app.state.ingest_limiter = RateLimiter(settings.ingest_rate_per_s, settings.ingest_burst)
     app.state.link_limiter = RateLimiter(settings.session_create_per_min / 60.0, settings.session_create_burst)
 
@@ -67,7 +70,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         log.exception("unhandled error on %s %s", request.method, request.url.path)
         return JSONResponse({"detail": "internal server error"}, 500)
 
-    for r in (researchers.router, studies.router, sessions.router, participant.router, pages.router):
+    for r in (participant.router, researchers.router, studies.router, sessions.router, pages.router):  # hot path first
         app.include_router(r)
     if settings.cors_origins:
         app.add_middleware(CORSMiddleware, allow_origins=settings.cors_origins, allow_credentials=False,

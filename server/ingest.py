@@ -70,3 +70,130 @@ def store_batch(db: Database, session_id: int, batch: BatchIn) -> BatchAck:
             raise BatchConflict(f"batch {seq} was stored before with different content") from None
         return BatchAck(seq=seq, duplicate=True, stored_samples=0, stored_markers=0)
     return BatchAck(seq=seq, duplicate=False, stored_samples=len(sample_rows), stored_markers=len(marker_rows))
+
+
+class GroupWriter:
+    """One writer thread that stores the batches of many concurrent requests in ONE transaction
+    (group commit): under load, requests that arrive while a transaction is being written are
+    committed together in the next one, so the per-commit cost is shared. The exactly-once rules
+    are those of :func:`store_batch`: existing (session, seq) pairs are looked up first; a pair seen
+    twice is a duplicate (same content) or a conflict (different content). Should the group's
+    insert still hit the unique constraint (another server process stored one of its batches in
+    between), the group falls back to :func:`store_batch` one by one.
+    """
+
+    def __init__(self, db: Database, max_group: int = 64):
+        import queue
+        import threading
+
+        self.db, self.max_group = db, max_group
+        self._queue: queue.Queue = queue.Queue()
+        self._thread: threading.Thread | None = None
+        self._lock = threading.Lock()
+
+    async def submit(self, session_id: int, batch: BatchIn) -> BatchAck:
+        import asyncio
+
+        loop = asyncio.get_running_loop()
+        fut = loop.create_future()
+        self._ensure_thread()
+        self._queue.put([session_id, batch, None, loop, fut])  # hashed in the writer thread
+        return await fut
+
+    def _ensure_thread(self) -> None:
+        import threading
+
+        with self._lock:
+            if self._thread is None or not self._thread.is_alive():
+                self._thread = threading.Thread(target=self._run, name="ingest-writer", daemon=True)
+                self._thread.start()
+
+    def close(self) -> None:
+        if self._thread is not None and self._thread.is_alive():
+            self._queue.put(None)
+            self._thread.join(10)
+
+    def _run(self) -> None:
+        import queue
+
+        while True:
+            item = self._queue.get()
+            if item is None:
+                return
+            group = [item]
+            while len(group) < self.max_group:
+                try:
+                    nxt = self._queue.get_nowait()
+                except queue.Empty:
+                    break
+                if nxt is None:
+                    self._queue.put(None)
+                    break
+                group.append(nxt)
+            try:
+                results = self._store_group(group)
+            except IntegrityError:
+                results = []
+                for session_id, batch, _digest, _loop, _fut in group:
+                    try:
+                        results.append(store_batch(self.db, session_id, batch))
+                    except Exception as exc:  # noqa: BLE001 - handed to the request
+                        results.append(exc)
+            except Exception as exc:  # noqa: BLE001 - handed to every request of the group
+                results = [exc] * len(group)
+            for (_s, _b, _d, loop, fut), res in zip(group, results, strict=True):
+                loop.call_soon_threadsafe(_resolve, fut, res)
+
+    def _store_group(self, group) -> list:
+        for g in group:
+            g[2] = payload_hash(g[1])
+        sessions = sorted({g[0] for g in group})
+        seqs = sorted({g[1].seq for g in group})
+        results: list = [None] * len(group)
+        new: list[int] = []
+        with self.db.write_connection() as conn:
+            stored = {
+                (r.session_id, r.seq): r.payload_sha256
+                for r in conn.execute(
+                    select(models.IngestBatch.session_id, models.IngestBatch.seq, models.IngestBatch.payload_sha256)
+                    .where(models.IngestBatch.session_id.in_(sessions), models.IngestBatch.seq.in_(seqs))
+                )
+            }
+            for i, (session_id, batch, digest, _loop, _fut) in enumerate(group):
+                key = (session_id, batch.seq)
+                if key in stored:
+                    results[i] = (BatchAck(seq=batch.seq, duplicate=True, stored_samples=0, stored_markers=0)
+                                  if stored[key] == digest else
+                                  BatchConflict(f"batch {batch.seq} was stored before with different content"))
+                    continue
+                stored[key] = digest
+                new.append(i)
+            if new:
+                now = models.utcnow()
+                conn.execute(insert(models.IngestBatch), [
+                    {"session_id": group[i][0], "seq": group[i][1].seq, "payload_sha256": group[i][2],
+                     "n_samples": len(group[i][1].samples), "n_markers": len(group[i][1].markers), "received_at": now}
+                    for i in new
+                ])
+                samples = [(group[i][0], group[i][1].seq, j, s.t_ms, s.x, s.y, s.state, s.fixation_id, s.confidence,
+                            s.distance_cm) for i in new for j, s in enumerate(group[i][1].samples)]
+                markers = [(group[i][0], group[i][1].seq, j, m.t_ms, m.kind, m.stimulus_id, m.label)
+                           for i in new for j, m in enumerate(group[i][1].markers)]
+                if samples:
+                    conn.exec_driver_sql(_insert_sql(self.db, "gaze_samples", _SAMPLE_COLS), samples)
+                if markers:
+                    conn.exec_driver_sql(_insert_sql(self.db, "markers", _MARKER_COLS), markers)
+        for i in new:
+            b = group[i][1]
+            results[i] = BatchAck(seq=b.seq, duplicate=False, stored_samples=len(b.samples),
+                                  stored_markers=len(b.markers))
+        return results
+
+
+def _resolve(fut, result) -> None:
+    if fut.done():
+        return
+    if isinstance(result, BaseException):
+        fut.set_exception(result)
+    else:
+        fut.set_result(result)

@@ -347,21 +347,27 @@ def prepare_server(data_dir: Path, env: dict[str, str] | None = None) -> tuple[S
     return ServerProcess(data_dir, env=env), token, settings.sqlalchemy_url
 
 
-async def kill_and_restart(server: ServerProcess, kill_at_s: float, down_s: float, log=print) -> dict:
-    """SIGKILL the server ``kill_at_s`` after the call, keep it down ``down_s``, start it again."""
-    await asyncio.sleep(kill_at_s)
-    t0 = time.monotonic()
-    server.kill()
-    log(f"server killed (SIGKILL) at t={kill_at_s:.1f} s")
-    await asyncio.sleep(down_s)
-    await asyncio.to_thread(server.start)
-    log(f"server restarted, down for {time.monotonic() - t0:.1f} s")
-    return {"downtime_s": time.monotonic() - t0}
+async def kill_and_restart(server: ServerProcess, kill_at_s: float, down_s: float, log=print, kills: int = 1,
+                           every_s: float = 5.0) -> dict:
+    """SIGKILL the server ``kill_at_s`` after the call, keep it down ``down_s``, start it again;
+    repeat ``kills`` times, ``every_s`` apart (kill to kill)."""
+    t_start = time.monotonic()
+    downtimes = []
+    for k in range(kills):
+        await asyncio.sleep(max(0.0, t_start + kill_at_s + k * every_s - time.monotonic()))
+        t0 = time.monotonic()
+        server.kill()
+        log(f"server killed (SIGKILL) at t={t0 - t_start:.1f} s")
+        await asyncio.sleep(down_s)
+        await asyncio.to_thread(server.start)
+        downtimes.append(time.monotonic() - t0)
+        log(f"server restarted, down for {downtimes[-1]:.1f} s")
+    return {"kills": kills, "downtime_s": [round(d, 2) for d in downtimes]}
 
 
 def run_fault_test(data_dir: Path, n: int, duration_s: float, kill_at_s: float, down_s: float,
                    rate_hz: float = 30.0, batch_interval_s: float = 0.5, env: dict[str, str] | None = None,
-                   log=print) -> dict:
+                   log=print, kills: int = 1, every_s: float = 5.0) -> dict:
     """Participants stream while the server is killed and restarted; returns the verification."""
     server, token, url = prepare_server(data_dir, env)
     server.start()
@@ -369,7 +375,7 @@ def run_fault_test(data_dir: Path, n: int, duration_s: float, kill_at_s: float, 
         link = setup_study(server.url, token, n)
 
         async def main():
-            killer = asyncio.create_task(kill_and_restart(server, kill_at_s, down_s, log))
+            killer = asyncio.create_task(kill_and_restart(server, kill_at_s, down_s, log, kills, every_s))
             parts = await simulate(server.url, link, n, duration_s, rate_hz, batch_interval_s, drain_timeout_s=60)
             return parts, await killer
 

@@ -12,12 +12,11 @@ from __future__ import annotations
 from typing import Annotated
 
 from fastapi import APIRouter, Depends, HTTPException, Request, Response
-from fastapi.concurrency import run_in_threadpool
-from fastapi.responses import FileResponse
+from fastapi.responses import FileResponse, JSONResponse
 from sqlalchemy import select, update
 from webeyetrack.server import models, schemas
 from webeyetrack.server.db import Database
-from webeyetrack.server.ingest import BatchConflict, store_batch
+from webeyetrack.server.ingest import BatchConflict
 from webeyetrack.server.quality import validation_summary
 from webeyetrack.server.routers.common import get_db, stimulus_out
 from webeyetrack.server.security import (
@@ -110,16 +109,17 @@ def post_validation(body: schemas.ValidationResult, me: Participant, db: DB):
     return validation_summary(data, screen, distance)
 
 
-@router.post("/session/batches", response_model=schemas.BatchAck,
-             responses={409: {"description": "same seq stored before with different content"}})
-async def post_batch(body: schemas.BatchIn, me: Participant, db: DB, response: Response):
+@router.post("/session/batches", response_model=schemas.BatchAck, status_code=201,
+             responses={200: {"model": schemas.BatchAck, "description": "a retry of a stored batch (duplicate)"},
+                        409: {"description": "same seq stored before with different content"}})
+async def post_batch(body: schemas.BatchIn, me: Participant, request: Request):
     """Store one batch exactly once. Retrying an acknowledged batch is safe (``duplicate: true``)."""
     try:
-        ack = await run_in_threadpool(store_batch, db, me.id, body)
+        ack = await request.app.state.ingest_writer.submit(me.id, body)
     except BatchConflict as exc:
         raise HTTPException(409, str(exc)) from None
-    response.status_code = 200 if ack.duplicate else 201
-    return ack
+    # JSONResponse directly: the ack is built by us, re-validating it per request costs throughput
+    return JSONResponse(ack.model_dump(), status_code=200 if ack.duplicate else 201)
 
 
 @router.post("/session/finish", status_code=204)
