@@ -33,20 +33,36 @@ VENDOR_DIRS: dict[str, Path] = {
 
 
 class _LayeredStatic(StaticFiles):
-    """StaticFiles over several directories, first match wins (dist before public)."""
+    """StaticFiles over several directories, first match wins (dist before public).
+
+    Directories are looked up at request time, so one that appears after start-up (a model
+    exported, assets rebuilt) is served without a restart, and a missing one answers 404 rather
+    than Starlette's 500 ("directory does not exist").
+    """
 
     def __init__(self, directories: list[Path]):
         super().__init__(directory=None, check_dir=False)
-        self.all_directories = [d for d in directories if d.is_dir()]
+        self._candidates = list(directories)
+
+    @property
+    def all_directories(self) -> list[Path]:  # type: ignore[override]
+        return [d for d in self._candidates if d.is_dir()]
+
+    @all_directories.setter
+    def all_directories(self, value) -> None:  # StaticFiles.__init__ assigns it
+        pass
+
+    async def check_config(self) -> None:
+        return None
 
 
 def mount_static(app: FastAPI) -> None:
     """Mount every browser asset directory that exists; missing ones answer 404, not 500."""
     app.mount("/static", _LayeredStatic([paths.WEB_DIST, paths.WEB_PUBLIC]), name="static")
     for name, directory in VENDOR_DIRS.items():
-        app.mount(f"/vendor/{name}", StaticFiles(directory=directory, check_dir=False), name=f"vendor-{name}")
-    app.mount("/models", StaticFiles(directory=paths.MODELS_TFJS, check_dir=False), name="models")
-    app.mount("/assets", StaticFiles(directory=paths.ASSETS_DIR, check_dir=False), name="assets")
+        app.mount(f"/vendor/{name}", _LayeredStatic([directory]), name=f"vendor-{name}")
+    app.mount("/models", _LayeredStatic([paths.MODELS_TFJS]), name="models")
+    app.mount("/assets", _LayeredStatic([paths.ASSETS_DIR]), name="assets")
 
     @app.get("/", include_in_schema=False)
     def index():
