@@ -1,0 +1,152 @@
+// The tracker end to end in Debian Chromium on the fake webcam (astronaut clip), with the test
+// fixture model (tests/tracker/fixtures/test_model: random weights, NOT a gaze model, served by the
+// test on our own origin): WebEyeTrack.create -> start -> 'uncalibrated' samples with head pose ->
+// programmatic calibration -> 'ok' samples; save/restore of the personalised head in IndexedDB;
+// the worker's tensor count does not grow over the run; dispose; no request outside 127.0.0.1.
+
+import assert from 'node:assert/strict';
+import { readFileSync, rmSync, existsSync } from 'node:fs';
+import path from 'node:path';
+import { after, before, test } from 'node:test';
+
+import { build } from '../../build.mjs';
+import { REPO_ROOT, launchBrowser, makeFakeWebcam, startServer, tempDir } from './harness.js';
+
+const MODEL_DIR = path.join(REPO_ROOT, 'tests', 'tracker', 'fixtures', 'test_model');
+const FRAMES = Number(process.env.WEBEYETRACK_TRACKER_FRAMES || 120);
+let server, browser, clipDir;
+
+before(async () => {
+  await build();
+  clipDir = tempDir('webeyetrack-webcam-');
+  // 60 frames at 15 fps: a slow 4 s loop of drift and zoom.
+  const clip = makeFakeWebcam(path.join(clipDir, 'astronaut.y4m'), ['--frames', '60']);
+  server = await startServer();
+  browser = await launchBrowser({ fakeVideo: clip });
+});
+
+after(async () => {
+  await browser?.close();
+  await server?.stop();
+  if (clipDir) rmSync(clipDir, { recursive: true, force: true });
+});
+
+/** Serve the fixture model under /__test_model__/ on the page's own origin. */
+async function routeTestModel(page) {
+  await page.route('**/__test_model__/**', (route) => {
+    const rel = decodeURIComponent(new URL(route.request().url()).pathname.replace(/^\/__test_model__\//, ''));
+    const file = path.join(MODEL_DIR, rel);
+    if (!file.startsWith(MODEL_DIR) || !existsSync(file)) return route.fulfill({ status: 404, body: 'not found' });
+    return route.fulfill({ body: readFileSync(file), contentType: file.endsWith('.json') ? 'application/json' : 'application/octet-stream' });
+  });
+}
+
+test(`tracker on the fake webcam: states, calibration, IndexedDB, ${FRAMES} frames with a stable tensor count`, { timeout: 300000 }, async (t) => {
+  const page = await browser.context.newPage();
+  const pageErrors = [];
+  page.on('pageerror', (err) => pageErrors.push(String(err)));
+  page.on('console', (msg) => { if (msg.type() === 'error') pageErrors.push(msg.text()); });
+  await routeTestModel(page);
+  await page.goto(`${server.url}/api/health`);
+  const r = await page.evaluate(async (frames) => {
+    const { WebEyeTrack } = await import('/static/webeyetrack.js');
+    const tracker = await WebEyeTrack.create({
+      modelUrl: '/__test_model__/', userId: 'e2e', screen: { widthCm: 34, heightCm: 19, widthPx: 1920, heightPx: 1080 },
+      calibration: { maxHeadSpeedCmS: 20, maxHeadRotDegS: 40 },
+    });
+    const states = {};
+    const samples = [];
+    tracker.onGaze((s) => {
+      states[s.state] = (states[s.state] ?? 0) + 1;
+      samples.push(s);
+    });
+    const waitFrames = (n) => new Promise((resolve) => {
+      const target = tracker.frames + n;
+      const off = tracker.onGaze(() => { if (tracker.frames >= target) { off(); resolve(); } });
+    });
+    await tracker.start();
+    await waitFrames(20);
+    const before = { ...states };
+    const first = samples.find((s) => s.headPose);
+    // Programmatic calibration on the frames seen so far (the test model's targets are arbitrary),
+    // skipping the first frames, while the person's face-scale estimate (hence depth) settles.
+    const tEnd = samples[samples.length - 1].t;
+    const tStart = samples[6].t;
+    const targets = [[-0.4, -0.4], [0.4, -0.4], [0, 0], [-0.4, 0.4], [0.4, 0.4]];
+    const span = (tEnd - tStart) / targets.length;
+    const added = [];
+    for (let i = 0; i < targets.length; i++) {
+      added.push(await tracker.addCalibrationSample(targets[i], { fromMs: tStart + i * span, toMs: tStart + (i + 1) * span }));
+    }
+    await waitFrames(5);
+    const afterCal = samples[samples.length - 1];
+    const key = await tracker.saveCalibration();
+    await tracker.resetCalibration();
+    await waitFrames(3);
+    const afterReset = samples[samples.length - 1].state;
+    const restored = await tracker.loadCalibration();
+    await waitFrames(3);
+    const afterRestore = samples[samples.length - 1].state;
+    const mem0 = await tracker.memory();
+    const f0 = tracker.frames;
+    const w0 = performance.now();
+    await waitFrames(frames);
+    const fps = ((tracker.frames - f0) * 1000) / (performance.now() - w0);
+    const mem1 = await tracker.memory();
+    const timings = tracker.lastTimings;
+    const report = tracker.validationReport([{ target: [0, 0], fromMs: samples[samples.length - 30].t, toMs: samples[samples.length - 1].t }]);
+    await tracker.dispose();
+    let afterDispose = null;
+    try { await tracker.memory(); } catch (err) { afterDispose = String(err.message); }
+    return {
+      before, states, first, added: added.map((a) => ({ samples: a.samples, points: a.points, adapt: a.adapt })), afterCal,
+      key, afterReset, restored, afterRestore, mem0, mem1, fps, timings, report, afterDispose,
+      info: tracker.info, frames: tracker.frames, dropped: tracker.dropped,
+    };
+  }, FRAMES);
+  t.diagnostic(`model: ${r.info.model.name}; backend ${r.info.backend}; frames ${r.frames}, skipped ${r.dropped}; ${r.fps.toFixed(1)} fps`);
+  t.diagnostic(`last frame ms: ${JSON.stringify(Object.fromEntries(Object.entries(r.timings).map(([k, v]) => [k, +v.toFixed(1)])))}`);
+  t.diagnostic(`tensors ${r.mem0.numTensors} -> ${r.mem1.numTensors}; JS heap ${r.mem0.jsHeapBytes} -> ${r.mem1.jsHeapBytes}`);
+  t.diagnostic(`states ${JSON.stringify(r.states)}; calibration samples per point ${r.added.map((a) => a.samples).join(',')}`);
+  assert.equal(r.info.model.testFixture, true);
+  assert.equal(r.info.backend, 'wasm');
+  // Before calibration: faces with a pose, but no gaze.
+  assert.ok(r.before.uncalibrated >= 10, `before calibration: ${JSON.stringify(r.before)}`);
+  assert.equal(r.before.ok, undefined, 'no gaze before calibration');
+  assert.equal(r.first.x, null);
+  assert.ok(r.first.faceDistanceCm > 15 && r.first.faceDistanceCm < 150, `face distance ${r.first.faceDistanceCm}`);
+  // Calibration: every window had usable frames; the last call adapted on all of them.
+  assert.ok(r.added.filter((a) => a.samples > 0).length >= 4, JSON.stringify(r.added));
+  const last = r.added[r.added.length - 1].adapt;
+  assert.ok(last.samples >= 5 && last.finalLoss < last.startLoss, JSON.stringify(last));
+  assert.equal(r.afterCal.state, 'ok');
+  assert.ok(Number.isFinite(r.afterCal.xPx) && Number.isFinite(r.afterCal.yPx));
+  // IndexedDB round trip.
+  assert.match(r.key, /^e2e\|/);
+  assert.equal(r.afterReset, 'uncalibrated');
+  assert.equal(r.restored, true);
+  assert.equal(r.afterRestore, 'ok');
+  // Memory: the tensor count is the same after FRAMES more frames.
+  assert.equal(r.mem1.numTensors, r.mem0.numTensors);
+  assert.ok(r.report.overall.valid > 0);
+  assert.match(r.afterDispose, /disposed/);
+  assert.deepEqual(pageErrors, []);
+  assert.deepEqual(browser.blocked, [], `requests outside 127.0.0.1: ${browser.blocked.join(', ')}`);
+  await page.close();
+});
+
+test('create() without a reachable model fails with a clear message', { timeout: 120000 }, async () => {
+  const page = await browser.context.newPage();
+  await page.goto(`${server.url}/api/health`);
+  const msg = await page.evaluate(async () => {
+    const { WebEyeTrack } = await import('/static/webeyetrack.js');
+    try {
+      await WebEyeTrack.create({ modelUrl: '/models/no-such-model/' });
+      return 'resolved';
+    } catch (err) {
+      return String(err.message);
+    }
+  });
+  assert.match(msg, /no BlazeGaze model at .*no-such-model.*HTTP 404/);
+  await page.close();
+});
