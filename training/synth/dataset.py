@@ -155,7 +155,10 @@ def write_dataset(out: Path, n: int, seed: int = 0, workers: int = 1, n_subjects
     out.mkdir(parents=True, exist_ok=True)
     names = subject_names(n_subjects)
     n_groups = -(-n // poses_per_group)
-    groups_per_task = max(1, shard_size // poses_per_group)
+    # One task = one shard of at most shard_size frames; at least 4 tasks per worker so that
+    # all workers stay busy and the progress bar moves.
+    frames_per_task = max(poses_per_group, min(shard_size, -(-n // (4 * workers))))
+    groups_per_task = max(1, frames_per_task // poses_per_group)
     tasks = [(i, g0, min(g0 + groups_per_task, n_groups), str(out), seed, names, poses_per_group)
              for i, g0 in enumerate(range(0, n_groups, groups_per_task))]
     t0 = time.perf_counter()
