@@ -3,12 +3,14 @@ the clients' retries every sample must be stored exactly once. Loopback only, bo
 
     .venv/bin/python benchmarks/fault_ingest.py                     # 50 participants x 30 s, kill at 10 s
     .venv/bin/python benchmarks/fault_ingest.py -n 100 -d 40 --kills 4   # several kills
+    .venv/bin/python benchmarks/fault_ingest.py --postgres          # throwaway PostgreSQL cluster
     DATABASE_URL=postgresql://... .venv/bin/python benchmarks/fault_ingest.py
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import os
 import sys
@@ -16,6 +18,7 @@ import tempfile
 from pathlib import Path
 
 from webeyetrack.server.loadsim import run_fault_test
+from webeyetrack.server.pgtemp import create_database, throwaway_postgres
 
 
 def main() -> int:
@@ -26,6 +29,8 @@ def main() -> int:
     ap.add_argument("--down", type=float, default=3.0, help="seconds the server stays down")
     ap.add_argument("--kills", type=int, default=1, help="how many kill/restart cycles")
     ap.add_argument("--every", type=float, default=6.0, help="seconds from one kill to the next")
+    ap.add_argument("--postgres", action="store_true",
+                    help="run against a throwaway PostgreSQL cluster (initdb/pg_ctl) instead of SQLite")
     ap.add_argument("--out", type=Path, default=None)
     args = ap.parse_args()
     if not (0 < args.kill_at < args.duration <= 600) or args.kills < 1:
@@ -33,7 +38,14 @@ def main() -> int:
     if args.kill_at + (args.kills - 1) * args.every >= args.duration:
         ap.error("the last kill must fall inside the recording (--kill-at + (kills-1)*--every < --duration)")
     out = args.out or Path(tempfile.mkdtemp(prefix="wet-fault-"))
-    env = {"DATABASE_URL": os.environ["DATABASE_URL"]} if os.environ.get("DATABASE_URL") else {}
+    with contextlib.ExitStack() as stack:
+        env = {"DATABASE_URL": os.environ["DATABASE_URL"]} if os.environ.get("DATABASE_URL") else {}
+        if args.postgres:
+            env = {"DATABASE_URL": create_database(stack.enter_context(throwaway_postgres()), "wet_bench")}
+        return _run(args, out, env)
+
+
+def _run(args, out: Path, env: dict) -> int:
     result = run_fault_test(out / "data", args.participants, args.duration, args.kill_at, args.down, env=env,
                             log=lambda m: print(m, file=sys.stderr), kills=args.kills, every_s=args.every)
     result["participants"], result["duration_s"] = args.participants, args.duration

@@ -8,6 +8,7 @@ checks that every produced sample is stored exactly once and reports the ingest 
 
     .venv/bin/python benchmarks/load_ingest.py                 # 200 participants x 60 s, SQLite
     .venv/bin/python benchmarks/load_ingest.py -n 20 -d 10     # quick look
+    .venv/bin/python benchmarks/load_ingest.py --postgres      # throwaway PostgreSQL cluster
     DATABASE_URL=postgresql://... .venv/bin/python benchmarks/load_ingest.py
 
 Writes ``result.json`` and ``latency.png`` to ``--out`` (default: a temp dir, printed).
@@ -17,6 +18,7 @@ from __future__ import annotations
 
 import argparse
 import asyncio
+import contextlib
 import json
 import os
 import sys
@@ -31,6 +33,7 @@ from webeyetrack.server.loadsim import (
     simulate,
     verify_exactly_once,
 )
+from webeyetrack.server.pgtemp import create_database, throwaway_postgres
 
 
 def main() -> int:
@@ -39,15 +42,23 @@ def main() -> int:
     ap.add_argument("-d", "--duration", type=float, default=60.0, help="recording seconds per participant")
     ap.add_argument("--rate", type=float, default=30.0, help="gaze samples per second")
     ap.add_argument("--batch-interval", type=float, default=1.0, help="seconds per upload batch")
+    ap.add_argument("--postgres", action="store_true",
+                    help="run against a throwaway PostgreSQL cluster (initdb/pg_ctl) instead of SQLite")
     ap.add_argument("--out", type=Path, default=None)
     args = ap.parse_args()
     if args.participants < 1 or args.duration <= 0 or args.duration > 600:
         ap.error("need >= 1 participant and 0 < duration <= 600 s")
     out = args.out or Path(tempfile.mkdtemp(prefix="wet-load-"))
     out.mkdir(parents=True, exist_ok=True)
-    data_dir = out / "data"
-    env = {"DATABASE_URL": os.environ["DATABASE_URL"]} if os.environ.get("DATABASE_URL") else {}
-    server, token, url = prepare_server(data_dir, env)
+    with contextlib.ExitStack() as stack:
+        env = {"DATABASE_URL": os.environ["DATABASE_URL"]} if os.environ.get("DATABASE_URL") else {}
+        if args.postgres:
+            env = {"DATABASE_URL": create_database(stack.enter_context(throwaway_postgres()), "wet_bench")}
+        return _run(args, out, env)
+
+
+def _run(args, out: Path, env: dict) -> int:
+    server, token, url = prepare_server(out / "data", env)
     server.start()
     print(f"server {server.url}, database {url.split('@')[-1]}, output {out}", file=sys.stderr)
     try:

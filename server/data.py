@@ -2,7 +2,11 @@
 
 from __future__ import annotations
 
-import pandas as pd
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:  # pandas is imported where used: it costs ~0.5 s of server start-up
+    import pandas as pd
+
 from sqlalchemy import select
 from webeyetrack.server import models
 from webeyetrack.server.db import Database
@@ -12,6 +16,8 @@ MARKER_COLUMNS = ["t_ms", "kind", "stimulus_id", "label", "seq", "idx"]
 
 
 def _frame(db: Database, model, columns: list[str], session_ids: list[int]) -> pd.DataFrame:
+    import pandas as pd
+
     cols = [model.session_id] + [getattr(model, c) for c in columns]
     stmt = select(*cols).where(model.session_id.in_(session_ids)).order_by(model.session_id, model.t_ms, model.seq, model.idx)
     with db.read() as s:
@@ -45,6 +51,8 @@ def valid_mask(samples: pd.DataFrame) -> pd.Series:
 def stimulus_intervals(markers: pd.DataFrame) -> list[tuple[int, float, float]]:
     """(stimulus_id, onset_ms, offset_ms) from stimulus_onset/offset markers; an onset without an
     offset ends at the next onset (or never, +inf)."""
+    import pandas as pd
+
     out: list[tuple[int, float, float]] = []
     open_: tuple[int, float] | None = None
     for m in markers.sort_values("t_ms").itertuples():

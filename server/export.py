@@ -3,13 +3,17 @@ and JSON sidecars describing columns, units, screen geometry and sampling)."""
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:  # pandas is imported where used: it costs ~0.5 s of server start-up
+    import pandas as pd
+
 import io
 import json
 import re
 import zipfile
 
 import numpy as np
-import pandas as pd
 from webeyetrack.server.quality import ScreenGeometry, stream_quality
 
 from webeyetrack import __version__
@@ -81,6 +85,8 @@ def _tsv(df: pd.DataFrame) -> bytes:
 def bids_zip(study: dict, sessions: list[dict], samples: pd.DataFrame, markers: pd.DataFrame) -> bytes:
     """A BIDS-style tree: dataset_description.json, and per session
     ``sub-<id>/beh/sub-<id>_task-<study>_eyetrack.tsv`` (+ ``.json`` sidecar) and ``_events.tsv``."""
+    import pandas as pd
+
     task = _label(study["name"])
     buf = io.BytesIO()
     with zipfile.ZipFile(buf, "w", compression=zipfile.ZIP_DEFLATED) as zf:

@@ -4,11 +4,15 @@ the screen (+x right, +y down, so the y axis is drawn inverted)."""
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:  # pandas is imported where used: it costs ~0.5 s of server start-up
+    import pandas as pd
+
 import io
 from pathlib import Path
 
 import numpy as np
-import pandas as pd
 from webeyetrack.server.schemas import ValidationSummary
 
 

@@ -28,16 +28,16 @@ def _page(name: str):
     return FileResponse(page, media_type="text/html", headers=HEADERS)
 
 
-@router.get("/study")
+@router.api_route("/study", methods=["GET", "HEAD"])
 def study_redirect():
     return RedirectResponse("/study/")
 
 
-@router.get("/study/")
+@router.api_route("/study/", methods=["GET", "HEAD"])
 def participant_page():
     return _page("participant.html")
 
 
-@router.get("/study/researcher")
+@router.api_route("/study/researcher", methods=["GET", "HEAD"])
 def researcher_page():
     return _page("researcher.html")

@@ -3,72 +3,22 @@ backends, an app + client, and a researcher token."""
 
 from __future__ import annotations
 
-import itertools
-import os
-import pwd
-import shutil
-import subprocess
-import tempfile
-from pathlib import Path
-
 import pytest
 from fastapi.testclient import TestClient
 from webeyetrack.server.app import create_app
 from webeyetrack.server.cli import create_researcher
-from webeyetrack.server.loadsim import free_port
+from webeyetrack.server.pgtemp import create_database, pg_bindir, throwaway_postgres
 from webeyetrack.server.settings import Settings
-
-
-def _pg_bin() -> Path | None:
-    for cand in sorted(Path("/usr/lib/postgresql").glob("*/bin"), reverse=True):
-        if (cand / "initdb").exists() and (cand / "pg_ctl").exists():
-            return cand
-    found = shutil.which("initdb")
-    return Path(found).parent if found and shutil.which("pg_ctl") else None
 
 
 @pytest.fixture(scope="session")
 def pg_server():
-    """A PostgreSQL cluster in a temp dir on a free 127.0.0.1 port; yields an admin URL base.
-
-    Run as the ``postgres`` OS user when the tests run as root (initdb refuses root)."""
-    bindir = _pg_bin()
-    if bindir is None:
+    """A throwaway PostgreSQL cluster (see ``webeyetrack.server.pgtemp``); skipped ONLY when the
+    PostgreSQL binaries are not installed."""
+    if pg_bindir() is None:
         pytest.skip("PostgreSQL binaries (initdb, pg_ctl) not installed: apt-get install postgresql")
-    root = Path(tempfile.mkdtemp(prefix="wet-pg-"))
-    datadir, sockdir = root / "data", root / "sock"
-    sockdir.mkdir()
-    prefix: list[str] = []
-    if os.geteuid() == 0:
-        pw = pwd.getpwnam("postgres")
-        for p in (root, sockdir):
-            os.chown(p, pw.pw_uid, pw.pw_gid)
-        prefix = ["runuser", "-u", "postgres", "--"]
-    port = free_port()
-    run = {"check": True, "stdout": subprocess.PIPE, "stderr": subprocess.STDOUT, "timeout": 60}
-    subprocess.run(prefix + [str(bindir / "initdb"), "-D", str(datadir), "-A", "trust", "-U", "postgres",
-                             "--no-sync", "-E", "UTF8"], **run)
-    opts = f"-p {port} -k {sockdir} -c listen_addresses=127.0.0.1 -c fsync=off -c full_page_writes=off"
-    subprocess.run(prefix + [str(bindir / "pg_ctl"), "-D", str(datadir), "-o", opts, "-l",
-                             str(root / "log"), "-w", "start"], **run)
-    try:
-        yield f"postgresql://postgres@127.0.0.1:{port}"
-    finally:
-        subprocess.run(prefix + [str(bindir / "pg_ctl"), "-D", str(datadir), "-m", "immediate", "stop"],
-                       stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-        shutil.rmtree(root, ignore_errors=True)
-
-
-_db_counter = itertools.count()
-
-
-def _new_pg_database(base: str) -> str:
-    import psycopg
-
-    name = f"wet_test_{os.getpid()}_{next(_db_counter)}"
-    with psycopg.connect(base + "/postgres", autocommit=True) as conn:
-        conn.execute(f'CREATE DATABASE "{name}"')
-    return f"{base}/{name}"
+    with throwaway_postgres() as url:
+        yield url
 
 
 @pytest.fixture(params=["sqlite", "postgresql"])
@@ -77,7 +27,7 @@ def backend_settings(request, tmp_path) -> Settings:
     if request.param == "sqlite":
         return Settings(data_dir=tmp_path)
     base = request.getfixturevalue("pg_server")
-    return Settings(data_dir=tmp_path, database_url=_new_pg_database(base))
+    return Settings(data_dir=tmp_path, database_url=create_database(base, "wet_test"))
 
 
 @pytest.fixture
