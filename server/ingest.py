@@ -22,6 +22,10 @@ class BatchConflict(Exception):
     """The same (session, seq) was stored before with different content."""
 
 
+class SessionGone(Exception):
+    """The session was deleted (its study was deleted) while its participant still uploads."""
+
+
 def payload_hash(batch: BatchIn) -> str:
     """SHA-256 of the validated batch in canonical JSON (field order fixed by the schema)."""
     return hashlib.sha256(batch.model_dump_json().encode("utf-8")).hexdigest()
@@ -64,8 +68,8 @@ def store_batch(db: Database, session_id: int, batch: BatchIn) -> BatchAck:
                     models.IngestBatch.session_id == session_id, models.IngestBatch.seq == seq
                 )
             ).scalar_one_or_none()
-        if stored is None:  # pragma: no cover - integrity error for another reason (e.g. FK)
-            raise
+        if stored is None:  # not a duplicate: the foreign key failed, the session is gone
+            raise SessionGone(f"session {session_id} no longer exists") from None
         if stored != digest:
             raise BatchConflict(f"batch {seq} was stored before with different content") from None
         return BatchAck(seq=seq, duplicate=True, stored_samples=0, stored_markers=0)

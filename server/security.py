@@ -129,6 +129,10 @@ class SessionCache:
                 self._items.clear()
             self._items[key] = value
 
+    def clear(self) -> None:
+        with self._lock:
+            self._items.clear()
+
     def drop(self, key: str) -> None:
         with self._lock:
             self._items.pop(key, None)

@@ -16,7 +16,7 @@ from fastapi.responses import FileResponse, JSONResponse
 from sqlalchemy import select, update
 from webeyetrack.server import models, schemas
 from webeyetrack.server.db import Database
-from webeyetrack.server.ingest import BatchConflict
+from webeyetrack.server.ingest import BatchConflict, SessionGone
 from webeyetrack.server.quality import validation_summary
 from webeyetrack.server.routers.common import get_db, stimulus_out
 from webeyetrack.server.security import (
@@ -118,6 +118,9 @@ async def post_batch(body: schemas.BatchIn, me: Participant, request: Request):
         ack = await request.app.state.ingest_writer.submit(me.id, body)
     except BatchConflict as exc:
         raise HTTPException(409, str(exc)) from None
+    except SessionGone:
+        request.app.state.session_cache.drop(me.token_hash)
+        raise HTTPException(410, "this session no longer exists") from None
     # JSONResponse directly: the ack is built by us, re-validating it per request costs throughput
     return JSONResponse(ack.model_dump(), status_code=200 if ack.duplicate else 201)
 

@@ -78,6 +78,7 @@ def delete_study(study_id: int, researcher: Researcher, db: DB, request: Request
         study = owned_study(s, researcher, study_id)
         files = [st.file_name for st in study.stimuli if st.file_name]
         s.delete(study)
+    request.app.state.session_cache.clear()  # its sessions' tokens must stop authenticating
     for name in files:
         (request.app.state.settings.stimuli_dir / name).unlink(missing_ok=True)
     return Response(status_code=204)

@@ -218,3 +218,25 @@ def test_no_secrets_in_logs(tmp_path, caplog):
     for secret in (e.token, link["token"], tok):
         assert secret not in text_
     e.app.state.db.dispose()
+
+
+def test_deleting_a_study_revokes_its_session_tokens(backend_env):
+    e = backend_env
+    study = e.study()
+    tok = e.session(e.link(study["id"])["token"])
+    assert e.client.post("/api/participant/session/batches", json=batch(0), headers=bearer(tok)).status_code == 201
+    assert e.client.delete(f"/api/studies/{study['id']}", headers=e.auth).status_code == 204
+    assert e.client.post("/api/participant/session/batches", json=batch(1), headers=bearer(tok)).status_code == 401
+    with e.app.state.db.engine.connect() as c:
+        assert c.execute(text("SELECT count(*) FROM gaze_samples")).scalar() == 0
+
+
+def test_session_deleted_behind_the_cache_answers_410(env):
+    study = env.study()
+    tok = env.session(env.link(study["id"])["token"])
+    assert env.client.post("/api/participant/session/batches", json=batch(0), headers=bearer(tok)).status_code == 201
+    with env.app.state.db.engine.begin() as c:  # e.g. deleted by another server process
+        c.execute(text("DELETE FROM sessions"))
+    r = env.client.post("/api/participant/session/batches", json=batch(1), headers=bearer(tok))
+    assert r.status_code == 410
+    assert env.client.post("/api/participant/session/batches", json=batch(2), headers=bearer(tok)).status_code == 401
