@@ -20,6 +20,7 @@ COMMAND_MODULES = [
     "webeyetrack.server.cli",
     "webeyetrack.training.blazegaze.cli",
     "webeyetrack.training.synth.cli",
+    "webeyetrack.commands.track",
 ]
 
 

@@ -17,8 +17,6 @@ import shutil
 import sys
 from pathlib import Path
 
-import numpy as np
-
 ROOT = Path(__file__).resolve().parents[2]
 OUT = ROOT / "tests" / "tracker" / "fixtures" / "test_model"
 #: Adaptation hyper-parameters written into the fixture's card (a trained card carries the

@@ -1,0 +1,139 @@
+"""BlazeGaze in Python for the tracker: encoder + gaze head from an export directory, and the
+model card's on-device adaptation (the same procedure the browser runs, see
+``web/src/tracker/gaze_model.js``).
+
+Reads ``model_card.json`` and the tf_keras files it lists (``keras/encoder.h5``,
+``keras/head.h5``). TensorFlow is imported only when a model is loaded.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+
+class ModelError(Exception):
+    """A missing or unusable model directory (message says what to do)."""
+
+
+def face_origin_scale(card: dict) -> float:
+    text = ((card.get("adaptation") or {}).get("input_normalisation") or {}).get("head_pose", "")
+    m = re.search(r"face_origin_cm\s*/\s*([0-9.eE+-]+)", text)
+    if not m or not float(m.group(1)) > 0:
+        raise ModelError(f"model card: cannot read the face-origin scale from adaptation.input_normalisation.head_pose ({text!r})")
+    return float(m.group(1))
+
+
+def check_card(card: dict) -> dict:
+    if not isinstance(card, dict) or card.get("format") != "webeyetrack-model-card/1":
+        raise ModelError(f"not a BlazeGaze model card (format {card.get('format') if isinstance(card, dict) else None!r})")
+    a = card.get("adaptation") or {}
+    if not a.get("adapt_layers"):
+        raise ModelError("model card: adaptation.adapt_layers missing")
+    if a.get("optimizer") != "sgd":
+        raise ModelError(f"model card: optimizer {a.get('optimizer')!r} is not supported (only sgd)")
+    if not (a.get("learning_rate", 0) > 0 and int(a.get("steps", 0)) > 0):
+        raise ModelError("model card: adaptation.learning_rate and steps must be positive")
+    face_origin_scale(card)
+    return card
+
+
+def pose_vector(R, face_origin_cm, scale_cm: float) -> np.ndarray:
+    """(12,) float32: [R row-major (9), face_origin_cm / scale_cm (3)]."""
+    R = np.asarray(R, dtype=np.float32).reshape(9)
+    t = np.asarray(face_origin_cm, dtype=np.float32) / np.float32(scale_cm)
+    return np.concatenate([R, t]).astype(np.float32)
+
+
+@dataclass
+class AdaptResult:
+    samples: int
+    steps: int
+    learning_rate: float
+    start_loss: float
+    final_loss: float
+    ms: float
+
+
+class GazeModel:
+    """Encoder (patch -> embedding) and head ((embedding, pose) -> PoG) with personalisation."""
+
+    def __init__(self, model_dir: str | Path):
+        d = Path(model_dir)
+        card_path = d / "model_card.json"
+        if not card_path.is_file():
+            raise ModelError(f"no BlazeGaze model in {d}: model_card.json is missing (train and `webeyetrack export` one, "
+                             "or pass --model DIR)")
+        self.card = check_card(json.loads(card_path.read_text()))
+        keras_files = {Path(p).name: d / p for p in (self.card.get("files") or {}).get("keras") or []}
+        enc, head = keras_files.get("encoder.h5"), keras_files.get("head.h5")
+        if not enc or not head or not enc.is_file() or not head.is_file():
+            raise ModelError(f"{d}: the model card lists no keras/encoder.h5 and keras/head.h5 (needed by the Python tracker)")
+        os.environ["TF_USE_LEGACY_KERAS"] = "1"
+        os.environ.setdefault("TF_CPP_MIN_LOG_LEVEL", "2")
+        import tensorflow as tf
+        import tf_keras as keras
+
+        self.tf = tf
+        self.encoder = keras.models.load_model(str(enc), compile=False)
+        self.head = keras.models.load_model(str(head), compile=False)
+        self.pose_scale_cm = face_origin_scale(self.card)
+        names = {layer.name for layer in self.head.layers}
+        missing = [n for n in self.card["adaptation"]["adapt_layers"] if n not in names]
+        if missing:
+            raise ModelError(f"model card: adapt layers {missing} are not in the head model")
+        self.initial_head = [w.copy() for w in self.head.get_weights()]
+        self.personalised = False
+        self._encode = tf.function(lambda x: self.encoder(x, training=False))
+        self._head = tf.function(lambda e, p: self.head([e, p], training=False))
+
+    @property
+    def test_fixture(self) -> bool:
+        return bool(self.card.get("test_fixture"))
+
+    def embed(self, patch_uint8: np.ndarray) -> np.ndarray:
+        x = np.asarray(patch_uint8, dtype=np.float32)[None] / np.float32(255.0)
+        return self._encode(x).numpy()[0]
+
+    def predict(self, embedding: np.ndarray, pose: np.ndarray) -> tuple[float, float]:
+        out = self._head(np.asarray(embedding, np.float32)[None], np.asarray(pose, np.float32)[None]).numpy()[0]
+        return float(out[0]), float(out[1])
+
+    def reset_head(self) -> None:
+        self.head.set_weights(self.initial_head)
+        self.personalised = False
+
+    def adapt(self, embeddings: np.ndarray, poses: np.ndarray, targets: np.ndarray) -> AdaptResult:
+        """The card's procedure: from the shipped head, ``steps`` SGD steps at ``learning_rate`` on
+        the ``adapt_layers`` with loss mean_i sum_xy (pred - target)^2, all samples in one batch."""
+        tf = self.tf
+        if len(embeddings) == 0:
+            raise ValueError("adapt: no calibration samples")
+        a = self.card["adaptation"]
+        t0 = time.perf_counter()
+        self.head.set_weights(self.initial_head)
+        e = tf.constant(np.asarray(embeddings, np.float32))
+        p = tf.constant(np.asarray(poses, np.float32))
+        y = tf.constant(np.asarray(targets, np.float32))
+        names = set(a["adapt_layers"])
+        variables = [w for layer in self.head.layers if layer.name in names for w in layer.trainable_weights]
+        lr = float(a["learning_rate"])
+
+        def loss_fn():
+            return tf.reduce_mean(tf.reduce_sum(tf.square(self.head([e, p], training=True) - y), axis=-1))
+
+        start = float(loss_fn())
+        for _ in range(int(a["steps"])):
+            with tf.GradientTape() as tape:
+                loss = loss_fn()
+            for v, g in zip(variables, tape.gradient(loss, variables), strict=True):
+                v.assign_sub(lr * g)
+        final = float(loss_fn())
+        self.personalised = True
+        return AdaptResult(len(embeddings), int(a["steps"]), lr, start, final, 1000 * (time.perf_counter() - t0))

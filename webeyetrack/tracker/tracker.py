@@ -1,0 +1,164 @@
+"""The tracker in Python: the same pipeline as the browser library, on frames you pass in.
+
+    from webeyetrack.tracker import Tracker
+    tr = Tracker(model_dir="models_tfjs/blazegaze", screen=Screen(34, 19))
+    sample = tr.process(frame_rgb, t_ms)           # GazeSample (state 'uncalibrated' at first)
+    tr.add_calibration_point((x, y), from_ms, to_ms)
+    sample = tr.process(next_frame_rgb, t_ms + 33) # state 'ok' with x, y
+
+Stages (one object each): :class:`webeyetrack.landmarks.FaceLandmarker` (MediaPipe face mesh,
+video mode), :class:`webeyetrack.geometry.frame.FrameGeometry` (pose, eye state, eye-patch warp),
+:class:`GazeModel` (BlazeGaze encoder + personalised head), :class:`CalibrationCollector`, and
+:class:`GazePipeline` (state, One Euro smoothing, I-VT fixations). Without a model every face
+sample is ``uncalibrated`` and calibration raises :class:`ModelError`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from webeyetrack import constants
+from webeyetrack.geometry.camera import Intrinsics
+from webeyetrack.geometry.eye_patch import warp_eye_patch
+from webeyetrack.geometry.face_model import FaceModel
+from webeyetrack.geometry.frame import FrameGeometry
+from webeyetrack.geometry.head_pose import euler_angles_deg
+from webeyetrack.geometry.screen import Screen
+
+from .calibration import CalibrationCollector, CalibrationOptions, FrameRecord
+from .fixation import FixationEvent, FixationOptions
+from .gaze_model import AdaptResult, GazeModel, ModelError, pose_vector
+from .one_euro import OneEuroOptions
+from .pipeline import FrameSummary, GazePipeline
+from .sample import GazeSample
+
+
+@dataclass
+class Measurement:
+    """Everything known about one frame before the gaze head runs."""
+
+    t: float
+    summary: FrameSummary
+    embedding: np.ndarray | None
+    pose: np.ndarray | None
+
+
+class Tracker:
+    def __init__(
+        self,
+        model_dir: str | Path | None = None,
+        screen: Screen | None = None,
+        focal_px: float | None = None,
+        hfov_deg: float = constants.DEFAULT_HFOV_DEG,
+        smoothing: OneEuroOptions | None | bool = None,
+        fixation: FixationOptions | None = None,
+        calibration: CalibrationOptions | None = None,
+        ear_threshold: float = constants.EAR_CLOSED_THRESHOLD,
+        landmarker=None,
+    ):
+        """``model_dir``: a BlazeGaze export (model_card.json + keras/*.h5); None = no model.
+        ``focal_px``: camera focal length in px (None: from ``hfov_deg`` and the first frame's width).
+        ``landmarker``: anything with ``detect(rgb) -> LandmarkResult`` (default MediaPipe, video mode)."""
+        self.screen = screen or Screen()
+        self.model = GazeModel(model_dir) if model_dir is not None else None
+        self.focal_px = focal_px
+        self.hfov_deg = hfov_deg
+        self.ear_threshold = ear_threshold
+        self.pipeline = GazePipeline(self.screen, smoothing, fixation, ear_threshold)
+        self.collector = CalibrationCollector(calibration)
+        self.face_model = FaceModel.load()
+        self._landmarker = landmarker
+        self.geometry: FrameGeometry | None = None
+        self.last_adapt: AdaptResult | None = None
+
+    @property
+    def landmarker(self):
+        if self._landmarker is None:
+            from webeyetrack.landmarks import FaceLandmarker
+
+            self._landmarker = FaceLandmarker(static_image_mode=False, max_num_faces=2)
+        return self._landmarker
+
+    def _configure(self, width: int, height: int) -> FrameGeometry:
+        g = self.geometry
+        if g is None or (g.intrinsics.width, g.intrinsics.height) != (width, height):
+            intr = (Intrinsics.from_focal(width, height, self.focal_px) if self.focal_px
+                    else Intrinsics.from_fov(width, height, self.hfov_deg))
+            self.geometry = FrameGeometry(intr, self.face_model, self.ear_threshold)
+        return self.geometry
+
+    def measure(self, frame_rgb: np.ndarray, t_ms: float) -> Measurement:
+        """Landmarks, geometry, eye patch and embedding of one RGB uint8 frame (H, W, 3)."""
+        if frame_rgb is None or frame_rgb.ndim != 3 or frame_rgb.shape[2] != 3 or frame_rgb.dtype != np.uint8:
+            raise ValueError("expected an RGB uint8 frame of shape (H, W, 3)")
+        geom = self._configure(frame_rgb.shape[1], frame_rgb.shape[0])
+        lm = self.landmarker.detect(frame_rgb)
+        f = geom.process(lm.landmarks_px if lm.face_present else None, None, lm.num_faces)
+        emb = pose = None
+        if f.status == "ok" and f.eye_state == "open" and self.model is not None:
+            patch = warp_eye_patch(frame_rgb, f.patch_homography)
+            emb = self.model.embed(patch)
+            pose = pose_vector(f.recon.R, f.recon.face_origin_cm, self.model.pose_scale_cm)
+        m = Measurement(t_ms, FrameSummary.from_features(f), emb, pose)
+        r = f.recon
+        self.collector.add_frame(FrameRecord(
+            t=t_ms, usable=emb is not None,
+            face_origin_cm=tuple(float(v) for v in r.face_origin_cm) if r is not None else None,
+            angles_deg=tuple(euler_angles_deg(r.R)) if r is not None else None,
+            payload=(emb, pose) if emb is not None else None,
+        ))
+        return m
+
+    def emit(self, m: Measurement) -> tuple[GazeSample, list[FixationEvent]]:
+        """Run the (personalised) head and the signal pipeline on a measurement."""
+        raw = None
+        if self.model is not None and self.model.personalised and m.embedding is not None:
+            raw = self.model.predict(m.embedding, m.pose)
+        return self.pipeline.step(m.t, m.summary, raw)
+
+    def process(self, frame_rgb: np.ndarray, t_ms: float) -> GazeSample:
+        """One frame -> GazeSample (fixation events: :meth:`process_with_events`)."""
+        return self.process_with_events(frame_rgb, t_ms)[0]
+
+    def process_with_events(self, frame_rgb: np.ndarray, t_ms: float) -> tuple[GazeSample, list[FixationEvent]]:
+        return self.emit(self.measure(frame_rgb, t_ms))
+
+    def _require_model(self) -> GazeModel:
+        if self.model is None:
+            raise ModelError("no gaze model loaded: calibration needs a BlazeGaze model (model_dir)")
+        return self.model
+
+    def add_calibration_point(self, target, from_ms: float, to_ms: float, adapt: bool = True) -> int:
+        """Frames of [from_ms, to_ms] (eyes open, head still) become samples for ``target``
+        (normalised); re-personalises on all points when ``adapt``. Returns the samples added."""
+        self._require_model()
+        p = self.collector.add_point(target, from_ms, to_ms)
+        if adapt:
+            self.personalise(to_ms)
+        return len(p.records)
+
+    def personalise(self, now_ms: float) -> AdaptResult | None:
+        model = self._require_model()
+        pts = self.collector.active_points(now_ms)
+        recs = [(r.payload, p.target) for p in pts for r in p.records]
+        if not recs:
+            return None
+        emb = np.stack([pl[0] for pl, _ in recs])
+        pose = np.stack([pl[1] for pl, _ in recs])
+        tgt = np.array([t for _, t in recs], np.float32)
+        self.last_adapt = model.adapt(emb, pose, tgt)
+        self.pipeline.reset()
+        return self.last_adapt
+
+    def reset_calibration(self) -> None:
+        self.collector.clear_points()
+        if self.model is not None:
+            self.model.reset_head()
+        self.pipeline.reset()
+
+    def close(self) -> None:
+        if self._landmarker is not None and hasattr(self._landmarker, "close"):
+            self._landmarker.close()
