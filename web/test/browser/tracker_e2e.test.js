@@ -150,3 +150,40 @@ test('create() without a reachable model fails with a clear message', { timeout:
   assert.match(msg, /no BlazeGaze model at .*no-such-model.*HTTP 404/);
   await page.close();
 });
+
+test('built-in calibrate() and validate() UIs run their dots and report', { timeout: 180000 }, async (t) => {
+  const page = await browser.context.newPage();
+  const pageErrors = [];
+  page.on('pageerror', (err) => pageErrors.push(String(err)));
+  await routeTestModel(page);
+  await page.goto(`${server.url}/api/health`);
+  const r = await page.evaluate(async () => {
+    const { WebEyeTrack } = await import('/static/webeyetrack.js');
+    const tracker = await WebEyeTrack.create({ modelUrl: '/__test_model__/', calibration: { maxHeadSpeedCmS: 20, maxHeadRotDegS: 40 } });
+    const refused = await WebEyeTrack.prototype.calibrate.call(tracker, { points: 5 }).catch((e) => String(e.message));
+    await tracker.start();
+    await new Promise((resolve) => { const off = tracker.onGaze(() => { if (tracker.frames >= 8) { off(); resolve(); } }); });
+    let overlaySeen = false;
+    const baseline = document.body.children.length;
+    const obs = new MutationObserver(() => { if (document.body.children.length > baseline) overlaySeen = true; });
+    obs.observe(document.body, { childList: true });
+    const cal = await tracker.calibrate({ points: 5, dotMs: 2500, settleMs: 300 });
+    const report = await tracker.validate({ points: 5, dotMs: 2000, settleMs: 300 });
+    obs.disconnect();
+    const leftover = document.body.children.length - baseline;
+    await tracker.dispose();
+    return { refused, cal, report, overlaySeen, leftover };
+  });
+  t.diagnostic(`calibration samples per dot ${r.cal.points.map((p) => p.samples).join(',')}; adapt ${r.cal.adapt.samples} samples in ${r.cal.adapt.ms} ms`);
+  t.diagnostic(`validation (test model, meaningless values): data loss ${r.report.overall.dataLossPct.toFixed(1)} %, ${r.report.overall.samples} samples`);
+  assert.match(r.refused, /start\(\) the tracker first/);
+  assert.equal(r.cal.points.length, 5);
+  assert.ok(r.cal.adapt.samples > 0 && r.cal.adapt.finalLoss < r.cal.adapt.startLoss);
+  assert.equal(r.report.points.length, 5);
+  assert.ok(r.report.overall.samples > 0);
+  assert.ok(r.report.overall.accuracy.deg > 0 && Number.isFinite(r.report.overall.precision.px ?? 0));
+  assert.ok(r.overlaySeen, 'the dot overlay was shown');
+  assert.equal(r.leftover, 0, 'the overlay is removed afterwards');
+  assert.deepEqual(pageErrors, []);
+  await page.close();
+});
