@@ -141,7 +141,7 @@ class EvalConfig:
 class Config:
     """The whole experiment. ``out_dir`` holds checkpoints, logs, the .h5 files and reports."""
 
-    out_dir: str = "runs/blazegaze"
+    out_dir: str = "data/runs/blazegaze"
     seed: int = 0
     data: DataConfig = field(default_factory=DataConfig)
     model: ModelConfig = field(default_factory=ModelConfig)

@@ -1,7 +1,7 @@
 # BlazeGaze on the synthetic engine's shards (`webeyetrack synth dataset --out data/synth`).
 # Paper values are the defaults in training/blazegaze/config.py; this file only says where the
 # data is and what a 2-core CPU run can afford. On a real machine raise stage1.epochs to 20.
-out_dir: runs/synth
+out_dir: data/runs/synth  # data/ is git-ignored
 data:
   dirs: [data/synth]
 stage1:

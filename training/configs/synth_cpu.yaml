@@ -1,11 +1,11 @@
 # A short BlazeGaze run on the synthetic shards that fits about 25 minutes of a shared 2-core CPU
 # (stage 1 runs at about 15 frames/s there). Paper-size training is synth.yaml.
-out_dir: runs/synth_cpu
+out_dir: data/runs/synth_cpu  # data/ is git-ignored
 data:
   dirs: [data/synth]
-  max_per_subject: 80
+  max_per_subject: 60
 stage1:
-  epochs: 3
+  epochs: 2
   max_val_samples: 400
 maml:
   steps: 1000

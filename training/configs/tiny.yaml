@@ -1,6 +1,6 @@
 # Smoke-test size: trains end to end in well under a minute on 2 CPU cores (used by the tests,
 # which override data.dirs and out_dir).
-out_dir: runs/tiny
+out_dir: data/runs/tiny
 data:
   dirs: [data/toy]
   val_fraction: 0.2
@@ -26,4 +26,4 @@ maml:
 eval:
   repeats: 1
 export:
-  out_dir: runs/tiny/tfjs
+  out_dir: data/runs/tiny/tfjs
