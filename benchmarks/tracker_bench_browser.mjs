@@ -1,0 +1,128 @@
+// The tracker in headless Chromium (Debian's), end to end on a fake webcam: per-stage time per
+// frame (landmarks on the main thread; geometry, eye patch and BlazeGaze in the tracker worker),
+// frames per second, personalisation time for 9 calibration points, and memory over the run
+// (worker tensor count, page JS heap). Offline: every request outside 127.0.0.1 is blocked.
+//
+//   node benchmarks/tracker_bench_browser.mjs [--seconds 60] [--video clip.y4m] [--model DIR]
+//        [--backend wasm|webgl|cpu] [--out build/bench/tracker_bench.json]
+//
+// --model: a BlazeGaze export directory (default models_tfjs/blazegaze/ when it has a model card,
+// otherwise the TEST FIXTURE tests/tracker/fixtures/test_model, random weights: timings are
+// representative of the tiny architecture only, and the script says so). --seconds 600 is the
+// 10-minute memory run. Writes a JSON report and a PNG of memory over time next to it.
+
+import { execFileSync } from 'node:child_process';
+import { existsSync, mkdirSync, readFileSync, rmSync, writeFileSync } from 'node:fs';
+import path from 'node:path';
+import { parseArgs } from 'node:util';
+
+import { build } from '../web/build.mjs';
+import { REPO_ROOT, launchBrowser, makeFakeWebcam, startServer, tempDir } from '../web/test/browser/harness.js';
+
+const { values: args } = parseArgs({
+  options: {
+    seconds: { type: 'string', default: '60' },
+    video: { type: 'string' },
+    model: { type: 'string' },
+    backend: { type: 'string', default: 'wasm' },
+    out: { type: 'string', default: path.join(REPO_ROOT, 'build', 'bench', 'tracker_bench.json') },
+  },
+});
+const seconds = Number(args.seconds);
+if (!(seconds > 0)) throw new Error('--seconds must be positive');
+const trained = path.join(REPO_ROOT, 'models_tfjs', 'blazegaze');
+const modelDir = path.resolve(args.model ?? (existsSync(path.join(trained, 'model_card.json')) ? trained : path.join(REPO_ROOT, 'tests', 'tracker', 'fixtures', 'test_model')));
+if (!existsSync(path.join(modelDir, 'model_card.json'))) throw new Error(`${modelDir}: no model_card.json`);
+const card = JSON.parse(readFileSync(path.join(modelDir, 'model_card.json'), 'utf8'));
+if (card.test_fixture) console.warn(`NOTE: ${card.name}: a test fixture (tiny architecture, random weights); no trained model in models_tfjs/`);
+
+await build();
+const tmp = tempDir('webeyetrack-bench-');
+const clip = args.video ? path.resolve(args.video) : makeFakeWebcam(path.join(tmp, 'astronaut.y4m'), ['--frames', '60', '--fps', '30']);
+const server = await startServer();
+const browser = await launchBrowser({ fakeVideo: clip });
+let report;
+try {
+  const page = await browser.context.newPage();
+  await page.route('**/__bench_model__/**', (route) => {
+    const rel = decodeURIComponent(new URL(route.request().url()).pathname.replace(/^\/__bench_model__\//, ''));
+    const file = path.join(modelDir, rel);
+    if (!file.startsWith(modelDir) || !existsSync(file)) return route.fulfill({ status: 404, body: 'not found' });
+    return route.fulfill({ body: readFileSync(file) });
+  });
+  await page.goto(`${server.url}/api/health`);
+  report = await page.evaluate(async ({ seconds, backend }) => {
+    const { WebEyeTrack, targetGrid } = await import('/static/webeyetrack.js');
+    const t0 = performance.now();
+    const tracker = await WebEyeTrack.create({ modelUrl: '/__bench_model__/', backend, calibration: { maxHeadSpeedCmS: 20, maxHeadRotDegS: 40 } });
+    const createMs = performance.now() - t0;
+    const timings = [];
+    tracker.onGaze(() => timings.push({ ...tracker.lastTimings }));
+    await tracker.start();
+    const frames = (n) => new Promise((resolve) => { const target = tracker.frames + n; const off = tracker.onGaze(() => { if (tracker.frames >= target) { off(); resolve(); } }); });
+    await frames(20);
+    // 9 calibration points over the frames seen so far; personalisation runs once, on all of them.
+    const tNow = tracker.lastSample.t;
+    const span = 4000 / 9;
+    const targets = targetGrid(9);
+    const c0 = performance.now();
+    for (let i = 0; i < 9; i++) {
+      await tracker._call('addPoint', { target: targets[i], fromMs: tNow - 4000 + i * span, toMs: tNow - 4000 + (i + 1) * span, adapt: false });
+    }
+    const adapt = await tracker._call('personalise', { t: tNow });
+    const calibrationMs = performance.now() - c0;
+    const memory = [];
+    const start = performance.now();
+    const f0 = tracker.frames;
+    const d0 = tracker.dropped;
+    while (performance.now() - start < seconds * 1000) {
+      const m = await tracker.memory();
+      memory.push({ s: (performance.now() - start) / 1000, numTensors: m.numTensors, numBytes: m.numBytes, jsHeapBytes: m.jsHeapBytes, frames: tracker.frames });
+      await new Promise((r) => setTimeout(r, Math.min(10000, (seconds * 1000) / 20)));
+    }
+    const m = await tracker.memory();
+    memory.push({ s: (performance.now() - start) / 1000, numTensors: m.numTensors, numBytes: m.numBytes, jsHeapBytes: m.jsHeapBytes, frames: tracker.frames });
+    const fps = ((tracker.frames - f0) * 1000) / (performance.now() - start);
+    const states = {};
+    const info = tracker.info;
+    await tracker.dispose();
+    const stats = {};
+    const run = timings.slice(20);
+    for (const k of ['landmarks', 'geometry', 'eyePatch', 'model', 'worker', 'total']) {
+      const v = run.map((x) => x[k]).filter(Number.isFinite).sort((a, b) => a - b);
+      stats[k] = { median: v[Math.floor(v.length / 2)], p90: v[Math.floor(v.length * 0.9)], mean: v.reduce((s, x) => s + x, 0) / v.length };
+    }
+    return { info, createMs, fps, framesProcessed: tracker.frames - f0, framesSkipped: tracker.dropped - d0, stats, adapt, calibrationMs, memory, states };
+  }, { seconds, backend: args.backend });
+} finally {
+  await browser.close();
+  await server.stop();
+  rmSync(tmp, { recursive: true, force: true });
+}
+report.blocked = browser.blocked;
+report.model = { dir: path.relative(REPO_ROOT, modelDir), name: card.name, testFixture: Boolean(card.test_fixture) };
+report.seconds = seconds;
+mkdirSync(path.dirname(args.out), { recursive: true });
+writeFileSync(args.out, JSON.stringify(report, null, 2));
+const f = (x) => (x === undefined ? '-' : x.toFixed(2));
+console.log(`model ${report.model.name}; TF.js backend ${report.info.backend}; create ${report.createMs.toFixed(0)} ms`);
+console.log('stage (ms/frame)    median    p90     mean');
+for (const [k, v] of Object.entries(report.stats)) console.log(`${k.padEnd(18)} ${f(v.median).padStart(7)} ${f(v.p90).padStart(7)} ${f(v.mean).padStart(7)}`);
+console.log(`end to end: ${report.fps.toFixed(2)} frames/s (${report.framesProcessed} processed, ${report.framesSkipped} camera frames skipped while busy)`);
+console.log(`9-point personalisation: ${report.adapt.samples} samples, ${report.adapt.steps} SGD steps, ${report.adapt.ms} ms in the worker (${report.calibrationMs.toFixed(0)} ms with collection and messaging)`);
+const m0 = report.memory[0], m1 = report.memory[report.memory.length - 1];
+console.log(`memory over ${m1.s.toFixed(0)} s: tensors ${m0.numTensors} -> ${m1.numTensors}, TF bytes ${m0.numBytes} -> ${m1.numBytes}, JS heap ${(m0.jsHeapBytes / 1e6).toFixed(1)} -> ${(m1.jsHeapBytes / 1e6).toFixed(1)} MB`);
+console.log(`requests outside 127.0.0.1: ${report.blocked.length}`);
+const png = args.out.replace(/\.json$/, '') + '_memory.png';
+const py = `
+import json, sys
+import matplotlib; matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+r = json.load(open(sys.argv[1])); m = r["memory"]
+fig, ax = plt.subplots(1, 2, figsize=(10, 3.5))
+ax[0].plot([p["s"] for p in m], [p["numTensors"] for p in m], marker="o"); ax[0].set_xlabel("s"); ax[0].set_ylabel("TF.js tensors (worker)")
+ax[1].plot([p["s"] for p in m], [(p["jsHeapBytes"] or 0) / 1e6 for p in m], marker="o"); ax[1].set_xlabel("s"); ax[1].set_ylabel("page JS heap (MB)")
+fig.suptitle(f"tracker memory, {r['model']['name']}, {r['fps']:.1f} fps"); fig.tight_layout(); fig.savefig(sys.argv[2], dpi=110)
+`;
+execFileSync(path.join(REPO_ROOT, '.venv', 'bin', 'python'), ['-c', py, args.out, png]);
+console.log(`report: ${path.relative(REPO_ROOT, args.out)}, plot: ${path.relative(REPO_ROOT, png)}`);
