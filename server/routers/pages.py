@@ -13,7 +13,9 @@ STUDY_PAGES = paths.WEB_PUBLIC / "study"
 
 #: Pages load only our own scripts and talk only to our own API; stimuli given as URLs may be images
 #: from elsewhere (img-src), the webcam stream stays in the page (mediastream:/blob:).
-CSP = ("default-src 'self'; script-src 'self' 'wasm-unsafe-eval'; connect-src 'self'; "
+#: 'unsafe-eval' is needed by the tracker's dependencies (WebEyeTrack.create fails without it:
+#: "Evaluating a string as JavaScript violates ... script-src"); scripts still come only from 'self'.
+CSP = ("default-src 'self'; script-src 'self' 'wasm-unsafe-eval' 'unsafe-eval'; worker-src 'self' blob:; connect-src 'self' blob: data:; "
        "img-src 'self' data: blob: https: http:; media-src 'self' blob: mediastream:; "
        "style-src 'self' 'unsafe-inline'; frame-src https: http:; frame-ancestors 'none'; base-uri 'none'; "
        "form-action 'self'")

@@ -1,9 +1,9 @@
 // The gaze-source interface of the participant page, a loader, and a pointer source for pilots.
 //
 // The participant page never talks to a camera model itself: it drives a GazeSource. The
-// WebEyeTrack tracker library provides one (module TRACKER_MODULE_URL exporting
-// `createGazeSource(options)`); until it is installed, `?source=pointer` pilots the whole study
-// flow with the mouse as "gaze" (recorded as gaze_source "pointer-pilot", never real eye data).
+// WebEyeTrack tracker library provides one through the adapter at TRACKER_MODULE_URL (exporting
+// `createGazeSource(options)`); `?source=pointer` pilots the whole study flow with the mouse as
+// "gaze" (recorded as gaze_source "pointer-pilot", never real eye data).
 //
 // Contract (all coordinates normalised: screen centre (0, 0), +x right, +y down, on-screen range
 // [-0.5, 0.5]; times are performance.now() timestamps in ms):
@@ -25,8 +25,8 @@
 //
 // Only numbers leave the source: the camera stream stays in the page.
 
-/** Where the tracker library's adapter is served (esbuild bundle in web/dist). */
-export const TRACKER_MODULE_URL = '/static/tracker/gaze_source.js';
+/** The adapter over the tracker library (web/public/study/webeyetrack_source.js). */
+export const TRACKER_MODULE_URL = '/static/study/webeyetrack_source.js';
 
 /** Calibration/validation target layouts (normalised), margins 10% of the screen. */
 export function targetGrid(n) {

@@ -106,7 +106,10 @@ async function main() {
 
   let source;
   try {
-    source = await loadGazeSource(pilot ? 'pointer' : 'tracker', { stream });
+    // ?model=/path/ (same origin only) picks another BlazeGaze export, e.g. a test fixture
+    const model = params.get('model');
+    const modelUrl = model && /^\/[\w\-/.]*$/.test(model) && !model.includes('..') ? model : undefined;
+    source = await loadGazeSource(pilot ? 'pointer' : 'tracker', { stream, modelUrl });
   } catch (e) {
     return fail(e.message);
   }

@@ -1,0 +1,78 @@
+// GazeSource adapter over the WebEyeTrack tracker library (web/dist/webeyetrack.js, served at
+// /static/webeyetrack.js): maps the tracker's samples and calibration onto the study page's
+// gaze-source contract (see gaze_source.js).
+//
+// Clocks: the tracker stamps samples with the video's media time; the study page works in
+// performance.now() ms. The offset between the two is estimated as the smallest
+// (performance.now() - sample.t) seen so far, i.e. the sample that reached us with the least
+// processing delay; calibration windows are converted back into the tracker's clock.
+
+import { VERSION, WebEyeTrack } from '/static/webeyetrack.js';
+
+import { collectValidation } from './gaze_source.js';
+
+/** Tracker state -> study sample state. */
+export const STATE_MAP = { ok: 'open', blink: 'closed', noFace: 'lost', uncalibrated: 'lost' };
+
+const sleep = (ms) => new Promise((r) => setTimeout(r, ms));
+
+/**
+ * @param {object} [o]
+ * @param {MediaStream} [o.stream] camera stream opened by the page (never uploaded)
+ * @param {string} [o.modelUrl] BlazeGaze export directory (default the tracker's, /models/blazegaze/)
+ * @param {object} [o.tracker] extra WebEyeTrack options
+ */
+export async function createGazeSource({ stream = null, modelUrl = undefined, tracker: extra = {} } = {}) {
+  const tracker = await WebEyeTrack.create({
+    ...(modelUrl ? { modelUrl } : {}),
+    screen: { widthPx: globalThis.innerWidth, heightPx: globalThis.innerHeight, ...(extra.screen ?? {}) },
+    ...extra,
+  });
+  let offset = Infinity; // performance.now() - tracker time, ms
+  const distances = [];
+  const model = tracker.info.model;
+  const source = {
+    name: `webeyetrack ${VERSION}${model ? ` ${model.name}` : ''}${model?.testFixture && !/fixture/i.test(model.name) ? ' (TEST FIXTURE model)' : ''}`.slice(0, 100),
+    tracker,
+    onGaze(cb) {
+      return tracker.onGaze((s) => {
+        offset = Math.min(offset, performance.now() - s.t);
+        if (Number.isFinite(s.faceDistanceCm)) {
+          distances.push(s.faceDistanceCm);
+          if (distances.length > 300) distances.shift();
+        }
+        cb({
+          t_ms: s.t + offset, x: s.x, y: s.y, state: STATE_MAP[s.state] ?? 'lost', fixation_id: s.fixationId,
+          confidence: s.confidence, distance_cm: s.faceDistanceCm,
+        });
+      });
+    },
+    async start(opts = {}) { await tracker.start(opts.stream ?? stream ?? undefined); },
+    async stop() { await tracker.stop(); },
+    /** Calibration on the page's own targets: each settled window is handed to the tracker. */
+    async calibrate(targets, ui, { settleMs = 500 } = {}) {
+      await tracker.resetCalibration();
+      const points = [];
+      for (const t of targets) {
+        await ui.show(t);
+        await sleep(settleMs);
+        const fromMs = performance.now() - offset;
+        await sleep(ui.pointMs);
+        const toMs = performance.now() - offset;
+        let r = { samples: 0 };
+        if (model && Number.isFinite(offset)) r = await tracker.addCalibrationSample([t.x, t.y], { fromMs, toMs });
+        points.push({ target_x: t.x, target_y: t.y, n_samples: r.samples ?? 0 });
+      }
+      ui.hide();
+      return { points };
+    },
+    async validate(targets, ui) {
+      const result = await collectValidation(source, targets, ui);
+      const sorted = [...distances].sort((a, b) => a - b);
+      const d = sorted.length ? sorted[Math.floor(sorted.length / 2)] : null;
+      if (d !== null && d > 10 && d <= 300) result.viewing_distance_cm = d;
+      return result;
+    },
+  };
+  return source;
+}
