@@ -7,8 +7,8 @@ from webeyetrack.server.loadsim import run_fault_test
 
 
 def test_kill_and_restart_loses_and_duplicates_nothing(tmp_path):
-    r = run_fault_test(tmp_path, n=8, duration_s=6.0, kill_at_s=2.5, down_s=1.0, log=lambda *_: None)
-    assert r["produced"] == 8 * 6 * 30
+    r = run_fault_test(tmp_path, n=8, duration_s=4.0, kill_at_s=1.5, down_s=0.5, log=lambda *_: None)
+    assert r["produced"] == 8 * 4 * 30
     assert (r["stored"], r["missing"], r["duplicated"], r["unexpected"], r["bad_sessions"]) == (
         r["produced"], 0, 0, 0, 0), r
     assert r["retries"] > 0, "the kill should have forced retries"

@@ -41,7 +41,7 @@ def test_participant_flow_in_browser(tmp_path):
             study = c.post("/api/studies", json={
                 "name": "Browser pilot", "consent_text": "Consent for the pilot.",
                 "screen": {"require_fullscreen": False},
-                "calibration": {"n_calibration_points": 5, "n_validation_points": 4, "point_duration_ms": 600},
+                "calibration": {"n_calibration_points": 5, "n_validation_points": 4, "point_duration_ms": 400},
             }).raise_for_status().json()
             buf = io.BytesIO()
             Image.new("RGB", (64, 48), "blue").save(buf, "PNG")
