@@ -359,6 +359,8 @@ export declare class WebEyeTrack {
   readonly frames: number;
   readonly dropped: number;
   start(source?: MediaStream | HTMLVideoElement): Promise<void>;
+  /** process one frame now (step through a recorded video); tMs strictly increasing */
+  processFrame(source: HTMLVideoElement | HTMLCanvasElement | HTMLImageElement | ImageBitmap | OffscreenCanvas, tMs: number): Promise<GazeSample>;
   pause(): void;
   resume(): void;
   stop(): Promise<void>;

@@ -126,6 +126,8 @@ export class WebEyeTrack {
     this.loopHandle = null;
     this._onClick = null;
     this._fps = { since: 0, count: 0, value: 0 };
+    /** @type {string | null} frame size the worker's intrinsics were made for */
+    this._configured = null;
   }
 
   /**
@@ -214,9 +216,7 @@ export class WebEyeTrack {
       video.addEventListener('error', () => reject(new Error('the video source failed to load')), { once: true });
     });
     if (video.paused) await video.play();
-    const w = video.videoWidth, h = video.videoHeight;
-    const intr = this.options.focalPx ? Intrinsics.fromFocal(w, h, this.options.focalPx) : Intrinsics.fromFov(w, h, this.options.hfovDeg);
-    await this._call('configure', { intrinsics: { fx: intr.fx, fy: intr.fy, cx: intr.cx, cy: intr.cy, width: w, height: h } });
+    await this._configureFor(video.videoWidth, video.videoHeight);
     if (this.options.clickstream && !this._onClick) {
       this._onClick = (ev) => this.addClick(ev.clientX, ev.clientY).catch(() => {});
       globalThis.addEventListener?.('click', this._onClick);
@@ -239,12 +239,30 @@ export class WebEyeTrack {
       this.dropped++;
       return;
     }
+    try {
+      await this.processFrame(/** @type {HTMLVideoElement} */ (this.video), tMs);
+    } catch (err) {
+      if (this.status === 'running') console.error('WebEyeTrack frame failed:', err);
+    }
+  }
+
+  /**
+   * Process one frame now and deliver its GazeSample to the listeners (the start() loop calls
+   * this; call it yourself to step through a recorded video frame by frame, e.g. after seeking a
+   * paused <video>). The camera intrinsics follow the source's size.
+   * @param {HTMLVideoElement | HTMLCanvasElement | ImageBitmap | OffscreenCanvas | HTMLImageElement} source
+   * @param {number} tMs  the frame's time (strictly increasing)
+   * @returns {Promise<import('./sample.js').GazeSample>}
+   */
+  async processFrame(source, tMs) {
+    if (this.busy) throw new Error('processFrame: the previous frame is still being processed');
     this.busy = true;
     const t0 = performance.now();
     try {
-      const bitmap = await createImageBitmap(/** @type {HTMLVideoElement} */ (this.video));
+      const bitmap = await createImageBitmap(source);
       let lm;
       try {
+        await this._configureFor(bitmap.width, bitmap.height);
         lm = await this.landmarker.detect(bitmap);
       } catch (err) {
         bitmap.close();
@@ -257,12 +275,20 @@ export class WebEyeTrack {
       this.frames++;
       this._tickFps();
       this._deliver(r.sample, r.events);
-    } catch (err) {
-      if (this.status === 'running') console.error('WebEyeTrack frame failed:', err);
+      return r.sample;
     } finally {
       this.busy = false;
     }
   }
+
+  /** (Re)send the camera intrinsics when the frame size changes. */
+  async _configureFor(w, h) {
+    if (this._configured === `${w}x${h}`) return;
+    const intr = this.options.focalPx ? Intrinsics.fromFocal(w, h, this.options.focalPx) : Intrinsics.fromFov(w, h, this.options.hfovDeg);
+    await this._call('configure', { intrinsics: { fx: intr.fx, fy: intr.fy, cx: intr.cx, cy: intr.cy, width: w, height: h } });
+    this._configured = `${w}x${h}`;
+  }
+
 
   _tickFps() {
     const now = performance.now();
