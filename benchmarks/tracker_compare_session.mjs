@@ -4,7 +4,7 @@
 //
 //   node benchmarks/tracker_compare_session.mjs [--session DIR] [--model DIR] [--out build/bench/compare.json]
 //
-// Without --session a short one is rendered (3x3 calibration + 5 validation dots, 1.5 s each,
+// Without --session a short one is rendered into build/bench/compare_session/ (once) (3x3 calibration + 5 validation dots, 1.5 s each,
 // 15 fps; `webeyetrack synth session`). Calibration windows are the frames of each calibration dot
 // after the eyes have landed (truth.csv `saccade == 0`); validation windows likewise. The browser
 // steps through the WebM frame by frame (seek, then tracker.processFrame), so no frame is skipped;
@@ -42,12 +42,15 @@ let sessionDir = args.session && path.resolve(args.session);
 const script = { seed: 3, fps: 15, width: 640, height: 480, hfov_deg: 60, screen: { width_cm: 34, height_cm: 19, camera_offset_cm: 1 },
   phases: [{ type: 'calibration', grid: 3, dot_ms: 1500, margin: 0.1 }, { type: 'validation', points: 5, dot_ms: 1500, margin: 0.1 }] };
 if (!sessionDir) {
-  sessionDir = path.join(tmp, 'session');
+  // rendered once, kept for reruns
+  sessionDir = path.join(REPO_ROOT, 'build', 'bench', 'compare_session');
+}
+if (!existsSync(path.join(sessionDir, 'truth.csv'))) {
   writeFileSync(path.join(tmp, 'script.yaml'), JSON.stringify(script)); // JSON is YAML
   execFileSync(path.join(PY, 'webeyetrack'), ['synth', 'session', '--script', path.join(tmp, 'script.yaml'), '--out', sessionDir], { stdio: 'inherit' });
 }
 const video = path.join(sessionDir, 'session.webm');
-const rows = readFileSync(path.join(sessionDir, 'truth.csv'), 'utf8').trim().split('\n');
+const rows = readFileSync(path.join(sessionDir, 'truth.csv'), 'utf8').trim().split(/\r?\n/);
 const head = rows[0].split(',');
 const truth = rows.slice(1).map((l) => Object.fromEntries(l.split(',').map((v, i) => [head[i], v])));
 const fps = 1000 / (Number(truth[1].t_ms) - Number(truth[0].t_ms));
@@ -77,8 +80,8 @@ const predCsv = path.join(tmp, 'pred.csv');
 let t0 = Date.now();
 execFileSync(path.join(PY, 'webeyetrack'), ['track', video, '--calib', calibCsv, '--out', predCsv, '--model', modelDir, '--screen-cm', '34', '19', '--focal-px', String(focal)], { stdio: 'inherit' });
 const pyMs = Date.now() - t0;
-const pred = readFileSync(predCsv, 'utf8').trim().split('\n').slice(1).map((l) => {
-  const [t, x, y, state] = l.split(',');
+const pred = readFileSync(predCsv, 'utf8').trim().split(/\r?\n/).slice(1).map((l) => {
+  const [t, x, y, state] = l.trim().split(',');
   return { t: Number(t), x: x === '' ? null : Number(x), y: y === '' ? null : Number(y), state };
 });
 
@@ -149,6 +152,7 @@ const res = {
   accuracyRatio: jsReport.overall.accuracy.cm / pyReport.overall.accuracy.cm,
   perFrameDiffCm: { median: diffs[Math.floor(diffs.length / 2)], p90: diffs[Math.floor(diffs.length * 0.9)], n: diffs.length },
   stateAgreementPct: (100 * agree) / total, blocked: browser.blocked,
+  frameSamples: { python: pred, browser: js },
 };
 mkdirSync(path.dirname(args.out), { recursive: true });
 writeFileSync(args.out, JSON.stringify(res, null, 2));
