@@ -18,6 +18,7 @@ bash scripts/install.sh --test
 
 echo "==> lint"
 .venv/bin/ruff check .
+npx --no-install eslint .
 echo "==> pytest"
 .venv/bin/python -m pytest -q
 echo "==> JS unit tests"

@@ -129,7 +129,7 @@ export async function loadGazeSource(kind, options = {}) {
   try {
     mod = await import(TRACKER_MODULE_URL);
   } catch (err) {
-    throw new Error(`the eye tracker is not installed on this server (${TRACKER_MODULE_URL}: ${err.message})`);
+    throw new Error(`the eye tracker is not installed on this server (${TRACKER_MODULE_URL}: ${err.message})`, { cause: err });
   }
   if (typeof mod.createGazeSource !== 'function') {
     throw new Error(`${TRACKER_MODULE_URL} does not export createGazeSource()`);

@@ -136,7 +136,7 @@ async function main() {
     const t0 = performance.now();
     const lm = await landmarker.detect(frameCanvas);
     const t1 = performance.now();
-    let features = null;
+    let features;
     if (lm.facePresent) {
       const image = frameCtx.getImageData(0, 0, width, height);
       features = geometry.process(lm.landmarksPx, image, lm.numFaces);

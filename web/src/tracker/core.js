@@ -6,7 +6,6 @@ import { Intrinsics } from '../geometry/camera.js';
 import { eulerAnglesDeg } from '../geometry/head_pose.js';
 import { warpEyePatch } from '../geometry/eye_patch.js';
 import { FrameGeometry } from '../geometry/frame.js';
-import { Screen } from '../geometry/screen.js';
 import { CalibrationCollector } from './calibration.js';
 import { poseVector } from './gaze_model.js';
 import { GazePipeline, summarize } from './pipeline.js';
@@ -27,7 +26,7 @@ import { GazePipeline, summarize } from './pipeline.js';
 export class TrackerCore {
   /**
    * @param {import('../geometry/face_model.js').FaceModel} faceModel
-   * @param {Screen} screen
+   * @param {import('../geometry/screen.js').Screen} screen
    * @param {import('./gaze_model.js').GazeModel | null} model  null: geometry only, every face sample 'uncalibrated'
    * @param {CoreOptions} [options]
    */

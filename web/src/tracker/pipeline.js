@@ -9,7 +9,6 @@
 // longer than its `resetAfterMs`, the detector ends a fixation after `maxGapMs`.
 
 import { EAR_CLOSED_THRESHOLD } from '../constants.js';
-import { Screen } from '../geometry/screen.js';
 import { FixationDetector } from './fixation.js';
 import { OneEuroFilter } from './one_euro.js';
 import { gazeConfidence, headPoseFrom, makeGazeSample } from './sample.js';
@@ -40,7 +39,7 @@ export function summarize(f) {
 }
 
 export class GazePipeline {
-  /** @param {Screen} screen @param {PipelineOptions} [options] */
+  /** @param {import('../geometry/screen.js').Screen} screen @param {PipelineOptions} [options] */
   constructor(screen, options = {}) {
     this.screen = screen;
     this.filter = options.smoothing === false ? null : new OneEuroFilter(options.smoothing ?? {});

@@ -458,9 +458,8 @@ export class WebEyeTrack {
     await this.resetCalibration();
     const windows = await this._runDots(targetGrid(points, margin), { dotMs, settleMs, container });
     const perPoint = [];
-    let last = null;
     for (const w of windows) {
-      last = await this._call('addPoint', { ...w, adapt: false });
+      const last = await this._call('addPoint', { ...w, adapt: false });
       perPoint.push({ target: w.target, samples: last.samples });
     }
     const adapt = await this._call('personalise', { t: windows[windows.length - 1].toMs });
