@@ -20,7 +20,8 @@ echo "==> lint"
 .venv/bin/ruff check .
 npx --no-install eslint .
 echo "==> pytest"
-.venv/bin/python -m pytest -q
+# includes the participant-page end-to-end test with the real tracker library (about a minute)
+WEBEYETRACK_E2E_TRACKER=1 .venv/bin/python -m pytest -q
 echo "==> JS unit tests"
 node --test web/test/unit/
 echo "==> browser tests"

@@ -1,10 +1,11 @@
 """The participant page with the real tracker library (web/dist/webeyetrack.js) on Chromium's fake
-webcam: consent -> camera -> calibration (addCalibrationSample) -> validation -> stimulus -> upload
+webcam (a short session rendered by the synthetic engine): consent -> camera -> calibration (addCalibrationSample) -> validation -> stimulus -> upload
 -> thank-you, then the researcher's report and export contain the session.
 
 The gaze model is the tracker's TEST FIXTURE (random weights), so only the chain is checked, not
 accuracy. It takes about a minute in headless Chromium (face_mesh on SwiftShader runs at a few
-frames per second), over this suite's time budget, so it runs only when asked:
+frames per second), so a plain local pytest run skips it; scripts/test.sh (and so CI) sets
+WEBEYETRACK_E2E_TRACKER=1 and runs it:
 
     WEBEYETRACK_E2E_TRACKER=1 .venv/bin/python -m pytest tests/server/test_tracker_e2e.py -q
 """
@@ -39,9 +40,14 @@ pytestmark = [
 def test_participant_session_with_the_tracker(tmp_path):
     missing = [str(p) for p in NEEDS if not p.exists()]
     assert not missing and shutil.which("node"), f"missing: {missing} (build with `node web/build.mjs`)"
-    clip = tmp_path / "clip.y4m"
-    subprocess.run([str(paths.REPO_ROOT / ".venv" / "bin" / "python"), str(paths.REPO_ROOT / "scripts" / "make_fake_webcam.py"),
-                    str(clip), "--frames", "60"], check=True, capture_output=True)
+    # A short synthetic session from the engine (a rendered face looking at calibration dots),
+    # played to Chromium as its webcam.
+    script = tmp_path / "script.yaml"
+    script.write_text("seed: 5\nsubject: astronaut-v004\nfps: 15\nhead: {distance_cm: 60}\n"
+                      "phases:\n  - {type: calibration, grid: 2, dot_ms: 1000}\n")
+    subprocess.run([str(paths.REPO_ROOT / ".venv" / "bin" / "webeyetrack"), "synth", "session", "--script", str(script),
+                    "--out", str(tmp_path / "session"), "--no-webm"], check=True, capture_output=True)
+    clip = tmp_path / "session" / "session.y4m"
     server, token, _ = prepare_server(tmp_path / "data")
     server.start()
     try:
