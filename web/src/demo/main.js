@@ -1,8 +1,22 @@
-// The demo page (web/public/index.html): camera -> landmarks -> geometry core -> drawings.
-// Query parameters: ?focal=PX (real focal length in pixels; otherwise a 60 deg horizontal FOV is
-// assumed), ?assets=URL (face_mesh asset base), ?task=URL (tasks-vision .task model).
+// The demo app at / (web/public/index.html): camera permission flow, face-positioning guide,
+// geometry view (landmarks, head pose, EAR, eye patch), and, when a BlazeGaze model is served,
+// 9-point calibration, validation report, live gaze dot and heatmap, with the calibration kept in
+// IndexedDB so that a reload restores it.
+//
+// One MediaPipe instance serves both views: the tracker's landmarker (tracker.landmarker) is
+// wrapped so that every result it computes for the tracker is also drawn here; the main-thread
+// geometry (FrameGeometry) re-runs on those landmarks for the drawings (a few ms per frame).
+//
+// Query parameters (all optional):
+//   ?model=URL       BlazeGaze export directory [/models/blazegaze/]; its model_card.json is probed first
+//   ?focal=PX        camera focal length in px [from a 60 deg horizontal field of view]
+//   ?assets=URL      @mediapipe/face_mesh asset base [/vendor/face_mesh/]
+//   ?screenCm=WxH    physical screen size in cm [34x19]
+//   ?dotMs=MS, ?settleMs=MS     calibration / validation dot timing [the tracker's defaults]
+//   ?headSpeed=CM_S, ?headRot=DEG_S   stillness limits for calibration samples [the tracker's defaults]
+//   ?user=ID         IndexedDB user key [default]
 
-import { createFaceLandmarker } from '../landmarks.js';
+import { WebEyeTrack } from '../tracker/tracker.js';
 import { Intrinsics } from '../geometry/camera.js';
 import { FaceModel } from '../geometry/face_model.js';
 import { FrameGeometry } from '../geometry/frame.js';
@@ -10,11 +24,14 @@ import { eulerAnglesDeg } from '../geometry/head_pose.js';
 import { eyePatchCornersCm, patchToRGBA } from '../geometry/eye_patch.js';
 import { NUM_LANDMARKS } from '../landmark_ids.js';
 import { cameraErrorMessage, startCamera } from './camera.js';
+import { adviseFacePosition, GUIDE_DEFAULTS, landmarkBox, meanLuma } from './guide.js';
+import { GazeHeatmap } from './heatmap.js';
+import { renderValidationReport } from './report.js';
 
 const $ = (id) => /** @type {any} */ (document.getElementById(id));
 const statusEl = $('status');
 
-/** State the browser tests (and curious developers) can read. */
+/** State the browser tests (and curious developers) can read (plain data only). */
 const demo = {
   state: 'idle',
   frames: 0,
@@ -23,6 +40,21 @@ const demo = {
   geometryStatus: null,
   errorCode: null,
   lastPose: null,
+  /** {code, message} of the positioning guide */
+  guide: null,
+  luma: null,
+  /** 'loading' | 'ok' | 'missing' | 'failed' */
+  model: 'loading',
+  modelMessage: null,
+  testFixture: false,
+  /** counts of GazeSample states */
+  samples: { ok: 0, blink: 0, noFace: 0, uncalibrated: 0 },
+  gazeState: null,
+  /** 'none' | 'restored' | 'running' | 'done' | 'failed' */
+  calibration: 'none',
+  calibrationMessage: null,
+  validation: null,
+  heatmap: { visible: false, total: 0 },
 };
 /** @type {any} */ (window).webeyetrackDemo = demo;
 
@@ -32,14 +64,51 @@ function setStatus(state, message, code = null) {
   statusEl.dataset.state = state;
   if (code) statusEl.dataset.code = code;
   else delete statusEl.dataset.code;
-  statusEl.textContent = message;
+  if (statusEl.textContent !== message) statusEl.textContent = message;
+}
+
+function setGuide(advice) {
+  demo.guide = advice;
+  const el = $('guide');
+  el.dataset.code = advice.code;
+  if (el.textContent !== advice.message) el.textContent = advice.message;
 }
 
 const fmt = (v, d = 1) => (Number.isFinite(v) ? v.toFixed(d) : '–');
 
-function drawOverlay(ctx, lm, features, intr) {
+/**
+ * Is a BlazeGaze model served at `url`? GETs its model_card.json.
+ * @returns {Promise<{available: boolean, card: any, reason: string | null}>}
+ */
+async function probeModel(url) {
+  const cardUrl = new URL('model_card.json', new URL(url, location.href)).href;
+  try {
+    const res = await fetch(cardUrl, { cache: 'no-store' });
+    if (!res.ok) return { available: false, card: null, reason: `GET ${new URL(cardUrl).pathname} answered HTTP ${res.status}` };
+    return { available: true, card: await res.json(), reason: null };
+  } catch (err) {
+    return { available: false, card: null, reason: `GET ${new URL(cardUrl).pathname} failed: ${err?.message ?? err}` };
+  }
+}
+
+/** Oval where the face should be: centred, the width of a face at about 60 cm. */
+function drawGuideOval(ctx, intr, good) {
+  const rx = (intr.fx * 15) / 60 / 2 * 1.25;
+  const ry = rx * 1.35;
+  ctx.save();
+  ctx.strokeStyle = good ? 'rgba(40, 220, 90, 0.95)' : 'rgba(255, 170, 0, 0.95)';
+  ctx.setLineDash([10, 8]);
+  ctx.lineWidth = 3;
+  ctx.beginPath();
+  ctx.ellipse(intr.cx, intr.cy, rx, ry, 0, 0, 2 * Math.PI);
+  ctx.stroke();
+  ctx.restore();
+}
+
+function drawOverlay(ctx, lm, features, intr, good) {
   const { width, height } = ctx.canvas;
   ctx.clearRect(0, 0, width, height);
+  drawGuideOval(ctx, intr, good);
   if (!lm) return;
   ctx.fillStyle = 'rgba(0, 255, 128, 0.8)';
   for (let i = 0; i < 468; i++) ctx.fillRect(lm[3 * i] - 1, lm[3 * i + 1] - 1, 2, 2);
@@ -73,7 +142,7 @@ function drawOverlay(ctx, lm, features, intr) {
 function showReadouts(lm, features, ms) {
   $('landmark-count').textContent = lm ? String(lm.length / 3) : '0';
   $('face-count').textContent = String(features?.numFaces ?? 0);
-  $('timing').textContent = `landmarks ${fmt(ms.landmarks, 0)} ms, geometry ${fmt(ms.geometry, 1)} ms`;
+  $('timing').textContent = ms;
   if (features?.ear) {
     $('ear').textContent = `${fmt(features.ear[0], 3)} / ${fmt(features.ear[1], 3)}`;
     $('eye-state').textContent = features.eyeState;
@@ -94,62 +163,158 @@ function showReadouts(lm, features, ms) {
   }
 }
 
+/** Enable / disable the gaze controls, with the reason shown next to them. */
+function setControls({ calibrate, validate, forget, heatmap }, reason) {
+  $('calibrate').disabled = !calibrate;
+  $('validate').disabled = !validate;
+  $('forget').disabled = !forget;
+  $('heatmap-toggle').disabled = !heatmap;
+  const el = $('controls-reason');
+  el.textContent = reason ?? '';
+  el.hidden = !reason;
+  for (const id of ['calibrate', 'validate', 'forget', 'heatmap-toggle']) $(id).title = $(id).disabled ? (reason ?? '') : '';
+}
+
+function showModelStatus(state, message) {
+  demo.model = state;
+  demo.modelMessage = message;
+  const el = $('model-status');
+  el.dataset.state = state;
+  el.textContent = message;
+}
+
+function numberParam(params, name) {
+  const v = Number(params.get(name));
+  return params.has(name) && Number.isFinite(v) && v > 0 ? v : undefined;
+}
+
 async function main() {
   const params = new URLSearchParams(location.search);
   const video = $('video');
   const overlay = $('overlay');
-  const patchCanvas = $('patch');
+  const patchCtx = $('patch').getContext('2d');
+  const dot = $('gaze-dot');
+  const heatmap = new GazeHeatmap($('heatmap'));
+  setControls({}, 'Waiting for the camera…');
+
   setStatus('camera', 'Asking for camera access… (allow it in the browser prompt)');
   try {
     await startCamera(video);
   } catch (err) {
     const { code, message } = cameraErrorMessage(err);
     setStatus('error', message, code);
+    setControls({}, 'The camera is needed for eye tracking.');
+    showModelStatus('idle', '');
     return;
   }
   const width = video.videoWidth, height = video.videoHeight;
   overlay.width = width;
   overlay.height = height;
   const frameCanvas = new OffscreenCanvas(width, height);
-  const frameCtx = frameCanvas.getContext('2d', { willReadFrequently: true });
+  const frameCtx = /** @type {OffscreenCanvasRenderingContext2D} */ (frameCanvas.getContext('2d', { willReadFrequently: true }));
   const overlayCtx = overlay.getContext('2d');
-  const patchCtx = patchCanvas.getContext('2d');
 
   setStatus('loading', 'Loading the face model…');
-  const focal = Number(params.get('focal'));
-  const intr = focal > 0 ? Intrinsics.fromFocal(width, height, focal) : Intrinsics.fromFov(width, height);
-  let landmarker, faceModel;
-  try {
-    [landmarker, faceModel] = await Promise.all([
-      createFaceLandmarker({ assetBase: params.get('assets') || undefined, taskModelUrl: params.get('task') || null }),
-      FaceModel.load(),
-    ]);
-  } catch (err) {
-    setStatus('error', `Could not load the face model: ${err.message}`, 'assets');
-    return;
-  }
-  const geometry = new FrameGeometry(intr, faceModel);
-  setStatus('no-face', 'Looking for a face…');
+  const focal = numberParam(params, 'focal');
+  const intr = focal ? Intrinsics.fromFocal(width, height, focal) : Intrinsics.fromFov(width, height);
+  const modelUrl = params.get('model') || '/models/blazegaze/';
+  showModelStatus('loading', 'Looking for the gaze model…');
+  const probe = await probeModel(modelUrl);
+  const [wCm, hCm] = (params.get('screenCm') || '').split('x').map(Number);
+  const options = {
+    modelUrl: probe.available ? modelUrl : null,
+    faceMeshBase: params.get('assets') || undefined,
+    focalPx: focal ?? null,
+    userId: params.get('user') || undefined,
+    screen: wCm > 0 && hCm > 0 ? { widthCm: wCm, heightCm: hCm } : undefined,
+    calibration: {
+      ...(numberParam(params, 'headSpeed') ? { maxHeadSpeedCmS: numberParam(params, 'headSpeed') } : {}),
+      ...(numberParam(params, 'headRot') ? { maxHeadRotDegS: numberParam(params, 'headRot') } : {}),
+    },
+  };
+  const dots = { dotMs: numberParam(params, 'dotMs'), settleMs: numberParam(params, 'settleMs') };
 
-  const step = async () => {
-    frameCtx.drawImage(video, 0, 0, width, height);
+  let tracker, faceModel;
+  let modelError = probe.available ? null : probe.reason;
+  try {
+    [tracker, faceModel] = await Promise.all([WebEyeTrack.create(options), FaceModel.load()]);
+  } catch (err) {
+    if (!probe.available) {
+      setStatus('error', `Could not load the face model: ${err.message}`, 'assets');
+      return;
+    }
+    // The model card was there but the model did not load: keep the geometry view without it.
+    modelError = `the model at ${modelUrl} did not load (${err.message})`;
+    try {
+      [tracker, faceModel] = await Promise.all([WebEyeTrack.create({ ...options, modelUrl: null }), FaceModel.load()]);
+    } catch (err2) {
+      setStatus('error', `Could not load the face model: ${err2.message}`, 'assets');
+      return;
+    }
+  }
+  const hasModel = Boolean(tracker.info.model);
+  if (hasModel) {
+    demo.testFixture = tracker.info.model.testFixture;
+    showModelStatus('ok', demo.testFixture
+      ? `Gaze model: ${tracker.info.model.name}. Warning: this is a TEST FIXTURE with random weights, not a trained model; its gaze points are meaningless.`
+      : `Gaze model: ${tracker.info.model.name} (${tracker.info.backend} backend).`);
+    if (demo.testFixture) $('model-status').dataset.state = 'fixture';
+  } else {
+    showModelStatus(probe.available ? 'failed' : 'missing',
+      `No gaze model is available (${modelError}). Face tracking below still works; gaze, calibration and validation need a trained BlazeGaze model exported to models_tfjs/blazegaze/.`);
+  }
+  /** @type {any} */ (window).webeyetrackDemoTracker = tracker;
+
+  const geometry = new FrameGeometry(intr, faceModel);
+  let lastLandmarkMs = 0;
+
+  // Every landmark result the tracker computes is also drawn here (one MediaPipe for both).
+  const inner = tracker.landmarker;
+  tracker.landmarker = {
+    backend: inner.backend,
+    close: () => inner.close(),
+    async detect(source) {
+      const t0 = performance.now();
+      const lm = await inner.detect(source);
+      lastLandmarkMs = performance.now() - t0;
+      try {
+        onLandmarks(source, lm);
+      } catch (err) {
+        console.error('demo drawing failed:', err);
+      }
+      return lm;
+    },
+  };
+
+  function onLandmarks(source, lm) {
     const t0 = performance.now();
-    const lm = await landmarker.detect(frameCanvas);
-    const t1 = performance.now();
-    let features;
+    let features, luma = null, centre = null;
     if (lm.facePresent) {
+      frameCtx.drawImage(source, 0, 0, width, height);
       const image = frameCtx.getImageData(0, 0, width, height);
       features = geometry.process(lm.landmarksPx, image, lm.numFaces);
+      const box = landmarkBox(lm.landmarksPx);
+      luma = meanLuma(image, box);
+      centre = [(box.u0 + box.u1) / 2 / width, (box.v0 + box.v1) / 2 / height];
     } else {
       features = geometry.process(null);
     }
-    const t2 = performance.now();
+    const geometryMs = performance.now() - t0;
     demo.frames += 1;
     demo.landmarkCount = lm.facePresent ? lm.landmarksPx.length / 3 : 0;
     demo.numFaces = lm.numFaces;
     demo.geometryStatus = features.status;
-    drawOverlay(overlayCtx, lm.landmarksPx, features, intr);
-    showReadouts(lm.landmarksPx, features, { landmarks: t1 - t0, geometry: t2 - t1 });
+    demo.luma = luma;
+    const advice = adviseFacePosition({
+      facePresent: lm.facePresent,
+      measured: features.status === 'ok',
+      distanceCm: features.status === 'ok' ? features.recon.distanceCm : null,
+      luma,
+      centre,
+    }, GUIDE_DEFAULTS);
+    setGuide(advice);
+    drawOverlay(overlayCtx, lm.landmarksPx, features, intr, advice.code === 'good');
+    showReadouts(lm.landmarksPx, features, `landmarks ${fmt(lastLandmarkMs, 0)} ms, geometry ${fmt(geometryMs, 1)} ms, ${fmt(tracker.fps, 1)} fps`);
     if (features.eyePatch) patchCtx.putImageData(new ImageData(patchToRGBA(features.eyePatch), 512, 128), 0, 0);
     if (!lm.facePresent) setStatus('no-face', 'No face found: face the camera in good light.');
     else if (features.status === 'too_small') setStatus('too-small', `Face too small to measure, move closer (${features.message}).`);
@@ -157,18 +322,122 @@ async function main() {
       const many = lm.numFaces > 1 ? ` (${lm.numFaces} faces, using the largest)` : '';
       setStatus('tracking', `Tracking${many}.`);
     }
+  }
+
+  let heatmapDirty = false;
+  tracker.onGaze((s) => {
+    demo.samples[s.state] = (demo.samples[s.state] ?? 0) + 1;
+    demo.gazeState = s.state;
+    // The dot only for real gaze: nothing at all for blink / noFace / uncalibrated.
+    if (s.state === 'ok') {
+      dot.style.left = `${(s.x + 0.5) * innerWidth}px`;
+      dot.style.top = `${(s.y + 0.5) * innerHeight}px`;
+      dot.hidden = false;
+      heatmap.add(s.x, s.y);
+      demo.heatmap.total = heatmap.total;
+      heatmapDirty = true;
+    } else {
+      dot.hidden = true;
+    }
+    const labels = { ok: 'gaze', blink: 'blink (eyes closed)', noFace: 'no face', uncalibrated: hasModel ? 'not calibrated' : 'no gaze model' };
+    $('gaze-state').textContent = s.state === 'ok'
+      ? `(${fmt(s.x, 2)}, ${fmt(s.y, 2)}), confidence ${fmt(s.confidence, 2)}${s.fixationId !== null ? `, fixation #${s.fixationId}` : ''}`
+      : labels[s.state];
+  });
+  setInterval(() => {
+    if (heatmapDirty && heatmap.visible) heatmap.draw();
+    heatmapDirty = false;
+  }, 250);
+
+  const calStatus = (text) => {
+    demo.calibrationMessage = text;
+    $('calibration-status').textContent = text;
+  };
+  const calibrated = () => demo.calibration === 'done' || demo.calibration === 'restored';
+  const refreshControls = () => {
+    if (!hasModel) return setControls({}, 'Calibration, validation and the heatmap need a gaze model (see above).');
+    if (demo.calibration === 'running') return setControls({}, 'Calibration or validation in progress…');
+    if (!calibrated()) return setControls({ calibrate: true }, 'Calibrate first: validation and the heatmap need a calibrated tracker.');
+    return setControls({ calibrate: true, validate: true, forget: true, heatmap: true }, null);
   };
 
-  const loop = async () => {
+  setStatus('no-face', 'Looking for a face…');
+  try {
+    await tracker.start(video);
+  } catch (err) {
+    setStatus('error', `Tracking could not start: ${err.message}`, 'runtime');
+    return;
+  }
+  if (hasModel) {
     try {
-      await step();
+      if (await tracker.loadCalibration()) {
+        demo.calibration = 'restored';
+        calStatus('Calibration restored from this browser (saved earlier). Recalibrate if you moved the camera or changed seat.');
+      } else {
+        calStatus('Not calibrated yet: sit about 60 cm from the screen, then press “Calibrate (9 points)” and look at each dot until it moves.');
+      }
     } catch (err) {
-      setStatus('error', `Tracking stopped: ${err.message}`, 'runtime');
-      return;
+      calStatus(`Saved calibration could not be read: ${err.message}`);
     }
-    requestAnimationFrame(loop);
-  };
-  loop();
+  } else {
+    calStatus('Calibration is unavailable without a gaze model.');
+  }
+  refreshControls();
+
+  $('calibrate').addEventListener('click', async () => {
+    demo.calibration = 'running';
+    refreshControls();
+    calStatus('Calibrating: look at each dot until it moves.');
+    try {
+      const r = await tracker.calibrate({ points: 9, ...dots });
+      const n = r.points.reduce((s, p) => s + p.samples, 0);
+      await tracker.saveCalibration();
+      demo.calibration = 'done';
+      heatmap.clear();
+      calStatus(`Calibrated on 9 points (${n} samples; personalised in ${fmt(r.adapt.ms, 0)} ms) and saved in this browser. Press “Validate” to measure the accuracy.`);
+    } catch (err) {
+      // calibrate() starts from the shipped head: a failed run leaves the tracker uncalibrated.
+      demo.calibration = 'none';
+      calStatus(`Calibration failed: ${err.message}. Check the face guide above and try again.`);
+      demo.calibrationError = err.message;
+    }
+    refreshControls();
+  });
+
+  $('validate').addEventListener('click', async () => {
+    const previous = demo.calibration;
+    demo.calibration = 'running';
+    refreshControls();
+    calStatus('Validating: look at each dot until it moves.');
+    try {
+      const report = await tracker.validate({ points: 5, ...dots });
+      demo.validation = report;
+      renderValidationReport($('report-table'), report);
+      $('report').hidden = false;
+      const o = report.overall;
+      calStatus(`Validation done: accuracy ${fmt(o.accuracy.deg, 2)}° (${fmt(o.accuracy.cm, 2)} cm), precision ${fmt(o.precision.deg, 2)}°, data loss ${fmt(o.dataLossPct, 1)} %.`);
+    } catch (err) {
+      calStatus(`Validation failed: ${err.message}`);
+    }
+    demo.calibration = previous;
+    refreshControls();
+  });
+
+  $('forget').addEventListener('click', async () => {
+    await tracker.clearCalibration();
+    await tracker.resetCalibration();
+    demo.calibration = 'none';
+    heatmap.clear();
+    calStatus('Calibration forgotten (also removed from this browser).');
+    refreshControls();
+  });
+
+  $('heatmap-toggle').addEventListener('click', () => {
+    heatmap.setVisible(!heatmap.visible);
+    demo.heatmap.visible = heatmap.visible;
+    $('heatmap-toggle').setAttribute('aria-pressed', String(heatmap.visible));
+    $('heatmap-toggle').textContent = heatmap.visible ? 'Hide heatmap' : 'Show heatmap';
+  });
 }
 
 main();

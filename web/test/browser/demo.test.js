@@ -29,7 +29,7 @@ test('demo page tracks 478 landmarks on the fake webcam, offline', { timeout: 90
   const page = await browser.context.newPage();
   const pageErrors = [];
   page.on('pageerror', (err) => pageErrors.push(String(err)));
-  await page.goto(`${server.url}/`);
+  await page.goto(`${server.url}/?model=/models/no-such-model/`);
   try {
     await page.waitForFunction(
       () =>
@@ -44,6 +44,7 @@ test('demo page tracks 478 landmarks on the fake webcam, offline', { timeout: 90
     throw new Error(`demo never tracked a face: ${JSON.stringify(state)}; page errors: ${pageErrors.join('; ')}`, { cause: err });
   }
   const demo = await page.evaluate(() => window.webeyetrackDemo);
+  console.log(JSON.stringify({ ...demo, validation: null }));
   assert.equal(demo.state, 'tracking');
   assert.equal(demo.numFaces, 1);
   assert.equal(await page.textContent('#landmark-count'), '478');

@@ -1,0 +1,89 @@
+// Face-positioning guide for the demo: is the face at a good distance, centred and well lit?
+// Pure functions (no DOM) so that the thresholds are easy to read and to test.
+
+/**
+ * Thresholds of the positioning guide.
+ * @typedef {Object} GuideOptions
+ * @property {number} [minDistanceCm=35]  nearer than this: "move back"
+ * @property {number} [maxDistanceCm=90]  farther than this: "move closer"
+ * @property {number} [maxOffCentre=0.2]  face centre further than this from the image centre
+ *   (fraction of the image width / height): "move left / right / up / down"
+ * @property {number} [minLuma=50]  mean luminance (0-255, Rec. 601) of the face box below this: too dark
+ * @property {number} [maxLuma=215]  above this: too bright
+ */
+export const GUIDE_DEFAULTS = Object.freeze({ minDistanceCm: 35, maxDistanceCm: 90, maxOffCentre: 0.2, minLuma: 50, maxLuma: 215 });
+
+/**
+ * Bounding box of the landmarks, px.
+ * @param {ArrayLike<number>} lm  478*3 (u, v, z) px
+ * @returns {{u0: number, v0: number, u1: number, v1: number}}
+ */
+export function landmarkBox(lm) {
+  let u0 = Infinity, v0 = Infinity, u1 = -Infinity, v1 = -Infinity;
+  for (let i = 0; i < lm.length; i += 3) {
+    u0 = Math.min(u0, lm[i]);
+    u1 = Math.max(u1, lm[i]);
+    v0 = Math.min(v0, lm[i + 1]);
+    v1 = Math.max(v1, lm[i + 1]);
+  }
+  return { u0, v0, u1, v1 };
+}
+
+/**
+ * Mean luminance (Rec. 601 luma, 0-255) of an RGBA image inside a box, on every `stride`-th pixel.
+ * @param {{data: ArrayLike<number>, width: number, height: number}} image  RGBA
+ * @param {{u0: number, v0: number, u1: number, v1: number}} box  px
+ * @param {number} [stride=3]
+ * @returns {number | null}  null when the box holds no pixel
+ */
+export function meanLuma(image, box, stride = 3) {
+  const x0 = Math.max(0, Math.floor(box.u0)), x1 = Math.min(image.width - 1, Math.ceil(box.u1));
+  const y0 = Math.max(0, Math.floor(box.v0)), y1 = Math.min(image.height - 1, Math.ceil(box.v1));
+  let sum = 0, n = 0;
+  for (let y = y0; y <= y1; y += stride) {
+    for (let x = x0; x <= x1; x += stride) {
+      const k = 4 * (y * image.width + x);
+      sum += 0.299 * image.data[k] + 0.587 * image.data[k + 1] + 0.114 * image.data[k + 2];
+      n++;
+    }
+  }
+  return n ? sum / n : null;
+}
+
+/**
+ * @typedef {'no-face' | 'too-small' | 'too-near' | 'too-far' | 'too-dark' | 'too-bright' | 'off-centre' | 'good'} GuideCode
+ * @typedef {{code: GuideCode, message: string}} GuideAdvice
+ */
+
+/**
+ * What the participant should do, most important problem first: no face, distance, light, centring.
+ * The camera image is shown mirrored, so "left" / "right" are the participant's own.
+ * @param {{facePresent: boolean, measured: boolean, distanceCm: number | null, luma: number | null,
+ *          centre: [number, number] | null}} m  centre: face box centre as a fraction of the image (u, v in [0, 1])
+ * @param {GuideOptions} [options]
+ * @returns {GuideAdvice}
+ */
+export function adviseFacePosition(m, options = {}) {
+  const o = { ...GUIDE_DEFAULTS, ...options };
+  if (!m.facePresent) return { code: 'no-face', message: 'No face found: face the camera in good light.' };
+  if (!m.measured || m.distanceCm === null) return { code: 'too-small', message: 'Face too small to measure: move closer to the camera.' };
+  const d = m.distanceCm.toFixed(0);
+  if (m.distanceCm < o.minDistanceCm) return { code: 'too-near', message: `Face too near (${d} cm): move back to about 50–70 cm from the camera.` };
+  if (m.distanceCm > o.maxDistanceCm) return { code: 'too-far', message: `Face too far (${d} cm): move closer, to about 50–70 cm from the camera.` };
+  if (m.luma !== null && m.luma < o.minLuma) return { code: 'too-dark', message: `Your face is badly lit (too dark, brightness ${m.luma.toFixed(0)}/255): turn on a light in front of you.` };
+  if (m.luma !== null && m.luma > o.maxLuma) return { code: 'too-bright', message: `Your face is badly lit (too bright, brightness ${m.luma.toFixed(0)}/255): avoid direct light or a window behind the camera.` };
+  if (m.centre) {
+    const [cu, cv] = m.centre;
+    const dx = cu - 0.5, dy = cv - 0.5;
+    if (Math.abs(dx) > o.maxOffCentre || Math.abs(dy) > o.maxOffCentre) {
+      // Camera image (not mirrored): a face on the image's left is on the participant's right.
+      const parts = [];
+      if (dx < -o.maxOffCentre) parts.push('to your left');
+      else if (dx > o.maxOffCentre) parts.push('to your right');
+      if (dy < -o.maxOffCentre) parts.push('down');
+      else if (dy > o.maxOffCentre) parts.push('up');
+      return { code: 'off-centre', message: `Centre your face in the oval: move ${parts.join(' and ')} a little.` };
+    }
+  }
+  return { code: 'good', message: `Good position (${d} cm from the camera).` };
+}
