@@ -56,7 +56,8 @@ export function meanLuma(image, box, stride = 3) {
  */
 
 /**
- * What the participant should do, most important problem first: no face, distance, light, centring.
+ * What the participant should do, most important problem first: no face, light (landmarks and
+ * distance are unreliable in bad light), distance, centring.
  * The camera image is shown mirrored, so "left" / "right" are the participant's own.
  * @param {{facePresent: boolean, measured: boolean, distanceCm: number | null, luma: number | null,
  *          centre: [number, number] | null}} m  centre: face box centre as a fraction of the image (u, v in [0, 1])
@@ -68,10 +69,10 @@ export function adviseFacePosition(m, options = {}) {
   if (!m.facePresent) return { code: 'no-face', message: 'No face found: face the camera in good light.' };
   if (!m.measured || m.distanceCm === null) return { code: 'too-small', message: 'Face too small to measure: move closer to the camera.' };
   const d = m.distanceCm.toFixed(0);
-  if (m.distanceCm < o.minDistanceCm) return { code: 'too-near', message: `Face too near (${d} cm): move back to about 50–70 cm from the camera.` };
-  if (m.distanceCm > o.maxDistanceCm) return { code: 'too-far', message: `Face too far (${d} cm): move closer, to about 50–70 cm from the camera.` };
   if (m.luma !== null && m.luma < o.minLuma) return { code: 'too-dark', message: `Your face is badly lit (too dark, brightness ${m.luma.toFixed(0)}/255): turn on a light in front of you.` };
   if (m.luma !== null && m.luma > o.maxLuma) return { code: 'too-bright', message: `Your face is badly lit (too bright, brightness ${m.luma.toFixed(0)}/255): avoid direct light or a window behind the camera.` };
+  if (m.distanceCm < o.minDistanceCm) return { code: 'too-near', message: `Face too near (${d} cm): move back to about 50–70 cm from the camera.` };
+  if (m.distanceCm > o.maxDistanceCm) return { code: 'too-far', message: `Face too far (${d} cm): move closer, to about 50–70 cm from the camera.` };
   if (m.centre) {
     const [cu, cv] = m.centre;
     const dx = cu - 0.5, dy = cv - 0.5;

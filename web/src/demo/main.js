@@ -256,7 +256,7 @@ async function main() {
   if (hasModel) {
     demo.testFixture = tracker.info.model.testFixture;
     showModelStatus('ok', demo.testFixture
-      ? `Gaze model: ${tracker.info.model.name}. Warning: this is a TEST FIXTURE with random weights, not a trained model; its gaze points are meaningless.`
+      ? `Gaze model: ${tracker.info.model.name}. Warning: a TEST FIXTURE (random weights), not a trained model: its gaze points and validation figures are meaningless.`
       : `Gaze model: ${tracker.info.model.name} (${tracker.info.backend} backend).`);
     if (demo.testFixture) $('model-status').dataset.state = 'fixture';
   } else {

@@ -1,5 +1,6 @@
-// The demo page on a fake webcam (scikit-image's astronaut): MediaPipe face_mesh must find 478
-// landmarks, the geometry core must give a pose, and nothing may be fetched outside 127.0.0.1.
+// The demo page on a fake webcam (scikit-image's astronaut), without a gaze model: MediaPipe
+// face_mesh must find 478 landmarks, the geometry core must give a pose, the page must say that no
+// model is served (gaze controls disabled), and nothing may be fetched outside 127.0.0.1.
 
 import assert from 'node:assert/strict';
 import { readFileSync, rmSync } from 'node:fs';
@@ -44,10 +45,29 @@ test('demo page tracks 478 landmarks on the fake webcam, offline', { timeout: 90
     throw new Error(`demo never tracked a face: ${JSON.stringify(state)}; page errors: ${pageErrors.join('; ')}`, { cause: err });
   }
   const demo = await page.evaluate(() => window.webeyetrackDemo);
-  console.log(JSON.stringify({ ...demo, validation: null }));
   assert.equal(demo.state, 'tracking');
   assert.equal(demo.numFaces, 1);
   assert.equal(await page.textContent('#landmark-count'), '478');
+  // No model at the given URL: the page says so, the geometry view works, the gaze controls are
+  // disabled with the reason, and no gaze dot is drawn for the 'uncalibrated' samples.
+  await page.waitForFunction(
+    () => window.webeyetrackDemo.samples.uncalibrated >= 2 && /need a gaze model/.test(document.getElementById('controls-reason').textContent),
+    null,
+    { timeout: 15000, polling: 100 },
+  );
+  Object.assign(demo, await page.evaluate(() => window.webeyetrackDemo));
+  assert.equal(demo.model, 'missing');
+  assert.match(await page.textContent('#model-status'), /No gaze model is available \(GET \/models\/no-such-model\/model_card\.json answered HTTP 404\)/);
+  for (const id of ['#calibrate', '#validate', '#heatmap-toggle']) assert.equal(await page.isDisabled(id), true, id);
+  assert.match(await page.textContent('#controls-reason'), /need a gaze model/);
+  assert.equal(await page.isVisible('#gaze-dot'), false);
+  assert.equal(demo.samples.ok, 0);
+  assert.ok(demo.samples.uncalibrated > 0, JSON.stringify(demo.samples));
+  assert.equal(await page.textContent('#gaze-state'), 'no gaze model');
+  // The positioning guide: a verdict from distance, lighting and centring; the photo is well lit.
+  assert.ok(['good', 'off-centre', 'too-far', 'too-near'].includes(demo.guide.code), JSON.stringify(demo.guide));
+  assert.equal(await page.getAttribute('#guide', 'data-code'), demo.guide.code);
+  assert.ok(demo.luma > 50 && demo.luma < 215, `face luminance ${demo.luma}`);
   // The astronaut fills the frame height: a plausible webcam distance and an upright head.
   assert.ok(demo.lastPose.distanceCm > 15 && demo.lastPose.distanceCm < 150, `distance ${demo.lastPose.distanceCm} cm`);
   assert.ok(Math.abs(demo.lastPose.roll) < 30, `roll ${demo.lastPose.roll} deg`);

@@ -3,7 +3,7 @@
 // model), routed in by the test on the page's own origin, so the figures are meaningless; what is
 // checked is the participant flow: the 9-point calibration and 5-point validation complete, the
 // report table renders, the gaze dot is shown for 'ok' samples only, the heatmap toggles, a reload
-// restores the calibration from IndexedDB, and no request leaves 127.0.0.1.
+// restores the calibration from IndexedDB, "Forget" removes it, and no request leaves 127.0.0.1.
 
 import assert from 'node:assert/strict';
 import { existsSync, readFileSync, rmSync } from 'node:fs';
@@ -141,6 +141,13 @@ test('demo with a model: calibrate, validate, report, gaze dot, heatmap, restore
   assert.equal(demo.calibration, 'restored', demo.calibrationMessage);
   await page.waitForFunction(() => window.webeyetrackDemo.samples.ok >= 2, null, { timeout: 20000 });
   assert.equal(await page.isDisabled('#validate'), false);
+  // Forget: back to uncalibrated (no dot), and the saved head is gone.
+  await page.evaluate(watchDot);
+  await page.click('#forget');
+  await page.waitForFunction(() => window.webeyetrackDemo.calibration === 'none' && window.__dot.notOk >= 3, null, { timeout: 20000 });
+  assert.equal(await page.isDisabled('#validate'), true);
+  assert.equal(await page.isVisible('#gaze-dot'), false);
+  assert.equal(await page.evaluate(() => window.webeyetrackDemoTracker.loadCalibration()), false);
 
   assert.deepEqual(pageErrors, []);
   assert.deepEqual(browser.blocked, [], `requests outside 127.0.0.1: ${browser.blocked.join(', ')}`);
