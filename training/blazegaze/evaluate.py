@@ -89,6 +89,12 @@ def run_eval(cfg: Config) -> dict:
     if not subjects:
         raise ValueError(f"no subjects in split {e.split!r}")
     n_cal = max(e.ks)
+    # WebGazer features of every evaluated frame, one pass over the shards (patches are big)
+    eval_ids = prep.idx[e.split if prep.split[e.split] else "val"]
+    wf: dict[int, np.ndarray] = {}
+    for chunk in prep.ds.iter_shard_chunks(eval_ids, None):
+        for i, v in zip(chunk, webgazer_features(prep.ds.patches(chunk)), strict=True):
+            wf[int(i)] = v
     per: dict[str, dict[str, dict[int, list]]] = {}
     rng = np.random.default_rng(cfg.seed + 99)
     for s in tqdm(subjects, desc="eval subjects", unit="subject"):
@@ -101,8 +107,6 @@ def run_eval(cfg: Config) -> dict:
         sub_frames = prep.ds.frames
         size = screen_size_cm(type(sub_frames)(sub_frames.shard_file[ids], sub_frames.shard_row[ids],
                                                {k: v[ids] for k, v in sub_frames.arrays.items()}))
-        wf_all = webgazer_features(prep.ds.patches(ids))
-        wf = {int(i): wf_all[j] for j, i in enumerate(ids)}
         rec = per.setdefault(s, {m: {k: [] for k in e.ks} for m in METHODS})
         for _ in range(e.repeats):
             try:

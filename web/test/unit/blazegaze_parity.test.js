@@ -108,3 +108,25 @@ for (const backend of ['cpu', 'wasm']) {
     head.dispose();
   });
 }
+
+test('the shipped BlazeGaze (models_tfjs/blazegaze) loads and matches its model card', async (t) => {
+  const dir = path.join(root, 'models_tfjs', 'blazegaze');
+  if (!fs.existsSync(path.join(dir, 'model.json'))) {
+    t.skip('no trained model shipped');
+    return;
+  }
+  await tf.setBackend('cpu');
+  const card = JSON.parse(fs.readFileSync(path.join(dir, 'model_card.json'), 'utf8'));
+  const full = await loadFromDisk(dir);
+  const head = await loadFromDisk(path.join(dir, 'head'));
+  assert.deepEqual(full.inputs[0].shape.slice(1), card.inputs.patch);
+  assert.deepEqual(full.inputs[1].shape.slice(1), card.inputs.head_pose);
+  assert.equal(head.inputs[0].shape[1], card.embedding_dim);
+  const names = head.trainableWeights.map((w) => w.name.split('/')[0]);
+  for (const layer of card.adaptation.adapt_layers) assert.ok(names.includes(layer), `head lacks ${layer}`);
+  assert.equal(full.countParams(), card.parameters.encoder_plus_head);
+  const y = full.predict([tf.zeros([1, ...card.inputs.patch]), tf.zeros([1, 12])]).arraySync();
+  assert.ok(y[0].every(Number.isFinite));
+  full.dispose();
+  head.dispose();
+});
