@@ -117,6 +117,8 @@ class ExportConfig:
     out_dir: str = "models_tfjs/blazegaze"
     #: Export also the embedding-input gaze head as its own model (cheap on-device adaptation).
     export_head: bool = True
+    #: Free-text caveats copied into the model card (how much data, how long it trained, ...).
+    notes: str = ""
 
 
 @dataclass

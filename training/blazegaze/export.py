@@ -120,6 +120,7 @@ def export_run(cfg: Config, models: BlazeGazeModels | None = None, out_dir: str 
     chosen = s2["chosen"]
     card = {
         "name": "BlazeGaze",
+        "notes": cfg.export.notes,
         "format": "webeyetrack-model-card/1",
         "exported_at": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
         "files": {"full": "model.json", "encoder": "encoder/model.json",
