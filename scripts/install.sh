@@ -17,7 +17,9 @@ if [ ! -x .venv/bin/python ]; then
   "$PYTHON" -m venv .venv
 fi
 echo "==> Python packages (requirements.lock)"
-.venv/bin/python -m pip install --quiet --upgrade "pip>=24" "setuptools>=69" wheel
+# setuptools 80.x: the last line that still ships pkg_resources, which tensorflow_hub (pulled in by
+# tensorflowjs) imports.
+.venv/bin/python -m pip install --quiet --upgrade "pip>=24" "setuptools==80.10.2" wheel
 .venv/bin/python -m pip install --quiet -c requirements.lock -e ".${extras}"
 
 echo "==> npm packages (package-lock.json)"
