@@ -6,14 +6,13 @@
 // restores the calibration from IndexedDB, "Forget" removes it, and no request leaves 127.0.0.1.
 
 import assert from 'node:assert/strict';
-import { existsSync, readFileSync, rmSync } from 'node:fs';
+import { rmSync } from 'node:fs';
 import path from 'node:path';
 import { after, before, test } from 'node:test';
 
 import { build } from '../../build.mjs';
-import { REPO_ROOT, launchBrowser, makeFakeWebcam, startServer, tempDir } from './harness.js';
+import { launchBrowser, makeFakeWebcam, routeTestModel, startServer, tempDir } from './harness.js';
 
-const MODEL_DIR = path.join(REPO_ROOT, 'tests', 'tracker', 'fixtures', 'test_model');
 let server, browser, clipDir;
 
 before(async () => {
@@ -29,17 +28,6 @@ after(async () => {
   await server?.stop();
   if (clipDir) rmSync(clipDir, { recursive: true, force: true });
 });
-
-/** Serve the fixture model under /__test_model__/ on the page's own origin. */
-async function routeTestModel(page) {
-  // Match on the path only (the page's own query string names the model URL too).
-  await page.route((url) => url.pathname.startsWith('/__test_model__/'), (route) => {
-    const rel = decodeURIComponent(new URL(route.request().url()).pathname.replace(/^\/__test_model__\//, ''));
-    const file = path.join(MODEL_DIR, rel);
-    if (!file.startsWith(MODEL_DIR) || !existsSync(file)) return route.fulfill({ status: 404, body: 'not found' });
-    return route.fulfill({ body: readFileSync(file), contentType: file.endsWith('.json') ? 'application/json' : 'application/octet-stream' });
-  });
-}
 
 /** Count, after the demo's own listener ran, whether the dot's visibility matched each sample. */
 function watchDot() {

@@ -3,7 +3,7 @@
 // go to 127.0.0.1 blocked and recorded (so a hidden CDN dependency fails the test).
 
 import { spawn, execFileSync } from 'node:child_process';
-import { mkdtempSync, rmSync, existsSync } from 'node:fs';
+import { mkdtempSync, rmSync, existsSync, readFileSync } from 'node:fs';
 import net from 'node:net';
 import os from 'node:os';
 import path from 'node:path';
@@ -139,4 +139,21 @@ export async function launchBrowser({ fakeVideo = null, fakeUi = true } = {}) {
       rmSync(profile, { recursive: true, force: true });
     },
   };
+}
+
+/** The tracker's TEST FIXTURE model (random weights, NOT a gaze model). */
+export const TEST_MODEL_DIR = path.join(REPO_ROOT, 'tests', 'tracker', 'fixtures', 'test_model');
+
+/**
+ * Serve the test-fixture model under /__test_model__/ on the page's own origin.
+ * Matches on the path only (a page's own query string may name the model URL too).
+ * @param {import('playwright-core').Page} page
+ */
+export async function routeTestModel(page) {
+  await page.route((url) => url.pathname.startsWith('/__test_model__/'), (route) => {
+    const rel = decodeURIComponent(new URL(route.request().url()).pathname.replace(/^\/__test_model__\//, ''));
+    const file = path.join(TEST_MODEL_DIR, rel);
+    if (!file.startsWith(TEST_MODEL_DIR) || !existsSync(file)) return route.fulfill({ status: 404, body: 'not found' });
+    return route.fulfill({ body: readFileSync(file), contentType: file.endsWith('.json') ? 'application/json' : 'application/octet-stream' });
+  });
 }

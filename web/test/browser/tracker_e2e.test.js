@@ -5,14 +5,13 @@
 // the worker's tensor count does not grow over the run; dispose; no request outside 127.0.0.1.
 
 import assert from 'node:assert/strict';
-import { readFileSync, rmSync, existsSync } from 'node:fs';
+import { rmSync } from 'node:fs';
 import path from 'node:path';
 import { after, before, test } from 'node:test';
 
 import { build } from '../../build.mjs';
-import { REPO_ROOT, launchBrowser, makeFakeWebcam, startServer, tempDir } from './harness.js';
+import { launchBrowser, makeFakeWebcam, routeTestModel, startServer, tempDir } from './harness.js';
 
-const MODEL_DIR = path.join(REPO_ROOT, 'tests', 'tracker', 'fixtures', 'test_model');
 const FRAMES = Number(process.env.WEBEYETRACK_TRACKER_FRAMES || 120);
 let server, browser, clipDir;
 
@@ -30,16 +29,6 @@ after(async () => {
   await server?.stop();
   if (clipDir) rmSync(clipDir, { recursive: true, force: true });
 });
-
-/** Serve the fixture model under /__test_model__/ on the page's own origin. */
-async function routeTestModel(page) {
-  await page.route('**/__test_model__/**', (route) => {
-    const rel = decodeURIComponent(new URL(route.request().url()).pathname.replace(/^\/__test_model__\//, ''));
-    const file = path.join(MODEL_DIR, rel);
-    if (!file.startsWith(MODEL_DIR) || !existsSync(file)) return route.fulfill({ status: 404, body: 'not found' });
-    return route.fulfill({ body: readFileSync(file), contentType: file.endsWith('.json') ? 'application/json' : 'application/octet-stream' });
-  });
-}
 
 test(`tracker on the fake webcam: states, calibration, IndexedDB, ${FRAMES} frames with a stable tensor count`, { timeout: 300000 }, async (t) => {
   const page = await browser.context.newPage();
