@@ -66,7 +66,13 @@ test('demo page tracks 478 landmarks on the fake webcam, offline', { timeout: 90
   assert.equal(await page.textContent('#gaze-state'), 'no gaze model');
   // The positioning guide: a verdict from distance, lighting and centring; the photo is well lit.
   assert.ok(['good', 'off-centre', 'too-far', 'too-near'].includes(demo.guide.code), JSON.stringify(demo.guide));
-  assert.equal(await page.getAttribute('#guide', 'data-code'), demo.guide.code);
+  // Read the page's verdict and the drawn one in the same instant: a new frame may change it (the
+  // astronaut clip sits near the 90 cm 'too far' line), so an earlier snapshot can be stale.
+  const guideNow = await page.evaluate(() => ({
+    state: window.webeyetrackDemo.guide.code,
+    drawn: document.getElementById('guide').getAttribute('data-code'),
+  }));
+  assert.equal(guideNow.drawn, guideNow.state);
   assert.ok(demo.luma > 50 && demo.luma < 215, `face luminance ${demo.luma}`);
   // The astronaut fills the frame height: a plausible webcam distance and an upright head.
   assert.ok(demo.lastPose.distanceCm > 15 && demo.lastPose.distanceCm < 150, `distance ${demo.lastPose.distanceCm} cm`);
