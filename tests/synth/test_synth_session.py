@@ -69,3 +69,34 @@ def test_bad_script_is_a_clear_error(tmp_path, capsys):
     typo.write_text("fsp: 30\n")
     with pytest.raises(SessionScriptError, match="unknown keys"):
         load_script(typo)
+
+
+def test_head_offset_glides_to_each_phase_and_stays(tmp_path):
+    from webeyetrack.training.synth.session import head_offset_at
+
+    spans = [
+        ("calibration", 0, 0.0, 1000.0, {}),
+        ("free", 1, 1000.0, 3000.0, {"head_offset": {"x_cm": 4.0, "distance_cm": -10.0}, "head_offset_ms": 1000}),
+        ("validation", 2, 3000.0, 4000.0, {"head_offset": {"x_cm": 4.0, "distance_cm": -10.0}}),
+    ]
+    np.testing.assert_allclose(head_offset_at(spans, 500.0), 0.0)
+    np.testing.assert_allclose(head_offset_at(spans, 1500.0)[[0, 2]], [2.0, -5.0])  # half way
+    np.testing.assert_allclose(head_offset_at(spans, 2500.0)[[0, 2]], [4.0, -10.0])
+    np.testing.assert_allclose(head_offset_at(spans, 3500.0)[[0, 2]], [4.0, -10.0])  # same offset: no glide
+    np.testing.assert_allclose(head_offset_at(spans, 4000.0)[[0, 2]], [4.0, -10.0])  # the last frame
+    # and the rendered truth follows it
+    script = tmp_path / "s.yaml"
+    script.write_text(SCRIPT.replace("{type: validation, points: 1, dot_ms: 500}",
+                                     "{type: validation, points: 1, dot_ms: 500, head_offset: {x_cm: 5}, "
+                                     "head_offset_ms: 0}").replace("head: {distance_cm: 45}",
+                                                                    "head: {distance_cm: 45, sway_cm: 0}"))
+    render_session(script, tmp_path / "o", progress=False, webm=False)
+    with (tmp_path / "o" / "truth.csv").open() as f:
+        rows = list(csv.DictReader(f))
+    cal = np.mean([float(r["head_tx_cm"]) for r in rows if r["phase"] == "calibration"])
+    val = np.mean([float(r["head_tx_cm"]) for r in rows if r["phase"] == "validation"])
+    assert val - cal == pytest.approx(5.0, abs=0.05)
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("phases:\n  - {type: free, head_offset: {roll_deg: 3}}\n")
+    with pytest.raises(SessionScriptError, match="head_offset"):
+        load_script(bad)

@@ -8,7 +8,7 @@
 Run ``eval`` before ``export`` so that the model card carries the measured errors.
 
 ``--set section.key=value`` (repeatable) overrides one option after the YAML file, e.g.
-``--set stage1.epochs=1 --set data.dirs=[data/synth]`` (values are parsed as YAML).
+``--set stage1.epochs=1 --set data.dirs=[data/synth/shards]`` (values are parsed as YAML).
 """
 
 from __future__ import annotations

@@ -3,7 +3,7 @@
 An experiment is a short YAML file that overrides a few of these defaults, for example::
 
     data:
-      dirs: [data/synth]
+      dirs: [data/synth/shards]
     stage1:
       epochs: 2
     maml:
@@ -29,7 +29,7 @@ class DataConfig:
     """Where the contract-(2) shards are and how subjects are split (person-independent)."""
 
     #: Shard directories (each with a ``manifest.json``); subjects of all of them are pooled.
-    dirs: list[str] = field(default_factory=lambda: ["data/synth"])
+    dirs: list[str] = field(default_factory=lambda: ["data/synth/shards"])
     #: Fractions of *subjects* (not frames) for validation and test; the rest trains.
     val_fraction: float = 0.15
     test_fraction: float = 0.15

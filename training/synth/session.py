@@ -21,6 +21,11 @@ defaults (all optional)::
          yaw_deg: 15, pitch_deg: 8}
       - {type: validation, points: 9, dot_ms: 1800, margin: 0.1}
 
+Any phase may carry ``head_offset: {x_cm, y_cm, distance_cm, yaw_deg, pitch_deg}`` (all optional,
+default 0): the head's rest pose moves by that much for the whole phase, gliding there over the
+phase's first ``head_offset_ms`` (default 1500) from the previous phase's offset. A validation
+phase with an offset is how a session asks "does the calibration survive the head moving?".
+
 Dot phases show each dot for ``dot_ms``; the eyes react after ``latency_ms`` (200) and fly for
 ``saccade_ms`` (50), then fixate with small jitter. ``free`` looks at random screen points with
 saccades between them while the head drifts sideways, leans in and out and turns. The CSV's
@@ -69,6 +74,7 @@ DEFAULT_SCRIPT = {
     ],
 }
 PHASE_TYPES = ("calibration", "validation", "free")
+HEAD_OFFSET_KEYS = ("x_cm", "y_cm", "distance_cm", "yaw_deg", "pitch_deg")
 CSV_FIELDS = ("frame", "t_ms", "phase", "phase_index", "dot_index", "dot_x", "dot_y", "target_x", "target_y",
               "target_cm_x", "target_cm_y", "saccade", "blink", "head_yaw_deg", "head_pitch_deg", "head_roll_deg",
               "head_tx_cm", "head_ty_cm", "head_tz_cm", "face_origin_x_cm", "face_origin_y_cm", "face_origin_z_cm",
@@ -100,6 +106,9 @@ def load_script(path: Path | None) -> dict:
     for i, ph in enumerate(script["phases"]):
         if not isinstance(ph, dict) or ph.get("type") not in PHASE_TYPES:
             raise SessionScriptError(f"{path}: phase {i} needs a 'type' out of {PHASE_TYPES}")
+        off = ph.get("head_offset", {})
+        if not isinstance(off, dict) or set(off) - set(HEAD_OFFSET_KEYS):
+            raise SessionScriptError(f"{path}: phase {i}: head_offset takes only {HEAD_OFFSET_KEYS}")
     if script["fps"] <= 0 or script["width"] <= 0 or script["height"] <= 0:
         raise SessionScriptError(f"{path}: fps, width and height must be positive")
     return script
@@ -160,6 +169,22 @@ def _smooth_noise(rng: np.random.Generator, n_terms: int = 4, period_s: tuple[fl
     a = rng.uniform(0.5, 1.0, n_terms)
     a /= a.sum()
     return lambda ts: float(np.sum(a * np.sin(2 * np.pi * f * ts + ph)))
+
+
+def head_offset_at(spans: list[tuple], t_ms: float) -> np.ndarray:
+    """Offset of the head's rest pose at ``t_ms`` (x, y, distance cm; yaw, pitch deg), gliding
+    linearly from the previous phase's ``head_offset`` to the current one's."""
+    prev = np.zeros(len(HEAD_OFFSET_KEYS))
+    for _kind, _pi, t0, t1, ph in spans:
+        off = ph.get("head_offset", {})
+        cur = np.array([float(off.get(k, 0.0)) for k in HEAD_OFFSET_KEYS])
+        last = t1 >= spans[-1][3]
+        if t0 <= t_ms < t1 or (last and t_ms >= t1):
+            glide = float(ph.get("head_offset_ms", 1500.0))
+            a = 1.0 if glide <= 0 else min(1.0, max(0.0, (t_ms - t0) / glide))
+            return prev + a * (cur - prev)
+        prev = cur
+    return prev
 
 
 def render_session(script_path: Path | None, out: Path, seed: int | None = None, webm: bool = True,
@@ -226,11 +251,12 @@ def render_session(script_path: Path | None, out: Path, seed: int | None = None,
                     gaze = gaze + rng.normal(0.0, 0.002, 2)  # fixational jitter (~0.1 deg)
                 span = next(s for s in spans if s[1] == fx.phase_index)
                 ts = t_ms / 1000.0
-                x = hd["x_cm"] + hd["sway_cm"] * sway[0](ts)
-                y = hd["y_cm"] + hd["sway_cm"] * sway[1](ts)
-                z = hd["distance_cm"] + hd["sway_cm"] * sway[2](ts)
-                yaw = hd["yaw_deg"] + hd["sway_deg"] * sway[3](ts)
-                pitch = hd["pitch_deg"] + hd["sway_deg"] * sway[4](ts)
+                off = head_offset_at(spans, t_ms)
+                x = hd["x_cm"] + off[0] + hd["sway_cm"] * sway[0](ts)
+                y = hd["y_cm"] + off[1] + hd["sway_cm"] * sway[1](ts)
+                z = hd["distance_cm"] + off[2] + hd["sway_cm"] * sway[2](ts)
+                yaw = hd["yaw_deg"] + off[3] + hd["sway_deg"] * sway[3](ts)
+                pitch = hd["pitch_deg"] + off[4] + hd["sway_deg"] * sway[4](ts)
                 if fx.phase == "free":
                     ph = span[4]
                     # Ramp the motion in and out over 1 s so phases join smoothly.
