@@ -151,3 +151,22 @@ def test_calibration_pick_uses_one_still_pose_and_tests_on_the_others():
     assert not set(cal_r.tolist()) & set(qry_r.tolist()) and len(cal_r) + len(qry_r) == 40
     with pytest.raises(ValueError, match="no pose group"):
         pick_calibration(ids, groups, targets, 11, "pose_group", rng)
+
+
+def test_stage2_subset_keeps_whole_pose_groups():
+    from types import SimpleNamespace
+
+    from webeyetrack.training.blazegaze.maml import stage2_train_indices, subject_frames
+
+    subject = np.repeat(["a", "b"], 50)
+    groups = np.repeat(np.arange(10), 10)  # 5 groups of 10 frames per subject
+    prep = SimpleNamespace(ds=SimpleNamespace(frames={"subject": subject, "pose_group": groups}),
+                           idx={"train": np.arange(100)}, cfg=SimpleNamespace(maml=SimpleNamespace(support_size=9)))
+    np.testing.assert_array_equal(stage2_train_indices(prep, 0, 0), np.arange(100))
+    sub = stage2_train_indices(prep, 2, 0)
+    assert len(sub) == 40
+    for s in ("a", "b"):
+        g = groups[sub[subject[sub] == s]]
+        assert len(np.unique(g)) == 2 and all((g == x).sum() == 10 for x in np.unique(g))  # whole groups
+    frames = subject_frames(prep, "train", sub)
+    assert sorted(frames) == ["a", "b"] and all(len(v[0]) == 20 for v in frames.values())

@@ -108,6 +108,10 @@ class MAMLConfig:
     inner_lr_sweep: list[float] = field(default_factory=list)
     #: Validation tasks per subject when measuring.
     val_tasks_per_subject: int = 4
+    #: Meta-train on at most this many pose groups per training subject (0 = all). Stage 2 must
+    #: embed every frame it uses with the frozen encoder, which dominates its cost on a CPU;
+    #: whole groups are kept so pose_group tasks stay possible. Validation/test frames are all used.
+    max_train_groups_per_subject: int = 0
 
 
 @dataclass

@@ -77,8 +77,9 @@ def run_eval(cfg: Config) -> dict:
     lr, steps = float(s2["chosen"]["inner_lr"]), int(s2["chosen"]["inner_steps"])
     emb_path = cfg.out_path / "stage2" / "embeddings.npy"
     emb = np.load(emb_path) if emb_path.exists() else None
-    if emb is None or len(emb) != len(prep.ds):
-        emb = compute_embeddings(models, prep)
+    eval_split = cfg.eval.split if prep.split[cfg.eval.split] else "val"
+    if emb is None or len(emb) != len(prep.ds) or not np.abs(emb[prep.idx[eval_split]]).sum(axis=1).all():
+        emb = compute_embeddings(models, prep, indices=prep.idx[eval_split])
     feats = np.concatenate([emb, prep.pose], axis=1).astype(np.float32)
     f = prep.ds.frames
     geo = np.concatenate([f["eye_features"], prep.pose], axis=1).astype(np.float64)

@@ -26,9 +26,9 @@ from .config import Config
 from .model import BlazeGazeModels
 
 
-def compute_embeddings(models: BlazeGazeModels, prep, batch: int = 64) -> np.ndarray:
-    """Frozen-encoder embeddings (N, D) of the frames the run uses (``prep.idx`` of all splits;
-    rows of frames left out by ``data.max_per_subject`` stay zero). Patches are divided by 255."""
+def compute_embeddings(models: BlazeGazeModels, prep, batch: int = 64, indices: np.ndarray | None = None) -> np.ndarray:
+    """Frozen-encoder embeddings (N, D) of the frames the run uses (``indices``, default
+    ``prep.idx`` of all splits; rows of other frames stay zero). Patches are divided by 255."""
     tf, _ = keras_modules()
 
     @tf.function(reduce_retracing=True)
@@ -36,7 +36,7 @@ def compute_embeddings(models: BlazeGazeModels, prep, batch: int = 64) -> np.nda
         return models.encoder(tf.cast(x, tf.float32) / 255.0, training=False)
 
     out = np.zeros((len(prep.ds), models.embedding_dim), dtype=np.float32)
-    all_idx = np.unique(np.concatenate(list(prep.idx.values())))
+    all_idx = np.unique(np.concatenate(list(prep.idx.values())) if indices is None else indices)
     n = len(all_idx)
     with tqdm(total=n, desc="embeddings", unit="frame", leave=False) as bar:
         for chunk in prep.ds.iter_shard_chunks(all_idx, None):
@@ -195,16 +195,33 @@ class HeadMAML:
         return {"before": float(np.mean(pre)), "after": float(np.mean(post))}
 
 
-def subject_frames(prep, split: str) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+def subject_frames(prep, split: str, indices: np.ndarray | None = None) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """{subject: (frame ids, pose groups)} of a split (or of ``indices``, frames of that split)."""
     f = prep.ds.frames
     out = {}
-    for idx_s in [prep.idx[split]]:
+    for idx_s in [prep.idx[split] if indices is None else indices]:
         subj = f["subject"][idx_s]
         for s in np.unique(subj):
             ids = idx_s[subj == s]
             if len(ids) > prep.cfg.maml.support_size:
                 out[str(s)] = (ids, f["pose_group"][ids])
     return out
+
+
+def stage2_train_indices(prep, max_groups: int, seed: int) -> np.ndarray:
+    """Training frames stage 2 meta-trains on: all, or ``max_groups`` whole pose groups per subject."""
+    idx = prep.idx["train"]
+    if not max_groups:
+        return idx
+    f = prep.ds.frames
+    rng = np.random.default_rng(seed)
+    keep = []
+    for s in np.unique(f["subject"][idx]):
+        ids = idx[f["subject"][idx] == s]
+        groups = np.unique(f["pose_group"][ids])
+        chosen = rng.choice(groups, min(max_groups, len(groups)), replace=False)
+        keep.append(ids[np.isin(f["pose_group"][ids], chosen)])
+    return np.sort(np.concatenate(keep))
 
 
 def train_stage2(cfg: Config, prep, models: BlazeGazeModels) -> dict:
@@ -216,11 +233,13 @@ def train_stage2(cfg: Config, prep, models: BlazeGazeModels) -> dict:
     out = cfg.out_path / "stage2"
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.time()
-    emb = compute_embeddings(models, prep)
+    train_idx = stage2_train_indices(prep, cfg.maml.max_train_groups_per_subject, cfg.seed + 5)
+    used = np.concatenate([train_idx, prep.idx["val"], prep.idx["test"]])
+    emb = compute_embeddings(models, prep, indices=used)
     np.save(out / "embeddings.npy", emb)
     feats = np.concatenate([emb, prep.pose], axis=1).astype(np.float32)
     target, weight = prep.target, prep.weight
-    train_s = subject_frames(prep, "train")
+    train_s = subject_frames(prep, "train", train_idx)
     val_s = subject_frames(prep, "val") or train_s
     if not train_s:
         raise ValueError("stage 2: no training subject has more than support_size frames")
