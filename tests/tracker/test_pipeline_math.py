@@ -102,3 +102,17 @@ def test_shared_vectors_match_python():
             assert (a[k] is None and b[k] is None) or a[k] == pytest.approx(b[k], rel=1e-12, abs=1e-12)
     assert [(e["type"], e["id"], e["samples"]) for e in exp_f["events"]] == [(e["type"], e["id"], e["samples"]) for e in exp_s["events"]]
     assert exp_f["still"] == exp_s["still"] and exp_f["picks"] == exp_s["picks"]
+
+
+def test_calibration_keeps_only_the_fixation():
+    from webeyetrack.tracker.calibration import binocular_iris, on_fixation
+
+    c = CalibrationCollector(CalibrationOptions(max_samples_per_point=100))
+    for t in range(0, 1001, 100):
+        iris = (0.1, 0.0) if t <= 300 else (-0.02 + (0.01 if t % 200 else -0.01), 0.005)
+        c.add_frame(FrameRecord(t, True, (0.0, 0.0, 60.0), (0.0, 0.0, 0.0), iris=iris))
+    assert [f.t for f in c.samples_in(100, 1000)] == [400, 500, 600, 700, 800, 900, 1000]
+    two = [FrameRecord(0, True, None, None, iris=(0, 0)), FrameRecord(1, True, None, None, iris=(1, 1))]
+    assert len(on_fixation(two, 0.06)) == 2
+    assert binocular_iris([0.1, 0.2, 0.3, 0.0, 0.3, 0.3]) == pytest.approx((0.2, 0.1))
+    assert binocular_iris(None) is None

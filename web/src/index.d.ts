@@ -280,10 +280,13 @@ export declare function targetGrid(n: 5 | 9, margin?: number): [number, number][
 export interface CalibrationOptions {
   bufferMs?: number; maxHeadSpeedCmS?: number; maxHeadRotDegS?: number; maxSamplesPerPoint?: number;
   clickWindowMs?: number; clickTtlMs?: number; clickCap?: number;
+  /** fixation check: largest |binocular iris offset - window median|, eye widths (0.06) */
+  maxIrisDeviation?: number;
 }
 export interface FrameRecord {
   t: number; usable: boolean; faceOriginCm: [number, number, number] | null;
   anglesDeg: [number, number, number] | null; payload?: unknown; still?: boolean;
+  iris?: [number, number] | null;
 }
 export interface CalibrationPoint { target: [number, number]; records: FrameRecord[]; source: 'window' | 'click'; t: number }
 export declare const CALIBRATION_DEFAULTS: Readonly<Required<CalibrationOptions>>;

@@ -1,7 +1,10 @@
 """Calibration sample collection. Twin of ``web/src/tracker/calibration.js`` (same defaults):
 samples of a window are the buffered frames inside it that are usable (geometry 'ok', eyes open)
 and still (face-origin speed < ``max_head_speed_cm_s``, rotation speed < ``max_head_rot_deg_s``
-relative to the previous frame), at most ``max_samples_per_point`` evenly spread."""
+relative to the previous frame), and on the fixation: the eyes' binocular iris offset (eye frame,
+per eye width; ``FrameFeatures.eye_features``) within ``max_iris_deviation`` of the window's median,
+which drops frames in which the eyes had not yet landed on the dot or glanced away. At most
+``max_samples_per_point`` are kept, evenly spread."""
 
 from __future__ import annotations
 
@@ -19,6 +22,7 @@ class CalibrationOptions:
     click_window_ms: float = 500.0
     click_ttl_ms: float = 60000.0
     click_cap: int = 20
+    max_iris_deviation: float = 0.06
 
 
 @dataclass
@@ -29,6 +33,8 @@ class FrameRecord:
     angles_deg: tuple[float, float, float] | None
     payload: Any = None
     still: bool = False
+    #: binocular mean iris offset (x, y) in the eye frame, per eye width (None when not measured)
+    iris: tuple[float, float] | None = None
 
 
 @dataclass
@@ -43,6 +49,32 @@ def evenly_spaced(items: list, k: int) -> list:
     if len(items) <= k:
         return list(items)
     return [items[int(math.floor((i + 0.5) * len(items) / k))] for i in range(k)]
+
+
+def binocular_iris(eye_features) -> tuple[float, float] | None:
+    """Mean of the two eyes' iris offsets from ``FrameFeatures.eye_features`` (None if absent)."""
+    if eye_features is None:
+        return None
+    rx, ry, lx, ly = (float(v) for v in eye_features[:4])
+    return (0.5 * (rx + lx), 0.5 * (ry + ly))
+
+
+def on_fixation(frames: list[FrameRecord], max_dev: float) -> list[FrameRecord]:
+    """The frames whose iris offset is within ``max_dev`` (max of |dx|, |dy|) of the median of all
+    of them: the fixation the window is mostly made of. Frames without an iris offset are kept."""
+    irises = [f.iris for f in frames if f.iris is not None]
+    if len(irises) < 3:
+        return list(frames)
+    mx = sorted(i[0] for i in irises)
+    my = sorted(i[1] for i in irises)
+    med = (_median(mx), _median(my))
+    return [f for f in frames if f.iris is None
+            or max(abs(f.iris[0] - med[0]), abs(f.iris[1] - med[1])) <= max_dev]
+
+
+def _median(sorted_vals: list[float]) -> float:
+    n = len(sorted_vals)
+    return sorted_vals[n // 2] if n % 2 else 0.5 * (sorted_vals[n // 2 - 1] + sorted_vals[n // 2])
 
 
 class CalibrationCollector:
@@ -79,7 +111,7 @@ class CalibrationCollector:
         if not to_ms >= from_ms:
             raise ValueError(f"calibration window must have to_ms >= from_ms ({from_ms}, {to_ms})")
         inside = [f for f in self.frames if from_ms <= f.t <= to_ms and f.usable and f.still]
-        return evenly_spaced(inside, self.options.max_samples_per_point)
+        return evenly_spaced(on_fixation(inside, self.options.max_iris_deviation), self.options.max_samples_per_point)
 
     def add_point(self, target, from_ms: float, to_ms: float) -> CalibrationPoint:
         p = CalibrationPoint((float(target[0]), float(target[1])), self.samples_in(from_ms, to_ms), "window", to_ms)

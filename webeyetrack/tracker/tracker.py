@@ -28,7 +28,7 @@ from webeyetrack.geometry.frame import FrameGeometry
 from webeyetrack.geometry.head_pose import euler_angles_deg
 from webeyetrack.geometry.screen import Screen
 
-from .calibration import CalibrationCollector, CalibrationOptions, FrameRecord
+from .calibration import CalibrationCollector, CalibrationOptions, FrameRecord, binocular_iris
 from .fixation import FixationEvent, FixationOptions
 from .gaze_model import AdaptResult, GazeModel, ModelError, pose_vector
 from .one_euro import OneEuroOptions
@@ -109,6 +109,7 @@ class Tracker:
             face_origin_cm=tuple(float(v) for v in r.face_origin_cm) if r is not None else None,
             angles_deg=tuple(euler_angles_deg(r.R)) if r is not None else None,
             payload=(emb, pose) if emb is not None else None,
+            iris=binocular_iris(f.eye_features),
         ))
         return m
 

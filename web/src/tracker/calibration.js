@@ -6,6 +6,9 @@
 //   * measured ('ok' geometry) with the eyes open, and
 //   * still: head speed below `maxHeadSpeedCmS` (face origin, cm/s) and `maxHeadRotDegS`
 //     (largest change of yaw/pitch/roll, deg/s) relative to the previous frame.
+//   * on the fixation: the binocular iris offset (eye frame, per eye width; FrameFeatures
+//     .eyeFeatures) within `maxIrisDeviation` of the window's median, which drops frames in which
+//     the eyes had not yet landed on the dot or glanced away.
 // At most `maxSamplesPerPoint` are kept, evenly spread over the window.
 // Clickstream calibration: a click at a target adds the frames of the `clickWindowMs` before it
 // as one point; click points expire after `clickTtlMs` and only the newest `clickCap` are kept.
@@ -19,6 +22,7 @@
  * @property {number} [clickWindowMs=500]  frames this long before a click are its samples
  * @property {number} [clickTtlMs=60000]  click points older than this are dropped
  * @property {number} [clickCap=20]  at most this many click points (the oldest go first)
+ * @property {number} [maxIrisDeviation=0.06]  fixation: largest |iris - window median| (eye widths)
  *
  * @typedef {Object} FrameRecord
  * @property {number} t  ms
@@ -26,6 +30,7 @@
  * @property {[number, number, number] | null} faceOriginCm
  * @property {[number, number, number] | null} anglesDeg  yaw, pitch, roll
  * @property {*} [payload]  model inputs (embedding, pose vector), opaque here
+ * @property {[number, number] | null} [iris]  binocular mean iris offset (x, y), per eye width
  * @property {boolean} [still]  set by the buffer
  *
  * @typedef {{target: [number, number], records: FrameRecord[], source: 'window' | 'click', t: number}} CalibrationPoint
@@ -34,8 +39,32 @@
 /** @type {Required<CalibrationOptions>} */
 export const CALIBRATION_DEFAULTS = Object.freeze({
   bufferMs: 10000, maxHeadSpeedCmS: 6, maxHeadRotDegS: 25, maxSamplesPerPoint: 10,
-  clickWindowMs: 500, clickTtlMs: 60000, clickCap: 20,
+  clickWindowMs: 500, clickTtlMs: 60000, clickCap: 20, maxIrisDeviation: 0.06,
 });
+
+/** Mean of the two eyes' iris offsets of FrameFeatures.eyeFeatures (null when absent). */
+export function binocularIris(eyeFeatures) {
+  if (!eyeFeatures) return null;
+  return [0.5 * (eyeFeatures[0] + eyeFeatures[2]), 0.5 * (eyeFeatures[1] + eyeFeatures[3])];
+}
+
+const median = (v) => {
+  const s = [...v].sort((a, b) => a - b);
+  const n = s.length;
+  return n % 2 ? s[(n - 1) / 2] : 0.5 * (s[n / 2 - 1] + s[n / 2]);
+};
+
+/**
+ * The frames whose iris offset is within `maxDev` (max of |dx|, |dy|) of the median of all of them:
+ * the fixation the window is mostly made of. Frames without an iris offset are kept.
+ * @param {FrameRecord[]} frames @param {number} maxDev @returns {FrameRecord[]}
+ */
+export function onFixation(frames, maxDev) {
+  const irises = frames.filter((f) => f.iris).map((f) => /** @type {[number, number]} */ (f.iris));
+  if (irises.length < 3) return frames.slice();
+  const mx = median(irises.map((i) => i[0])), my = median(irises.map((i) => i[1]));
+  return frames.filter((f) => !f.iris || Math.max(Math.abs(f.iris[0] - mx), Math.abs(f.iris[1] - my)) <= maxDev);
+}
 
 /** Pick `k` items evenly spread over `items` (all when there are no more than k). */
 export function evenlySpaced(items, k) {
@@ -88,7 +117,7 @@ export class CalibrationCollector {
   samplesIn(fromMs, toMs) {
     if (!(toMs >= fromMs)) throw new RangeError(`calibration window must have toMs >= fromMs (${fromMs}, ${toMs})`);
     const inWin = this.frames.filter((f) => f.t >= fromMs && f.t <= toMs && f.usable && f.still);
-    return evenlySpaced(inWin, this.options.maxSamplesPerPoint);
+    return evenlySpaced(onFixation(inWin, this.options.maxIrisDeviation), this.options.maxSamplesPerPoint);
   }
 
   /**

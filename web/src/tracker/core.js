@@ -6,7 +6,7 @@ import { Intrinsics } from '../geometry/camera.js';
 import { eulerAnglesDeg } from '../geometry/head_pose.js';
 import { warpEyePatch } from '../geometry/eye_patch.js';
 import { FrameGeometry } from '../geometry/frame.js';
-import { CalibrationCollector } from './calibration.js';
+import { CalibrationCollector, binocularIris } from './calibration.js';
 import { poseVector } from './gaze_model.js';
 import { GazePipeline, summarize } from './pipeline.js';
 
@@ -87,6 +87,7 @@ export class TrackerCore {
       faceOriginCm: recon ? [recon.faceOriginCm[0], recon.faceOriginCm[1], recon.faceOriginCm[2]] : null,
       anglesDeg: recon ? /** @type {[number, number, number]} */ (eulerAnglesDeg(recon.R)) : null,
       payload,
+      iris: binocularIris(f.eyeFeatures),
     });
     const { sample, events } = this.pipeline.step(tMs, summarize(f), raw);
     return { sample, events, timings: { geometry: t1 - t0, eyePatch: t2 - t1, model: t3 - t2 } };

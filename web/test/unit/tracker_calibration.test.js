@@ -2,7 +2,7 @@
 // clickstream points with a time-to-live and a cap.
 import { test } from 'node:test';
 import assert from 'node:assert/strict';
-import { CalibrationCollector, evenlySpaced } from '../../src/tracker/calibration.js';
+import { CalibrationCollector, binocularIris, evenlySpaced, onFixation } from '../../src/tracker/calibration.js';
 
 const frame = (t, { usable = true, x = 0, yaw = 0 } = {}) => ({
   t, usable, faceOriginCm: [x, 0, 60], anglesDeg: [yaw, 0, 0], payload: t,
@@ -57,4 +57,16 @@ test('clickstream: time-to-live and cap', () => {
 test('evenly spaced selection', () => {
   assert.deepEqual(evenlySpaced([1, 2, 3, 4, 5, 6], 3), [2, 4, 6], "indices floor((i + 0.5) * 6 / 3) = 1, 3, 5");
   assert.deepEqual(evenlySpaced([1, 2], 3), [1, 2]);
+});
+
+test('window samples keep only the fixation: frames before the eyes landed are dropped', () => {
+  const c = new CalibrationCollector({ maxSamplesPerPoint: 100 });
+  // eyes still on the previous dot until t=300 (iris x 0.10), then on this one (iris x -0.02 +- noise)
+  for (let t = 0; t <= 1000; t += 100) {
+    c.addFrame({ ...frame(t), iris: t <= 300 ? [0.1, 0.0] : [-0.02 + (t % 200 ? 0.01 : -0.01), 0.005] });
+  }
+  assert.deepEqual(c.samplesIn(100, 1000).map((f) => f.t), [400, 500, 600, 700, 800, 900, 1000]);
+  assert.deepEqual(onFixation([{ t: 0, iris: [0, 0] }, { t: 1, iris: [1, 1] }], 0.06).length, 2, 'fewer than 3: all kept');
+  assert.deepEqual(binocularIris(Float64Array.from([0.1, 0.2, 0.3, 0.0, 0.3, 0.3])), [0.2, 0.1]);
+  assert.equal(binocularIris(null), null);
 });
