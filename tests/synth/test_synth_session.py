@@ -100,3 +100,15 @@ def test_head_offset_glides_to_each_phase_and_stays(tmp_path):
     bad.write_text("phases:\n  - {type: free, head_offset: {roll_deg: 3}}\n")
     with pytest.raises(SessionScriptError, match="head_offset"):
         load_script(bad)
+
+
+def test_dot_phase_with_explicit_targets(tmp_path):
+    from webeyetrack.training.synth.session import plan_fixations
+
+    script = load_script(None)
+    script["phases"] = [{"type": "validation", "targets": [[0, 0], [0.25, -0.25]], "dot_ms": 500}]
+    fix, total, _ = plan_fixations(script, np.random.default_rng(0))
+    assert [f.target.tolist() for f in fix] == [[0, 0], [0.25, -0.25]] and total == 1000
+    script["phases"] = [{"type": "validation", "targets": [[0.7, 0]]}]
+    with pytest.raises(SessionScriptError, match="targets"):
+        plan_fixations(script, np.random.default_rng(0))

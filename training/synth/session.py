@@ -21,6 +21,9 @@ defaults (all optional)::
          yaw_deg: 15, pitch_deg: 8}
       - {type: validation, points: 9, dot_ms: 1800, margin: 0.1}
 
+A dot phase may list its dots instead: ``targets: [[x, y], ...]`` (normalised), e.g. the same
+validation dots before and after the head moved.
+
 Any phase may carry ``head_offset: {x_cm, y_cm, distance_cm, yaw_deg, pitch_deg}`` (all optional,
 default 0): the head's rest pose moves by that much for the whole phase, gliding there over the
 phase's first ``head_offset_ms`` (default 1500) from the previous phase's offset. A validation
@@ -136,7 +139,11 @@ def plan_fixations(script: dict, rng: np.random.Generator) -> tuple[list[Fixatio
         kind = ph["type"]
         if kind in ("calibration", "validation"):
             m = float(ph.get("margin", 0.1))
-            if "points" in ph and kind == "validation":
+            if "targets" in ph:
+                pts = np.asarray(ph["targets"], float).reshape(-1, 2)
+                if not len(pts) or np.abs(pts).max() > 0.5:
+                    raise SessionScriptError(f"phase {pi}: targets must be [[x, y], ...] within [-0.5, 0.5]")
+            elif "points" in ph and kind == "validation":
                 pts = rng.uniform(-0.5 + m, 0.5 - m, (int(ph["points"]), 2))
             else:
                 g = int(ph.get("grid", 3))
