@@ -5,7 +5,7 @@
 //
 // Windows: one per dot of a phase, over the frames with the eyes on the dot (truth.csv
 // `saccade == 0`). The browser steps through the WebM frame by frame (seek, then
-// tracker.processFrame; every seek is checked), so no frame is skipped and frame k has t = k * 1000 / fps on both sides;
+// tracker.processFrame once requestVideoFrameCallback shows frame k is presented), so no frame is skipped and frame k has t = k * 1000 / fps on both sides;
 // after the last calibration frame the calibration points are added and the head is personalised
 // once (what `webeyetrack track --calib` does).
 
@@ -119,7 +119,20 @@ export async function trackBrowser(page, session, calib, modelDir) {
     let calibrated = false;
     for (let k = 0; k < n; k++) {
       const t = (k * 1000) / fps;
+      // Seek to the middle of frame k, then wait until frame k is the one presented: right after
+      // 'seeked' Chromium sometimes still shows the previous frame.
+      const presented = new Promise((resolve, reject) => {
+        const timer = setTimeout(() => reject(new Error(`frame ${k}: not presented within 30 s of the seek`)), 30000);
+        const onFrame = (_now, md) => {
+          if (Math.abs(md.mediaTime - k / fps) < 0.5 / fps) {
+            clearTimeout(timer);
+            resolve();
+          } else v.requestVideoFrameCallback(onFrame);
+        };
+        v.requestVideoFrameCallback(onFrame);
+      });
       await new Promise((r) => { v.onseeked = r; v.currentTime = (k + 0.5) / fps; });
+      await presented;
       if (Math.abs(v.currentTime - (k + 0.5) / fps) > 0.25 / fps) throw new Error(`seek to frame ${k} landed at ${v.currentTime} s`);
       out.push(await tracker.processFrame(v, t));
       if (!calibrated && t >= lastCalib) {
