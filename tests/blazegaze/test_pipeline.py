@@ -59,7 +59,7 @@ def test_eval_reports_all_methods_on_same_frames(run):
     ev = run["out"] / "eval"
     res = json.loads((ev / "results.json").read_text())
     assert res["ks"] == [0, 1, 3, 5, 9]
-    assert set(res["methods"]) == {"blazegaze", "blazegaze_stage1_head", "webgazer", "geometry_ridge"}
+    assert set(res["methods"]) == {"blazegaze", "blazegaze_stage1_head", "webgazer", "geometry_ridge", "oracle_offset"}
     for m in res["methods"]:
         for k in res["ks"]:
             v = res["mean"][m][str(k)]
@@ -69,7 +69,11 @@ def test_eval_reports_all_methods_on_same_frames(run):
     assert res["mean"]["webgazer"]["0"]["cm"] != res["mean"]["webgazer"]["1"]["cm"]
     assert (ev / "errors_vs_k.png").stat().st_size > 10_000
     assert "| blazegaze |" in (ev / "table.md").read_text()
-    assert len((ev / "per_subject.csv").read_text().splitlines()) == 1 + len(res["subjects"]) * 4 * 5
+    assert len((ev / "per_subject.csv").read_text().splitlines()) == 1 + len(res["subjects"]) * 5 * 5
+    # the ceiling of a per-person constant correction: no k-dependence, never worse than k = 0
+    o = res["mean"]["oracle_offset"]
+    assert len({round(o[str(k)]["cm"], 9) for k in res["ks"]}) == 1
+    assert o["0"]["cm"] <= res["mean"]["blazegaze"]["0"]["cm"] + 1e-6
 
 
 def test_export_writes_tfjs_models_and_card(run):

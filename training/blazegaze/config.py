@@ -103,6 +103,8 @@ class MAMLConfig:
     outer_lr: float = 1e-3
     #: "pose_group": support from one head-pose cluster, query from the subject's other clusters
     #: (deployment: calibrate with a still head, then the head moves). "random": the paper's split.
+    #: "best": meta-train both and keep the one with the lower validation error under the
+    #: deployment protocol (calibrate in one pose group, test on the others).
     support_mode: str = "pose_group"
     #: Inner rates compared on validation subjects before meta-training ([] = use inner_lr only).
     inner_lr_sweep: list[float] = field(default_factory=list)
@@ -206,8 +208,8 @@ def validate(cfg: Config) -> None:
         raise ValueError("model.patch_height and patch_width must be multiples of 32 (5 stride-2 stages)")
     if len(m.stage_channels) != 5 or len(m.decoder_channels) != 5:
         raise ValueError("model.stage_channels and model.decoder_channels need 5 entries each")
-    if cfg.maml.support_mode not in ("pose_group", "random"):
-        raise ValueError("maml.support_mode must be 'pose_group' or 'random'")
+    if cfg.maml.support_mode not in ("pose_group", "random", "best"):
+        raise ValueError("maml.support_mode must be 'pose_group', 'random' or 'best'")
     if cfg.eval.calibration_mode not in ("pose_group", "random"):
         raise ValueError("eval.calibration_mode must be 'pose_group' or 'random'")
     if not 0 <= cfg.data.val_fraction < 1 or not 0 <= cfg.data.test_fraction < 1:

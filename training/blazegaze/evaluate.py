@@ -11,6 +11,9 @@ all poses and the query is the rest. Every method sees exactly the same calibrat
 * ``blazegaze_stage1_head``: the same adaptation from the stage-1 head (shows what MAML adds);
 * ``webgazer``: :class:`~.baselines.WebGazerRidge` (k = 0: screen centre);
 * ``geometry_ridge``: :class:`~.baselines.GeometryRidge` (k = 0: population fit on training subjects).
+* ``oracle_offset``: NOT a method but a ceiling: the meta-learned head with each query set's own
+  mean error subtracted (the same for every k). The gap between ``blazegaze`` at k = 0 and this
+  is all that a per-person constant correction could ever gain on these subjects.
 
 Errors: cm = ||(pred - true) * screen size||, the screen size (cm) fitted per subject from
 ``target_cm`` and ``target_norm``; degrees = atan(error_cm / true_eye_to_target_cm).
@@ -33,7 +36,7 @@ from .stage1 import Prepared, load_stage1
 
 GRID_ORDER = [(0, 0), (-1, -1), (1, 1), (1, -1), (-1, 1), (0, -1), (0, 1), (-1, 0), (1, 0)]
 GRID_STEP = 0.35
-METHODS = ["blazegaze", "blazegaze_stage1_head", "webgazer", "geometry_ridge"]
+METHODS = ["blazegaze", "blazegaze_stage1_head", "webgazer", "geometry_ridge", "oracle_offset"]
 
 
 def pick_calibration(
@@ -115,6 +118,8 @@ def run_eval(cfg: Config) -> dict:
             except ValueError:
                 cal, qry = pick_calibration(ids, f["pose_group"][ids], target, n_cal, "random", rng)
             wq = np.stack([wf[int(i)] for i in qry])
+            p0 = maml.predict(meta_head, feats[qry])
+            oracle = p0 + (target[qry] - p0).mean(axis=0)
             for k in e.ks:
                 c = cal[:k]
                 preds = {
@@ -125,6 +130,7 @@ def run_eval(cfg: Config) -> dict:
                         np.stack([wf[int(i)] for i in c]) if k else np.zeros((0, wq.shape[1])), target[c]).predict(wq),
                     "geometry_ridge": (pop if k == 0 else GeometryRidge(e.geometry_lambda, pop.mean, pop.std).fit(
                         geo[c], target[c])).predict(geo[qry]),
+                    "oracle_offset": oracle,
                 }
                 for m, p in preds.items():
                     err_cm = np.linalg.norm((p - target[qry]) * size, axis=1)

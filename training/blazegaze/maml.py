@@ -269,9 +269,9 @@ def train_stage2(cfg: Config, prep, models: BlazeGazeModels) -> dict:
                 f"{res['val_pose_group']['before']:.4f} -> {res['val_pose_group']['after']:.4f}; "
                 f"random protocol -> {res['val_random']['after']:.4f}"
             )
-    chosen_runs = [r for r in runs if r["support_mode"] == m.support_mode]
-    best = min(chosen_runs, key=lambda r: r["val_pose_group"]["after"] if m.support_mode == "pose_group"
-               else r["val_random"]["after"])
+    chosen_runs = [r for r in runs if m.support_mode == "best" or r["support_mode"] == m.support_mode]
+    best = min(chosen_runs, key=lambda r: r["val_random"]["after"] if m.support_mode == "random"
+               else r["val_pose_group"]["after"])
     maml.set(best["weights"])
     models.head.save_weights(str(out / "head.h5"))
     summary = {

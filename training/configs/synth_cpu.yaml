@@ -9,6 +9,9 @@ stage1:
   max_val_samples: 1000
 maml:
   steps: 1000
+  # both support splits are meta-trained and compared; the one with the lower validation error
+  # under the deployment protocol (calibrate with a still head, test after it moved) is shipped
+  support_mode: best
   max_train_groups_per_subject: 12  # ~120 of each training subject's ~390 frames (embedding cost)
   inner_lr_sweep: [0.00001, 0.001, 0.01, 0.1]
 eval:
