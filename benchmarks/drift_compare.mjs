@@ -111,6 +111,7 @@ import { parseArgs } from 'node:util';
 import { build } from '../web/build.mjs';
 import { validationMetrics } from '../web/src/tracker/metrics.js';
 import { REPO_ROOT, launchBrowser, startServer, tempDir } from '../web/test/browser/harness.js';
+import { installPageHelpers } from '../web/test/browser/session_compare.js';
 
 const { values: args } = parseArgs({
   options: {
@@ -210,40 +211,6 @@ function windows(truth, phaseIndex) {
     by.set(r.dot_index, w);
   });
   return [...by.values()].map((w) => ({ ...w, fromMs: Number(truth[w.frames[0]].t_ms), toMs: Number(truth[w.frames.at(-1)].t_ms) }));
-}
-
-/**
- * Installed in both pages (serialised by addInitScript):
- * `__seekFrame(video, k, fps)`: seek a paused <video> to the middle of frame k and resolve once
- *   that frame is the one presented (requestVideoFrameCallback with mediaTime = k / fps): right
- *   after 'seeked' Chromium sometimes still paints the previous frame.
- * `__frameSum(rgba)`: a checksum of a frame's pixels (FNV-1a over the RGB of every 13th pixel), so
- *   the report can show that both trackers were given identical frames.
- */
-function installPageHelpers() {
-  window.__seekFrame = async (v, k, fps) => {
-    const want = (k + 0.5) / fps;
-    const presented = new Promise((resolve, reject) => {
-      const timer = setTimeout(() => reject(new Error(`frame ${k}: not presented within 30 s of the seek`)), 30000);
-      const onFrame = (_now, md) => {
-        if (Math.abs(md.mediaTime - k / fps) < 0.5 / fps) {
-          clearTimeout(timer);
-          resolve();
-        } else v.requestVideoFrameCallback(onFrame);
-      };
-      v.requestVideoFrameCallback(onFrame);
-    });
-    await new Promise((r) => { v.onseeked = r; v.currentTime = want; });
-    await presented;
-    if (Math.abs(v.currentTime - want) > 1e-3) throw new Error(`frame ${k}: seek to ${want} s landed at ${v.currentTime} s`);
-  };
-  window.__frameSum = (data) => {
-    let h = 0x811c9dc5;
-    for (let i = 0; i < data.length; i += 4 * 13) {
-      for (let c = 0; c < 3; c++) h = Math.imul(h ^ data[i + c], 0x01000193) >>> 0;
-    }
-    return h;
-  };
 }
 
 /** Our tracker on every frame of the session (the tracker_compare_session.mjs mechanism). */

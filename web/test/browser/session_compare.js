@@ -72,6 +72,41 @@ export function sessionCamera(script) {
   return { focal, screen };
 }
 
+/**
+ * Page helpers, installed with `page.addInitScript(installPageHelpers)` or
+ * `page.evaluate(installPageHelpers)` (the function is serialised, so it must stay self-contained):
+ * `__seekFrame(video, k, fps)`: seek a paused <video> to the middle of frame k and resolve once
+ *   that frame is the one presented (requestVideoFrameCallback with mediaTime = k / fps): right
+ *   after 'seeked' Chromium sometimes still paints the previous frame.
+ * `__frameSum(rgba)`: a checksum of a frame's pixels (FNV-1a over the RGB of every 13th pixel), so
+ *   a report can show that two trackers were given identical frames.
+ */
+export function installPageHelpers() {
+  window.__seekFrame = async (v, k, fps) => {
+    const want = (k + 0.5) / fps;
+    const presented = new Promise((resolve, reject) => {
+      const timer = setTimeout(() => reject(new Error(`frame ${k}: not presented within 30 s of the seek`)), 30000);
+      const onFrame = (_now, md) => {
+        if (Math.abs(md.mediaTime - k / fps) < 0.5 / fps) {
+          clearTimeout(timer);
+          resolve();
+        } else v.requestVideoFrameCallback(onFrame);
+      };
+      v.requestVideoFrameCallback(onFrame);
+    });
+    await new Promise((r) => { v.onseeked = r; v.currentTime = want; });
+    await presented;
+    if (Math.abs(v.currentTime - want) > 0.25 / fps) throw new Error(`frame ${k}: seek to ${want} s landed at ${v.currentTime} s`);
+  };
+  window.__frameSum = (data) => {
+    let h = 0x811c9dc5;
+    for (let i = 0; i < data.length; i += 4 * 13) {
+      for (let c = 0; c < 3; c++) h = Math.imul(h ^ data[i + c], 0x01000193) >>> 0;
+    }
+    return h;
+  };
+}
+
 /** `webeyetrack track` on the session: per-frame {t, x, y, state} and the wall time. */
 export function trackPython(session, calib, modelDir) {
   const { focal, screen } = sessionCamera(session.script);
@@ -102,6 +137,7 @@ export async function trackBrowser(page, session, calib, modelDir) {
     if (!existsSync(file)) return route.fulfill({ status: 404, body: 'not found' });
     return route.fulfill({ body: readFileSync(file), contentType: file.endsWith('.webm') ? 'video/webm' : undefined });
   });
+  await page.evaluate(installPageHelpers);
   const t0 = Date.now();
   const samples = await page.evaluate(async ({ n, fps, calib, focal, screen }) => {
     const { WebEyeTrack } = await import('/static/webeyetrack.js');
@@ -119,21 +155,7 @@ export async function trackBrowser(page, session, calib, modelDir) {
     let calibrated = false;
     for (let k = 0; k < n; k++) {
       const t = (k * 1000) / fps;
-      // Seek to the middle of frame k, then wait until frame k is the one presented: right after
-      // 'seeked' Chromium sometimes still shows the previous frame.
-      const presented = new Promise((resolve, reject) => {
-        const timer = setTimeout(() => reject(new Error(`frame ${k}: not presented within 30 s of the seek`)), 30000);
-        const onFrame = (_now, md) => {
-          if (Math.abs(md.mediaTime - k / fps) < 0.5 / fps) {
-            clearTimeout(timer);
-            resolve();
-          } else v.requestVideoFrameCallback(onFrame);
-        };
-        v.requestVideoFrameCallback(onFrame);
-      });
-      await new Promise((r) => { v.onseeked = r; v.currentTime = (k + 0.5) / fps; });
-      await presented;
-      if (Math.abs(v.currentTime - (k + 0.5) / fps) > 0.25 / fps) throw new Error(`seek to frame ${k} landed at ${v.currentTime} s`);
+      await window.__seekFrame(v, k, fps);
       out.push(await tracker.processFrame(v, t));
       if (!calibrated && t >= lastCalib) {
         for (let i = 0; i < calib.length; i++) await tracker._call('addPoint', { ...calib[i], adapt: false });
