@@ -70,10 +70,12 @@ def test_eval_reports_all_methods_on_same_frames(run):
     assert (ev / "errors_vs_k.png").stat().st_size > 10_000
     assert "| blazegaze |" in (ev / "table.md").read_text()
     assert len((ev / "per_subject.csv").read_text().splitlines()) == 1 + len(res["subjects"]) * 5 * 5
-    # the ceiling of a per-person constant correction: no k-dependence, never worse than k = 0
+    # the ceiling of a per-person constant correction: no k-dependence. Subtracting the mean
+    # residual minimises the SQUARED error, so the mean distance may end a hair above k = 0 on an
+    # untrained model; the triangle inequality bounds it by twice the k = 0 error.
     o = res["mean"]["oracle_offset"]
     assert len({round(o[str(k)]["cm"], 9) for k in res["ks"]}) == 1
-    assert o["0"]["cm"] <= res["mean"]["blazegaze"]["0"]["cm"] + 1e-6
+    assert o["0"]["cm"] <= 2 * res["mean"]["blazegaze"]["0"]["cm"] + 1e-6
 
 
 def test_export_writes_tfjs_models_and_card(run):
