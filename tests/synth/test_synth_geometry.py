@@ -79,8 +79,8 @@ def test_gaze_rays_from_the_eye_centres_hit_the_target(frames):
 
 def test_kappa_separates_visual_and_optical_axes(frames):
     for _img, lab, _res in frames:
-        kh, kv = lab["kappa_deg"]
         for side in ("right", "left"):
+            kh, kv = lab["kappa_eye_deg"][side]
             g, o = (np.asarray(lab[k][side]) for k in ("gaze_dir", "optical_axis"))
             ang = math.degrees(math.acos(np.clip(g @ o, -1, 1)))
             assert ang == pytest.approx(math.degrees(math.acos(math.cos(math.radians(kh)) * math.cos(math.radians(kv)))), abs=1e-3)
@@ -111,3 +111,19 @@ def test_same_seed_same_frames():
     b = FrameSampler(seed=11, n_subjects=2, cameras=SMALL).sample()
     assert a[1] == b[1]
     np.testing.assert_array_equal(a[0], b[0])
+
+
+def test_person_specific_eye_parameters_have_the_literature_spread():
+    # kappa and eyeball size are what calibration must correct: they must vary between people
+    # (about 1.5 deg per axis), between a person's two eyes, and stay in the physiological range.
+    from webeyetrack.training.synth.identity import KAPPA_EYE_SD_DEG, KAPPA_H_DEG, KAPPA_V_DEG, Variation
+
+    vs = [Variation.sample(i, "astronaut", seed=3) for i in range(1, 401)]
+    kh = np.array([v.kappa_deg[0] for v in vs])
+    kv = np.array([v.kappa_deg[1] for v in vs])
+    d = np.array([np.subtract(*v.kappa_eye_deg) for v in vs])  # right - left deviation
+    r = np.array([v.eyeball_radius_cm for v in vs])
+    assert kh.mean() == pytest.approx(KAPPA_H_DEG[0], abs=0.3) and 1.1 < kh.std() < 1.7
+    assert kv.mean() == pytest.approx(KAPPA_V_DEG[0], abs=0.3) and 1.1 < kv.std() < 1.7
+    assert d.std(axis=0) == pytest.approx([KAPPA_EYE_SD_DEG * math.sqrt(2)] * 2, rel=0.2)
+    assert 1.05 <= r.min() and r.max() <= 1.35 and 0.03 < r.std() < 0.07

@@ -64,6 +64,17 @@ KIND_FACE, KIND_EYE_RIGHT, KIND_EYE_LEFT, KIND_HEAD = 0, 1, 2, 3
 #: Eyeball radius, cm (adult human eye: 24 mm axial length).
 EYEBALL_RADIUS_CM = 1.2
 
+# Person-specific eye parameters that no camera image shows, so only calibration can correct them.
+# Population spreads from the eye-tracking and ophthalmic literature: the angle between visual and
+# optical axis (kappa) is about 5 deg horizontally (optical axis temporal) and 1-2 deg vertically,
+# with an inter-subject spread of about 1.5 deg on each axis and up to about 1 deg between a
+# person's two eyes (Guestrin & Eizenman 2006, IEEE TBME 53(6); Hashemi et al. 2010, J Cataract
+# Refract Surg 36); adult axial length 23.5 +- 1 mm (radius +- 0.05 cm).
+KAPPA_H_DEG = (5.0, 1.5, 1.5, 8.5)  # mean, SD, clip low, clip high
+KAPPA_V_DEG = (1.0, 1.5, -3.5, 4.5)
+KAPPA_EYE_SD_DEG = 0.75  # each eye's own deviation from the person's kappa, per axis
+EYEBALL_RADIUS_SD_CM = 0.05
+
 
 class IdentityError(RuntimeError):
     """A photo could not be turned into an identity (no face found, unknown name)."""
@@ -178,6 +189,8 @@ class Variation:
     iris_seed: int = 0
     pupil_radius_cm: float = 0.2
     kappa_deg: tuple[float, float] = (3.5, 0.5)  # (horizontal, vertical) visual vs optical axis
+    kappa_eye_deg: tuple[tuple[float, float], tuple[float, float]] = ((0.0, 0.0), (0.0, 0.0))  # (right, left)
+    eyeball_radius_cm: float = EYEBALL_RADIUS_CM
     sclera_rgb: tuple[float, float, float] = (228, 222, 214)
     glasses: dict | None = None
 
@@ -211,10 +224,19 @@ class Variation:
             iris_rgb=tuple(float(c) * rng.uniform(0.85, 1.15) for c in colour),
             iris_seed=int(rng.integers(1 << 30)),
             pupil_radius_cm=float(rng.uniform(0.14, 0.28)),
-            kappa_deg=(float(rng.uniform(2.0, 5.0)), float(rng.uniform(-1.5, 1.5))),
+            kappa_deg=(_clipped_normal(rng, KAPPA_H_DEG), _clipped_normal(rng, KAPPA_V_DEG)),
+            kappa_eye_deg=tuple(tuple(float(d) for d in rng.normal(0.0, KAPPA_EYE_SD_DEG, 2)) for _ in range(2)),
+            eyeball_radius_cm=float(np.clip(rng.normal(EYEBALL_RADIUS_CM, EYEBALL_RADIUS_SD_CM),
+                                            EYEBALL_RADIUS_CM - 3 * EYEBALL_RADIUS_SD_CM,
+                                            EYEBALL_RADIUS_CM + 3 * EYEBALL_RADIUS_SD_CM)),
             sclera_rgb=tuple(float(c) for c in rng.uniform([212, 204, 195], [240, 236, 230])),
             glasses=glasses,
         )
+
+
+def _clipped_normal(rng: np.random.Generator, spec: tuple[float, float, float, float]) -> float:
+    mean, sd, lo, hi = spec
+    return float(np.clip(rng.normal(mean, sd), lo, hi))
 
 
 @dataclass
@@ -380,10 +402,10 @@ def make_subject(identity_name: str, variation_index: int, seed: int = 0) -> Sub
         mid = (Xd[a] + Xd[b]) / 2.0
         lid_c = (Xd[up[4]] + Xd[lo[4]]) / 2.0
         apex_z = min(Xd[up[4], 2], Xd[lo[4], 2]) - 0.02
-        center = np.array([mid[0] * 0.5 + lid_c[0] * 0.5, lid_c[1], apex_z + EYEBALL_RADIUS_CM])
+        center = np.array([mid[0] * 0.5 + lid_c[0] * 0.5, lid_c[1], apex_z + var.eyeball_radius_cm])
         eyes[side] = EyeModel(
             center=center,
-            radius=EYEBALL_RADIUS_CM,
+            radius=var.eyeball_radius_cm,
             iris_radius=iris_r,
             upper=up,
             lower=lo,
@@ -426,13 +448,20 @@ def subject_names(n: int, identities: tuple[str, ...] = tuple(PHOTOS)) -> list[s
     return [f"{identities[i % len(identities)]}-v{i // len(identities):03d}" for i in range(n)]
 
 
+def eye_kappa_deg(var: Variation, temporal_sign: float) -> tuple[float, float]:
+    """(horizontal, vertical) kappa of one eye (left: ``temporal_sign`` +1), degrees."""
+    d = var.kappa_eye_deg[1 if temporal_sign > 0 else 0]
+    return var.kappa_deg[0] + d[0], var.kappa_deg[1] + d[1]
+
+
 def kappa_rotation(var: Variation, temporal_sign: float) -> np.ndarray:
     """Head-frame rotation taking the visual axis to the optical axis of one eye.
 
-    The optical axis points ``kappa_h`` temporally (and ``kappa_v`` up) of the visual axis.
-    Gaze directions in the head frame point towards -z (out of the face).
+    The optical axis points ``kappa_h`` temporally (and ``kappa_v`` up) of the visual axis, the
+    person's kappa plus that eye's own deviation. Gaze directions in the head frame point towards
+    -z (out of the face).
     """
-    kh, kv = (math.radians(a) for a in var.kappa_deg)
+    kh, kv = (math.radians(a) for a in eye_kappa_deg(var, temporal_sign))
     # Rotation about head y by angle a moves a -z vector towards -sin(a) x; temporal = sign * x.
     a = -temporal_sign * kh
     Ry = np.array([[math.cos(a), 0, math.sin(a)], [0, 1, 0], [-math.sin(a), 0, math.cos(a)]])

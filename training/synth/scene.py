@@ -22,7 +22,7 @@ from webeyetrack.geometry.camera import Intrinsics
 from webeyetrack.geometry.head_pose import euler_angles_deg, rotation_from_euler_deg
 from webeyetrack.geometry.screen import Screen
 
-from .identity import Subject, make_subject, subject_names
+from .identity import Subject, eye_kappa_deg, make_subject, subject_names
 from .render import Lighting, RenderResult, render
 from .webcam import Degradation, background, degrade, sample_lighting
 
@@ -128,7 +128,10 @@ def labels(result: RenderResult, subject: Subject, intr: Intrinsics, screen: Scr
         "eyes_closed": bool(max(blink.values()) >= 0.6),
         "face_width_cm": round(subject.face_width_cm, 4),
         "iris_diameter_cm": round(subject.variation.iris_diameter_cm, 4),
-        "kappa_deg": list(subject.variation.kappa_deg),
+        "kappa_deg": list(subject.variation.kappa_deg),  # the person's; each eye adds its own deviation
+        "kappa_eye_deg": {s: list(eye_kappa_deg(subject.variation, subject.eyes[s].temporal_sign))
+                          for s in ("right", "left")},
+        "eyeball_radius_cm": round(subject.variation.eyeball_radius_cm, 4),
         "screen": {"width_cm": screen.width_cm, "height_cm": screen.height_cm,
                    "camera_offset_cm": screen.camera_offset_cm},
     }
