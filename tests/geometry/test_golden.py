@@ -9,7 +9,7 @@ from webeyetrack.geometry.camera import Intrinsics
 from webeyetrack.geometry.frame import FrameGeometry
 from webeyetrack.geometry.golden import DEFAULT_OUT, read_rgb
 from webeyetrack.geometry.head_pose import weighted_procrustes
-from webeyetrack.geometry.screen import Screen
+from webeyetrack.geometry.screen import Screen, screen_transform
 
 DOC = json.loads((DEFAULT_OUT / "geometry_vectors.json").read_text())
 
@@ -37,3 +37,4 @@ def test_golden_procrustes_and_screen():
     for c in DOC["screen_cases"]:
         s = Screen(**c["screen"])
         np.testing.assert_allclose(s.norm_to_camera(c["norm"]), c["camera"])
+        np.testing.assert_allclose(screen_transform(s, Screen(**c["other_screen"])).apply(c["norm"]), c["other_norm"])

@@ -6,7 +6,7 @@ from webeyetrack.geometry.eye_patch import eye_patch_homography, warp_eye_patch
 from webeyetrack.geometry.eye_state import eye_aspect_ratio, eye_state
 from webeyetrack.geometry.frame import FrameGeometry
 from webeyetrack.geometry.head_pose import reconstruct_face, rotation_from_euler_deg
-from webeyetrack.geometry.screen import Screen, angular_error_deg
+from webeyetrack.geometry.screen import Screen, angular_error_deg, screen_transform
 
 
 def test_screen_conventions():
@@ -23,6 +23,21 @@ def test_screen_conventions():
     with pytest.raises(ValueError):
         s.ray_to_norm(eye, np.array([0, 0, 1.0]))
     assert angular_error_deg(1.0, 57.29) == pytest.approx(1.0, rel=1e-3)
+
+
+def test_screen_transform_is_the_same_physical_point():
+    # BlazeGaze answers on its training screen; the tracker re-expresses that on the user's screen
+    model, user = Screen(34, 19, 1920, 1080, 1.0), Screen(52.7, 29.6, 2560, 1440, 2.5)
+    tr = screen_transform(model, user)
+    pts = np.array([[0.0, 0.0], [-0.5, -0.5], [0.31, 0.12], [0.5, 0.5]])
+    np.testing.assert_allclose(tr.apply(pts), user.camera_to_norm(model.norm_to_camera(pts)), atol=1e-12)
+    np.testing.assert_allclose(tr.invert(tr.apply(pts)), pts, atol=1e-12)
+    # a ray meets both screens at the same camera-plane point
+    eye, d = np.array([1.0, 8.0, 60.0]), np.array([0.05, -0.1, -1.0])
+    np.testing.assert_allclose(tr.apply(model.ray_to_norm(eye, d)), user.ray_to_norm(eye, d), atol=1e-12)
+    assert screen_transform(model, model).identity
+    # a bigger screen: the model's edge is inside the user's screen
+    assert abs(tr.apply([0.5, 0.0])[0]) < 0.5
 
 
 def test_intrinsics_from_fov():

@@ -20,7 +20,7 @@ Format of ``geometry_vectors.json``:
   face-scale history.
 * ``procrustes_cases[]``: ``src``, ``dst``, ``w`` and the expected ``R``, ``s``, ``t``.
 * ``screen_cases[]``: ``screen`` (Screen fields), ``norm`` and the expected ``cm``, ``px``,
-  ``camera``.
+  ``camera``, and ``other_norm``: the same point on ``other_screen`` (screen_transform).
 * ``sequence``: landmarks of several frames of one person (``frames``), ``intrinsics``, and the
   ``face_width_cm`` that FrameGeometry's running estimate gives after each frame.
 """
@@ -40,7 +40,7 @@ from webeyetrack.geometry.camera import Intrinsics
 from webeyetrack.geometry.face_model import FaceModel
 from webeyetrack.geometry.frame import FrameGeometry
 from webeyetrack.geometry.head_pose import euler_angles_deg, weighted_procrustes
-from webeyetrack.geometry.screen import Screen
+from webeyetrack.geometry.screen import Screen, screen_transform
 
 DEFAULT_OUT = paths.REPO_ROOT / "tests" / "golden"
 
@@ -161,21 +161,25 @@ def build(out: Path = DEFAULT_OUT) -> Path:
         R, s, t = weighted_procrustes(src, dst, w)
         pro.append({"src": src.tolist(), "dst": dst.tolist(), "w": w.tolist(), "R": R.tolist(), "s": s, "t": t.tolist()})
     scr = []
-    for screen in (Screen(), Screen(52.7, 29.6, 2560, 1440, 2.5)):
+    screens = (Screen(), Screen(52.7, 29.6, 2560, 1440, 2.5))
+
+    def _screen_dict(sc: Screen) -> dict:
+        return {"width_cm": sc.width_cm, "height_cm": sc.height_cm, "width_px": sc.width_px,
+                "height_px": sc.height_px, "camera_offset_cm": sc.camera_offset_cm}
+
+    for i, screen in enumerate(screens):
+        other = screens[1 - i]
         for norm in ((0.0, 0.0), (-0.5, -0.5), (0.5, 0.5), (0.23, -0.41)):
             scr.append(
                 {
-                    "screen": {
-                        "width_cm": screen.width_cm,
-                        "height_cm": screen.height_cm,
-                        "width_px": screen.width_px,
-                        "height_px": screen.height_px,
-                        "camera_offset_cm": screen.camera_offset_cm,
-                    },
+                    "screen": _screen_dict(screen),
                     "norm": list(norm),
                     "cm": screen.norm_to_cm(norm).tolist(),
                     "px": screen.norm_to_px(norm).tolist(),
                     "camera": screen.norm_to_camera(norm).tolist(),
+                    # the same physical point on the other screen (screen_transform)
+                    "other_screen": _screen_dict(other),
+                    "other_norm": screen_transform(screen, other).apply(norm).tolist(),
                 }
             )
     doc = {

@@ -68,3 +68,40 @@ class Screen:
 def angular_error_deg(err_cm: float, distance_cm: float) -> float:
     """On-screen error (cm) seen from ``distance_cm`` away, in degrees of visual angle."""
     return math.degrees(math.atan2(err_cm, distance_cm))
+
+
+@dataclass(frozen=True)
+class ScreenTransform:
+    """Per-axis affine map of normalised points from one screen to another: ``n' = n * scale + offset``.
+
+    Both screens lie in the camera's z = 0 plane (the placement above), so a point of gaze is one
+    physical point on that plane and re-expressing it on another screen is exact.
+    """
+
+    scale: tuple[float, float] = (1.0, 1.0)
+    offset: tuple[float, float] = (0.0, 0.0)
+
+    def apply(self, norm) -> np.ndarray:
+        n = np.asarray(norm, dtype=np.float64)
+        return n * np.asarray(self.scale) + np.asarray(self.offset)
+
+    def invert(self, norm) -> np.ndarray:
+        n = np.asarray(norm, dtype=np.float64)
+        return (n - np.asarray(self.offset)) / np.asarray(self.scale)
+
+    @property
+    def identity(self) -> bool:
+        return self.scale == (1.0, 1.0) and self.offset == (0.0, 0.0)
+
+
+def screen_transform(src: Screen, dst: Screen) -> ScreenTransform:
+    """The map taking normalised points on ``src`` to the same camera-plane points on ``dst``
+    (``dst.camera_to_norm(src.norm_to_camera(n))`` in closed form).
+
+    BlazeGaze answers on the screen it was trained for (its model card's ``output_screen``); the
+    tracker re-expresses that answer on the participant's screen, and calibration targets the
+    other way, so a model trained on one screen size serves any other."""
+    sx = src.width_cm / dst.width_cm
+    sy = src.height_cm / dst.height_cm
+    oy = (src.camera_offset_cm - dst.camera_offset_cm + 0.5 * (src.height_cm - dst.height_cm)) / dst.height_cm
+    return ScreenTransform((float(sx), float(sy)), (0.0, float(oy)))

@@ -85,3 +85,38 @@ export class Screen {
 export function angularErrorDeg(errCm, distanceCm) {
   return (Math.atan2(errCm, distanceCm) * 180) / Math.PI;
 }
+
+/**
+ * Per-axis affine map of normalised points from one screen to another: n' = n * scale + offset.
+ * Twin of ScreenTransform in screen.py: both screens lie in the camera's z = 0 plane, so a point of
+ * gaze is one physical point and re-expressing it on another screen is exact.
+ */
+export class ScreenTransform {
+  /** @param {Vec2} [scale] @param {Vec2} [offset] */
+  constructor(scale = [1, 1], offset = [0, 0]) {
+    this.scale = /** @type {Vec2} */ ([scale[0], scale[1]]);
+    this.offset = /** @type {Vec2} */ ([offset[0], offset[1]]);
+    Object.freeze(this);
+  }
+
+  /** @param {Vec2} n @returns {Vec2} */
+  apply([x, y]) {
+    return [x * this.scale[0] + this.offset[0], y * this.scale[1] + this.offset[1]];
+  }
+
+  /** @param {Vec2} n @returns {Vec2} */
+  invert([x, y]) {
+    return [(x - this.offset[0]) / this.scale[0], (y - this.offset[1]) / this.scale[1]];
+  }
+}
+
+/**
+ * The map taking normalised points on `src` to the same camera-plane points on `dst`
+ * (dst.cameraToNorm(src.normToCamera(n)) in closed form). BlazeGaze answers on the screen it was
+ * trained for (model card `output_screen`); the tracker re-expresses that on the participant's screen.
+ * @param {Screen} src @param {Screen} dst @returns {ScreenTransform}
+ */
+export function screenTransform(src, dst) {
+  const oy = (src.cameraOffsetCm - dst.cameraOffsetCm + 0.5 * (src.heightCm - dst.heightCm)) / dst.heightCm;
+  return new ScreenTransform([src.widthCm / dst.widthCm, src.heightCm / dst.heightCm], [0, oy]);
+}

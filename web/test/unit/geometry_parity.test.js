@@ -9,7 +9,7 @@ import { describe, test } from 'node:test';
 import { eyeAspectRatio, eyeState } from '../../src/geometry/eye_state.js';
 import { FrameGeometry } from '../../src/geometry/frame.js';
 import { eulerAnglesDeg, weightedProcrustes } from '../../src/geometry/head_pose.js';
-import { Screen } from '../../src/geometry/screen.js';
+import { Screen, screenTransform } from '../../src/geometry/screen.js';
 import { intrinsicsOf, loadFaceModel, loadGolden, readRGB } from './golden.js';
 
 const golden = loadGolden();
@@ -98,6 +98,11 @@ test('screen geometry matches Python', () => {
     close(screen.cmToNorm(c.cm), c.norm, 'cm -> norm');
     close(screen.pxToNorm(c.px), c.norm, 'px -> norm');
     close(screen.cameraToNorm(c.camera), c.norm, 'camera -> norm');
+    const o = c.other_screen;
+    const other = new Screen({ widthCm: o.width_cm, heightCm: o.height_cm, widthPx: o.width_px, heightPx: o.height_px, cameraOffsetCm: o.camera_offset_cm });
+    const tr = screenTransform(screen, other);
+    close(tr.apply(c.norm), c.other_norm, 'screen transform');
+    close(tr.invert(c.other_norm), c.norm, 'screen transform inverse');
   }
 });
 
