@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 from webeyetrack.cli import main
+from webeyetrack.geometry.screen import Screen, screen_transform
 from webeyetrack.tracker import ModelError, Tracker
 from webeyetrack.tracker.gaze_model import GazeModel
 from webeyetrack.tracker.io import TrackInputError, read_calib_csv
@@ -64,6 +65,27 @@ def test_tracker_states_and_calibration(frames):
     tr.reset_calibration()
     assert tr.process(frames[9], 11 * 66.7).state == "uncalibrated"
     tr.close()
+
+
+def test_tracker_answers_on_the_participants_screen(frames):
+    # the model answers on its card's output_screen; on a 24" monitor the tracker must give the same
+    # physical point (calibration targets go the other way, so both heads adapt identically)
+    user = Screen(52.7, 29.6, 2560, 1440, 2.5)
+    a, b = Tracker(model_dir=TEST_MODEL, calibration=None), Tracker(model_dir=TEST_MODEL, screen=user, calibration=None)
+    tr = screen_transform(a.model.screen, user)
+    assert not tr.identity
+    for i, f in enumerate(frames[:6]):
+        a.process(f, i * 66.7)
+        b.process(f, i * 66.7)
+    target = np.array([0.3, -0.2])
+    a.add_calibration_point(target, 0, 6 * 66.7)
+    b.add_calibration_point(tr.apply(target), 0, 6 * 66.7)
+    for wa, wb in zip(a.model.head.get_weights(), b.model.head.get_weights(), strict=True):
+        np.testing.assert_allclose(wa, wb, atol=1e-6)
+    sa, sb = a.process(frames[6], 6 * 66.7), b.process(frames[6], 6 * 66.7)
+    np.testing.assert_allclose(tr.apply([sa.x, sa.y]), [sb.x, sb.y], atol=1e-5)
+    a.close()
+    b.close()
 
 
 def test_tracker_without_model_never_outputs_gaze(frames):

@@ -23,6 +23,8 @@ from typing import Any
 
 import yaml
 
+from webeyetrack import constants
+
 
 @dataclass
 class DataConfig:
@@ -43,6 +45,12 @@ class DataConfig:
     weight_grid: int = 30
     #: Largest sample weight (relative to the mean of 1) so one lonely grid cell cannot dominate.
     weight_clip: float = 10.0
+    #: The screen the training targets are normalised on (the synthetic engine's default screen).
+    #: The model card records it as ``output_screen``; the tracker re-expresses the model's answer
+    #: on the participant's screen with ``screen_transform``.
+    output_screen: dict = field(default_factory=lambda: {
+        "width_cm": constants.DEFAULT_SCREEN_WIDTH_CM, "height_cm": constants.DEFAULT_SCREEN_HEIGHT_CM,
+        "camera_offset_cm": constants.DEFAULT_CAMERA_OFFSET_CM})
 
 
 @dataclass
@@ -203,6 +211,11 @@ def load_config(path: str | Path | None = None, overrides: dict[str, Any] | None
 
 def validate(cfg: Config) -> None:
     """Reject option combinations that cannot work, with a message saying why."""
+    sc = cfg.data.output_screen
+    if set(sc) != {"width_cm", "height_cm", "camera_offset_cm"} or not all(isinstance(v, (int, float)) for v in sc.values()):
+        raise ValueError(f"data.output_screen: expected numbers width_cm, height_cm, camera_offset_cm; got {sc!r}")
+    if sc["width_cm"] <= 0 or sc["height_cm"] <= 0:
+        raise ValueError(f"data.output_screen: sizes must be positive, got {sc!r}")
     m = cfg.model
     if m.patch_height % 32 or m.patch_width % 32:
         raise ValueError("model.patch_height and patch_width must be multiples of 32 (5 stride-2 stages)")

@@ -127,6 +127,8 @@ def export_run(cfg: Config, models: BlazeGazeModels | None = None, out_dir: str 
                   "head": "head/model.json" if cfg.export.export_head else None,
                   "keras": ["keras/blazegaze.h5", "keras/encoder.h5", "keras/head.h5"]},
         "inputs": {"patch": [cfg.model.patch_height, cfg.model.patch_width, 3], "head_pose": [POSE_DIM]},
+        # the screen the output PoG is normalised on (cm; camera above its top centre, in its plane)
+        "output_screen": {k: float(v) for k, v in cfg.data.output_screen.items()},
         "embedding_dim": models.embedding_dim,
         "parameters": {"encoder": int(models.encoder.count_params()), "head": int(models.head.count_params()),
                        "encoder_plus_head": models.inference_param_count()},

@@ -26,6 +26,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", type=Path, required=True, help="output CSV: t_ms,x,y,state for every frame")
     p.add_argument("--screen-cm", type=float, nargs=2, metavar=("W", "H"), default=None,
                    help="screen size in cm (default 34 19)")
+    p.add_argument("--camera-offset-cm", type=float, default=None,
+                   help="camera height above the screen's top edge, cm (default 1)")
     p.add_argument("--focal-px", type=float, default=None, help="camera focal length in px (default: from --hfov-deg)")
     p.add_argument("--hfov-deg", type=float, default=60.0, help="assumed horizontal field of view without --focal-px (default 60)")
     p.add_argument("--model", type=Path, default=paths.MODELS_TFJS / "blazegaze",
@@ -44,7 +46,10 @@ def run(args: argparse.Namespace) -> int:
     try:
         windows = read_calib_csv(args.calib)
         fps, frames = read_video(args.video)
-        screen = Screen(*args.screen_cm) if args.screen_cm else Screen()
+        size = {"width_cm": args.screen_cm[0], "height_cm": args.screen_cm[1]} if args.screen_cm else {}
+        if args.camera_offset_cm is not None:
+            size["camera_offset_cm"] = args.camera_offset_cm
+        screen = Screen(**size)
         if args.screen_cm and not (args.screen_cm[0] > 0 and args.screen_cm[1] > 0):
             raise TrackInputError("--screen-cm sizes must be positive")
         tracker = Tracker(model_dir=args.model, screen=screen, focal_px=args.focal_px, hfov_deg=args.hfov_deg)

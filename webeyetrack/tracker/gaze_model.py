@@ -17,6 +17,9 @@ from pathlib import Path
 
 import numpy as np
 
+from webeyetrack import constants
+from webeyetrack.geometry.screen import Screen
+
 
 class ModelError(Exception):
     """A missing or unusable model directory (message says what to do)."""
@@ -61,6 +64,18 @@ class AdaptResult:
     ms: float
 
 
+def output_screen(card: dict) -> Screen:
+    """The screen the model's PoG is normalised on (card ``output_screen``; cards written before it
+    existed were all trained on the default screen)."""
+    sc = card.get("output_screen") or {}
+    try:
+        return Screen(width_cm=float(sc.get("width_cm", constants.DEFAULT_SCREEN_WIDTH_CM)),
+                      height_cm=float(sc.get("height_cm", constants.DEFAULT_SCREEN_HEIGHT_CM)),
+                      camera_offset_cm=float(sc.get("camera_offset_cm", constants.DEFAULT_CAMERA_OFFSET_CM)))
+    except (TypeError, ValueError) as exc:
+        raise ModelError(f"model card: bad output_screen {sc!r}") from exc
+
+
 class GazeModel:
     """Encoder (patch -> embedding) and head ((embedding, pose) -> PoG) with personalisation."""
 
@@ -84,6 +99,7 @@ class GazeModel:
         self.encoder = keras.models.load_model(str(enc), compile=False)
         self.head = keras.models.load_model(str(head), compile=False)
         self.pose_scale_cm = face_origin_scale(self.card)
+        self.screen = output_screen(self.card)
         names = {layer.name for layer in self.head.layers}
         missing = [n for n in self.card["adaptation"]["adapt_layers"] if n not in names]
         if missing:

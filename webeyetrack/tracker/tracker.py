@@ -26,7 +26,7 @@ from webeyetrack.geometry.eye_patch import warp_eye_patch
 from webeyetrack.geometry.face_model import FaceModel
 from webeyetrack.geometry.frame import FrameGeometry
 from webeyetrack.geometry.head_pose import euler_angles_deg
-from webeyetrack.geometry.screen import Screen
+from webeyetrack.geometry.screen import Screen, ScreenTransform, screen_transform
 
 from .calibration import CalibrationCollector, CalibrationOptions, FrameRecord, binocular_iris
 from .fixation import FixationEvent, FixationOptions
@@ -64,6 +64,8 @@ class Tracker:
         ``landmarker``: anything with ``detect(rgb) -> LandmarkResult`` (default MediaPipe, video mode)."""
         self.screen = screen or Screen()
         self.model = GazeModel(model_dir) if model_dir is not None else None
+        # the model answers on its training screen; samples are on the participant's screen
+        self.to_screen = screen_transform(self.model.screen, self.screen) if self.model is not None else ScreenTransform()
         self.focal_px = focal_px
         self.hfov_deg = hfov_deg
         self.ear_threshold = ear_threshold
@@ -117,7 +119,8 @@ class Tracker:
         """Run the (personalised) head and the signal pipeline on a measurement."""
         raw = None
         if self.model is not None and self.model.personalised and m.embedding is not None:
-            raw = self.model.predict(m.embedding, m.pose)
+            x, y = self.to_screen.apply(self.model.predict(m.embedding, m.pose))
+            raw = (float(x), float(y))
         return self.pipeline.step(m.t, m.summary, raw)
 
     def process(self, frame_rgb: np.ndarray, t_ms: float) -> GazeSample:
@@ -149,7 +152,7 @@ class Tracker:
             return None
         emb = np.stack([pl[0] for pl, _ in recs])
         pose = np.stack([pl[1] for pl, _ in recs])
-        tgt = np.array([t for _, t in recs], np.float32)
+        tgt = self.to_screen.invert(np.array([t for _, t in recs], np.float64)).astype(np.float32)
         self.last_adapt = model.adapt(emb, pose, tgt)
         self.pipeline.reset()
         return self.last_adapt

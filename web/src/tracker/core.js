@@ -6,6 +6,7 @@ import { Intrinsics } from '../geometry/camera.js';
 import { eulerAnglesDeg } from '../geometry/head_pose.js';
 import { warpEyePatch } from '../geometry/eye_patch.js';
 import { FrameGeometry } from '../geometry/frame.js';
+import { ScreenTransform, screenTransform } from '../geometry/screen.js';
 import { CalibrationCollector, binocularIris } from './calibration.js';
 import { poseVector } from './gaze_model.js';
 import { GazePipeline, summarize } from './pipeline.js';
@@ -34,6 +35,8 @@ export class TrackerCore {
     this.faceModel = faceModel;
     this.screen = screen;
     this.model = model;
+    /** the model answers on its training screen (card output_screen); samples are on `screen` */
+    this.toScreen = model ? screenTransform(model.screen, screen) : new ScreenTransform();
     this.options = options;
     this.pipeline = new GazePipeline(screen, options);
     this.collector = new CalibrationCollector(options.calibration ?? {});
@@ -77,7 +80,7 @@ export class TrackerCore {
       const embedding = this.model.embed(this.patch);
       const pose = poseVector(recon.R, recon.faceOriginCm, this.model.poseScaleCm);
       payload = { embedding, pose };
-      if (this.model.personalised) raw = this.model.predict(embedding, pose);
+      if (this.model.personalised) raw = this.toScreen.apply(this.model.predict(embedding, pose));
       t3 = performance.now();
     }
     const recon = f.recon;
@@ -121,7 +124,7 @@ export class TrackerCore {
   personalise(nowMs) {
     const model = this.requireModel();
     const samples = this.collector.activePoints(nowMs).flatMap((p) => p.records.map((r) => ({
-      embedding: r.payload.embedding, pose: r.payload.pose, target: p.target,
+      embedding: r.payload.embedding, pose: r.payload.pose, target: this.toScreen.invert(p.target),
     })));
     if (!samples.length) return null;
     this.lastAdapt = model.adapt(samples);

@@ -9,6 +9,9 @@
 // (the shipped head weights, every time calibration restarts) and input_normalisation
 // (patch = uint8 / 255; head pose = [R row-major (9), face_origin_cm / S (3)]).
 
+import { DEFAULT_CAMERA_OFFSET_CM, DEFAULT_SCREEN_HEIGHT_CM, DEFAULT_SCREEN_WIDTH_CM } from '../constants.js';
+import { Screen } from '../geometry/screen.js';
+
 /**
  * @typedef {Object} ModelCard  the parts of webeyetrack-model-card/1 the tracker uses
  * @property {string} name
@@ -17,6 +20,7 @@
  * @property {{encoder: string, head: string | null}} files
  * @property {{patch: number[], head_pose: number[]}} inputs
  * @property {number} embedding_dim
+ * @property {{width_cm: number, height_cm: number, camera_offset_cm: number}} [output_screen]  the screen the PoG is normalised on
  * @property {{adapt_layers: string[], optimizer: string, learning_rate: number, steps: number,
  *             input_normalisation: {head_pose: string}}} adaptation
  *
@@ -35,6 +39,24 @@ export function faceOriginScale(card) {
   return Number(m[1]);
 }
 
+/**
+ * The screen the model's PoG is normalised on (card `output_screen`; cards written before it existed
+ * were all trained on the default screen). Twin of output_screen() in gaze_model.py.
+ * @param {any} card @returns {Screen}
+ */
+export function outputScreen(card) {
+  const sc = card?.output_screen ?? {};
+  try {
+    return new Screen({
+      widthCm: Number(sc.width_cm ?? DEFAULT_SCREEN_WIDTH_CM),
+      heightCm: Number(sc.height_cm ?? DEFAULT_SCREEN_HEIGHT_CM),
+      cameraOffsetCm: Number(sc.camera_offset_cm ?? DEFAULT_CAMERA_OFFSET_CM),
+    });
+  } catch (e) {
+    throw new Error(`model card: bad output_screen ${JSON.stringify(sc)} (${/** @type {Error} */ (e).message})`, { cause: e });
+  }
+}
+
 /** Check the card has what the tracker needs; throws a clear error otherwise. @param {any} card */
 export function checkCard(card) {
   if (!card || card.format !== 'webeyetrack-model-card/1') {
@@ -46,6 +68,7 @@ export function checkCard(card) {
   if (a.optimizer !== 'sgd') throw new Error(`model card: optimizer ${a.optimizer} is not supported (only sgd)`);
   if (!(a.learning_rate > 0) || !(Number.isInteger(a.steps) && a.steps > 0)) throw new Error('model card: adaptation.learning_rate and steps must be positive');
   faceOriginScale(card);
+  outputScreen(card);
   return card;
 }
 
@@ -71,6 +94,8 @@ export class GazeModel {
     this.encoder = encoder;
     this.head = head;
     this.poseScaleCm = faceOriginScale(card);
+    /** the screen predict() answers on and adapt() targets are on */
+    this.screen = outputScreen(card);
     const [h, w, c] = card.inputs.patch;
     this.patchShape = [h, w, c];
     const names = new Set(head.layers.map((l) => l.name));

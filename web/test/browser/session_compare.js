@@ -116,7 +116,7 @@ export function trackPython(session, calib, modelDir) {
   const predCsv = path.join(tmp, 'pred.csv');
   const t0 = Date.now();
   execFileSync(path.join(PY, 'webeyetrack'), ['track', session.video, '--calib', calibCsv, '--out', predCsv, '--model', modelDir,
-    '--screen-cm', String(screen.widthCm), String(screen.heightCm), '--focal-px', String(focal)], { stdio: ['ignore', 'ignore', 'inherit'] });
+    '--screen-cm', String(screen.widthCm), String(screen.heightCm), '--camera-offset-cm', String(screen.cameraOffsetCm), '--focal-px', String(focal)], { stdio: ['ignore', 'ignore', 'inherit'] });
   const samples = readFileSync(predCsv, 'utf8').trim().split(/\r?\n/).slice(1).map((l) => {
     const [t, x, y, state] = l.trim().split(',');
     return { t: Number(t), x: x === '' ? null : Number(x), y: y === '' ? null : Number(y), state };

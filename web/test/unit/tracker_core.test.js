@@ -11,7 +11,7 @@ import * as tf from '@tensorflow/tfjs';
 import { setWasmPaths } from '@tensorflow/tfjs-backend-wasm';
 import { TrackerCore } from '../../src/tracker/core.js';
 import { GazeModel } from '../../src/tracker/gaze_model.js';
-import { Screen } from '../../src/geometry/screen.js';
+import { Screen, screenTransform } from '../../src/geometry/screen.js';
 import { REPO_ROOT, loadFaceModel, loadGolden, readRGB } from './golden.js';
 
 const modelDir = path.join(REPO_ROOT, 'tests', 'tracker', 'fixtures', 'test_model');
@@ -79,6 +79,26 @@ test('states and calibration through TrackerCore; tensors stable', async (t) => 
   core.resetCalibration();
   assert.equal(frame().sample.state, 'uncalibrated');
   core.dispose();
+});
+
+test('answers on the participant\'s screen: the card\'s output_screen is re-expressed exactly', async () => {
+  const model = await loadTestModel();
+  const user = new Screen({ widthCm: 52.7, heightCm: 29.6, widthPx: 2560, heightPx: 1440, cameraOffsetCm: 2.5 });
+  const tr = screenTransform(model.screen, user);
+  assert.notDeepEqual(tr.scale, [1, 1]);
+  const out = [];
+  for (const [screen, target] of [[new Screen(), [0.3, -0.2]], [user, tr.apply([0.3, -0.2])]]) {
+    const core = new TrackerCore(loadFaceModel(), screen, model, { calibration: { maxSamplesPerPoint: 3 } });
+    core.configure(c.intrinsics);
+    for (let i = 0; i < 6; i++) core.process(i * 33, lm, image, 1);
+    core.addCalibrationPoint(/** @type {[number, number]} */ (target), 1, 5 * 33);
+    const s = core.process(6 * 33, lm, image, 1).sample;
+    out.push([s.x, s.y]);
+    core.resetCalibration();
+  }
+  const want = tr.apply(/** @type {[number, number]} */ (out[0]));
+  assert.ok(Math.abs(want[0] - out[1][0]) < 1e-5 && Math.abs(want[1] - out[1][1]) < 1e-5, `${want} vs ${out[1]}`);
+  model.dispose?.();
 });
 
 test('without a model: faces tracked, gaze uncalibrated, calibration refused', () => {
