@@ -59,3 +59,13 @@ DEFAULT_SCREEN_WIDTH_CM = 34.0
 DEFAULT_SCREEN_HEIGHT_CM = 19.0
 #: Distance from the camera to the screen's top edge, cm.
 DEFAULT_CAMERA_OFFSET_CM = 1.0
+
+# --- BlazeGaze output screen (ours) --------------------------------------------------------------
+#: The virtual screen the synthetic training targets (and so BlazeGaze's PoG) are normalised on:
+#: big enough that every screen the synthetic engine draws (13-27 inch laptops and monitors, camera
+#: 0.5-3 cm above the top edge, centred) lies inside it, so a model trained on it covers them all.
+#: The model card records it as ``output_screen``; the tracker re-expresses answers on the real
+#: screen (geometry/screen.py ``screen_transform``).
+MODEL_SCREEN_WIDTH_CM = 62.0
+MODEL_SCREEN_HEIGHT_CM = 40.0
+MODEL_CAMERA_OFFSET_CM = 0.0

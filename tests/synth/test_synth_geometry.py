@@ -127,3 +127,30 @@ def test_person_specific_eye_parameters_have_the_literature_spread():
     assert kv.mean() == pytest.approx(KAPPA_V_DEG[0], abs=0.3) and 1.1 < kv.std() < 1.7
     assert d.std(axis=0) == pytest.approx([KAPPA_EYE_SD_DEG * math.sqrt(2)] * 2, rel=0.2)
     assert 1.05 <= r.min() and r.max() <= 1.35 and 0.03 < r.std() < 0.07
+
+
+def test_every_sampled_screen_lies_inside_the_model_screen():
+    # dataset labels are normalised on the model's virtual screen; every participant screen the
+    # engine draws (13-27 in laptops and monitors) must fit inside it, so labels stay in range
+    from webeyetrack.training.synth.scene import ScreenRanges, model_screen
+
+    rng = np.random.default_rng(0)
+    ms = model_screen()
+    widths = []
+    for _ in range(500):
+        s = ScreenRanges().sample(rng)
+        corners = ms.camera_to_norm(s.norm_to_camera(np.array([[-0.5, -0.5], [0.5, 0.5]])))
+        assert np.all(np.abs(corners) <= 0.5 + 1e-9), (s, corners)
+        widths.append(s.width_cm)
+    assert min(widths) < 30 and max(widths) > 57  # 13 in laptops to 27 in monitors
+
+
+def test_training_refuses_targets_normalised_on_another_screen():
+    from webeyetrack.training.blazegaze.config import load_config
+    from webeyetrack.training.blazegaze.stage1 import check_label_screen
+
+    cfg = load_config()
+    ok = {"generator": {"label_screen": dict(cfg.data.output_screen)}}
+    check_label_screen(cfg, [ok, {"format": "x"}])
+    with pytest.raises(ValueError, match="output_screen"):
+        check_label_screen(cfg, [{"generator": {"version": "synth-1"}}])  # old sets: the 34 x 19 screen

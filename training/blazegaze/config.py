@@ -45,12 +45,14 @@ class DataConfig:
     weight_grid: int = 30
     #: Largest sample weight (relative to the mean of 1) so one lonely grid cell cannot dominate.
     weight_clip: float = 10.0
-    #: The screen the training targets are normalised on (the synthetic engine's default screen).
-    #: The model card records it as ``output_screen``; the tracker re-expresses the model's answer
-    #: on the participant's screen with ``screen_transform``.
+    #: The screen the training targets are normalised on (the synthetic engine's label screen,
+    #: constants.MODEL_SCREEN_*; a real dataset's loader may normalise on its own). The model card
+    #: records it as ``output_screen``; the tracker re-expresses the model's answer on the
+    #: participant's screen with ``screen_transform``. Checked against each shard directory's
+    #: manifest when it states one.
     output_screen: dict = field(default_factory=lambda: {
-        "width_cm": constants.DEFAULT_SCREEN_WIDTH_CM, "height_cm": constants.DEFAULT_SCREEN_HEIGHT_CM,
-        "camera_offset_cm": constants.DEFAULT_CAMERA_OFFSET_CM})
+        "width_cm": constants.MODEL_SCREEN_WIDTH_CM, "height_cm": constants.MODEL_SCREEN_HEIGHT_CM,
+        "camera_offset_cm": constants.MODEL_CAMERA_OFFSET_CM})
 
 
 @dataclass

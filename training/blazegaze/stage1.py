@@ -17,6 +17,8 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
+from webeyetrack import constants
+
 from . import keras_modules
 from .config import Config
 from .data import ShardDataset, split_subjects
@@ -30,12 +32,29 @@ from .losses import (
 from .model import BlazeGazeModels, build_models, pose_features
 
 
+def check_label_screen(cfg: Config, manifests: list[dict]) -> None:
+    """The targets must be normalised on the screen the model card will state (data.output_screen)."""
+    want = cfg.data.output_screen
+    for man in manifests:
+        gen = man.get("generator") or {}
+        got = gen.get("label_screen")
+        if got is None and gen.get("version") == "synth-1":  # before label screens: the default screen
+            got = {"width_cm": constants.DEFAULT_SCREEN_WIDTH_CM, "height_cm": constants.DEFAULT_SCREEN_HEIGHT_CM,
+                   "camera_offset_cm": constants.DEFAULT_CAMERA_OFFSET_CM}
+        if got is None:
+            continue
+        if any(abs(float(got.get(k, float("nan"))) - float(v)) > 1e-6 for k, v in want.items()):
+            raise ValueError(f"shard targets are normalised on {got} but data.output_screen is {want}: "
+                             "set data.output_screen to the dataset's label screen")
+
+
 class Prepared:
     """Dataset, split, pose inputs and sample weights shared by all stages of one run."""
 
     def __init__(self, cfg: Config):
         self.cfg = cfg
         self.ds = ShardDataset(cfg.data.dirs)
+        check_label_screen(cfg, self.ds.manifests)
         self.split = split_subjects(
             self.ds.subjects, cfg.data.val_fraction, cfg.data.test_fraction, cfg.data.split_seed
         )

@@ -25,13 +25,15 @@ import numpy as np
 from tqdm import tqdm
 
 FORMAT = "webeyetrack-shards/1"
-VERSION = "synth-1"
+VERSION = "synth-2"  # 2: per-eye kappa + eyeball size; screens of 13-27 in, labels on the model screen
 FIELDS = {
     "patch": "uint8 (n,128,512,3) RGB eye patch from FrameGeometry on MediaPipe's landmarks of the render",
     "head_R": "float32 (n,3,3) head->camera rotation ESTIMATED by the geometry core (what inference sees)",
     "face_origin_cm": "float32 (n,3) ESTIMATED face origin (midpoint of the eye centres), camera frame, cm",
-    "target_norm": "float32 (n,2) true point of gaze, normalised [-0.5,0.5]^2, +x right, +y down",
-    "target_cm": "float32 (n,2) true point of gaze, cm from the screen's top-left corner",
+    "target_norm": "float32 (n,2) true point of gaze normalised on the label screen (manifest generator.label_screen, "
+                   "constants.MODEL_SCREEN_*), [-0.5,0.5]^2, +x right, +y down",
+    "target_cm": "float32 (n,2) true point of gaze, cm from the label screen's top-left corner",
+    "screen": "float32 (n,3) the screen the subject looked at in this frame: width_cm, height_cm, camera_offset_cm",
     "eye_features": "float32 (n,F) FrameGeometry eye features (webeyetrack.geometry.frame.EYE_FEATURE_NAMES)",
     "ear": "float32 (n,2) eye aspect ratios (right, left) from MediaPipe's landmarks",
     "subject": "<U32 (n,) subject id, identity x variation, e.g. astronaut-v007",
@@ -44,10 +46,13 @@ FIELDS = {
 
 
 def _config(seed: int, n_subjects: int, poses_per_group: int) -> dict:
-    from .scene import CameraRanges, PoseRanges
+    from .scene import CameraRanges, PoseRanges, ScreenRanges, model_screen
 
+    ls = model_screen()
     return {"seed": seed, "n_subjects": n_subjects, "poses_per_group": poses_per_group, "version": VERSION,
-            "poses": asdict(PoseRanges()), "cameras": asdict(CameraRanges()), "degradation": 1.0,
+            "poses": asdict(PoseRanges()), "cameras": asdict(CameraRanges()), "screens": asdict(ScreenRanges()),
+            "label_screen": {"width_cm": ls.width_cm, "height_cm": ls.height_cm, "camera_offset_cm": ls.camera_offset_cm},
+            "degradation": 1.0,
             "blink_prob": 0.05, "head_sway": {"cm": 0.3, "deg": 1.0}}
 
 
@@ -62,12 +67,13 @@ def _render_task(args: tuple) -> dict:
     from webeyetrack.landmarks import FaceLandmarker
 
     from .render import render
-    from .scene import FrameSampler, head_pose_for, sample_target
+    from .scene import FrameSampler, ScreenRanges, head_pose_for, model_screen, sample_target
     from .scene import labels as make_labels
     from .webcam import Degradation, background, degrade, sample_lighting
 
     fm = FaceModel.load()
     sampler = FrameSampler(seed=seed, subjects=tuple(names))
+    screens, label_screen = ScreenRanges(), model_screen()
     cols: dict[str, list] = {k: [] for k in FIELDS}
     skipped = {"no_face": 0, "too_small": 0, "eyes_closed": 0}
     geoms: dict[tuple, FrameGeometry] = {}
@@ -87,14 +93,19 @@ def _render_task(args: tuple) -> dict:
             pos = np.array([np.clip(rng.uniform(*p.x), -half_w, half_w), np.clip(rng.uniform(*p.y), -half_h, half_h), dist])
             bg = background(rng, intr.width, intr.height)
             light = sample_lighting(rng)
+            screen = screens.sample(rng)
             key = (name, intr.width, intr.height, round(intr.fx, 3))
             geom = geoms.setdefault(key, FrameGeometry(intr, fm))
             for j in range(poses_per_group):
                 d = rng.normal(0, 1.0, 3)
                 R, t = head_pose_for(subj, yaw + d[0], pitch + d[1], roll + 0.5 * d[2], pos + rng.normal(0, 0.3, 3))
-                tn = sample_target(rng, sampler.screen, subj, R, t)
+                # the target on this group's screen; the label is the same camera-plane point
+                # normalised on the model's (bigger, virtual) screen
+                tn_real = sample_target(rng, screen, subj, R, t)
+                target_cam = screen.norm_to_camera(tn_real)
+                tn = label_screen.camera_to_norm(target_cam)
                 blink = float(rng.uniform(0.5, 1.0)) if rng.random() < 0.05 else 0.0
-                res = render(subj, intr, R, t, sampler.screen.norm_to_camera(tn), blink=blink,
+                res = render(subj, intr, R, t, target_cam, blink=blink,
                              pupil_scale=float(rng.uniform(0.8, 1.25)), lighting=light, background=bg)
                 img = degrade(res.image, Degradation.sample(rng, 1.0), rng)
                 det = fl.detect(img)
@@ -105,12 +116,13 @@ def _render_task(args: tuple) -> dict:
                 if feats.eye_state != "open":
                     skipped["eyes_closed"] += 1
                     continue
-                lab = make_labels(res, subj, intr, sampler.screen, R, t, tn, "")
+                lab = make_labels(res, subj, intr, label_screen, R, t, tn, "")
                 cols["patch"].append(feats.eye_patch)
                 cols["head_R"].append(feats.recon.R)
                 cols["face_origin_cm"].append(feats.recon.face_origin_cm)
                 cols["target_norm"].append(tn)
                 cols["target_cm"].append(lab["target_cm"])
+                cols["screen"].append((screen.width_cm, screen.height_cm, screen.camera_offset_cm))
                 cols["eye_features"].append(feats.eye_features)
                 cols["ear"].append(feats.ear)
                 cols["subject"].append(name)
@@ -128,6 +140,7 @@ def _render_task(args: tuple) -> dict:
         "face_origin_cm": np.asarray(cols["face_origin_cm"], f32).reshape(n, 3),
         "target_norm": np.asarray(cols["target_norm"], f32).reshape(n, 2),
         "target_cm": np.asarray(cols["target_cm"], f32).reshape(n, 2),
+        "screen": np.asarray(cols["screen"], f32).reshape(n, 3),
         "eye_features": np.asarray(cols["eye_features"], f32).reshape(n, -1) if n else np.zeros((0, 0), f32),
         "ear": np.asarray(cols["ear"], f32).reshape(n, 2),
         "subject": np.asarray(cols["subject"], dtype="<U32"),

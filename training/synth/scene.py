@@ -17,6 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from webeyetrack import constants
 from webeyetrack.geometry import landmark_ids as ids
 from webeyetrack.geometry.camera import Intrinsics
 from webeyetrack.geometry.head_pose import euler_angles_deg, rotation_from_euler_deg
@@ -28,6 +29,33 @@ from .webcam import Degradation, background, degrade, sample_lighting
 
 #: Largest eye-in-head rotation we render (deg); beyond it a target is redrawn.
 MAX_EYE_IN_HEAD_DEG = 38.0
+
+
+@dataclass(frozen=True)
+class ScreenRanges:
+    """The participant's screen, drawn per pose group: a laptop or a monitor (diagonal in inches,
+    16:9 or 16:10), the camera centred above its top edge by ``*_camera_cm``."""
+
+    laptop_share: float = 0.5
+    laptop_inch: tuple[float, float] = (13.0, 16.5)
+    monitor_inch: tuple[float, float] = (21.5, 27.0)
+    share_16_10: float = 0.3
+    laptop_camera_cm: tuple[float, float] = (0.5, 1.5)
+    monitor_camera_cm: tuple[float, float] = (1.0, 3.0)
+
+    def sample(self, rng: np.random.Generator) -> Screen:
+        laptop = rng.random() < self.laptop_share
+        diag_cm = 2.54 * float(rng.uniform(*(self.laptop_inch if laptop else self.monitor_inch)))
+        aspect = 16 / 10 if rng.random() < self.share_16_10 else 16 / 9
+        h = diag_cm / math.hypot(aspect, 1.0)
+        off = float(rng.uniform(*(self.laptop_camera_cm if laptop else self.monitor_camera_cm)))
+        return Screen(width_cm=round(aspect * h, 2), height_cm=round(h, 2), camera_offset_cm=round(off, 2))
+
+
+def model_screen() -> Screen:
+    """The virtual screen dataset targets are normalised on (constants.MODEL_SCREEN_*)."""
+    return Screen(width_cm=constants.MODEL_SCREEN_WIDTH_CM, height_cm=constants.MODEL_SCREEN_HEIGHT_CM,
+                  camera_offset_cm=constants.MODEL_CAMERA_OFFSET_CM)
 
 
 @dataclass(frozen=True)

@@ -107,9 +107,13 @@ export function installPageHelpers() {
   };
 }
 
-/** `webeyetrack track` on the session: per-frame {t, x, y, state} and the wall time. */
-export function trackPython(session, calib, modelDir) {
-  const { focal, screen } = sessionCamera(session.script);
+/**
+ * `webeyetrack track` on the session: per-frame {t, x, y, state} and the wall time. `opts.screen`
+ * ({widthCm, heightCm, cameraOffsetCm}) is the screen the tracker is told (default: the session's).
+ */
+export function trackPython(session, calib, modelDir, opts = {}) {
+  const { focal } = sessionCamera(session.script);
+  const screen = opts.screen ?? sessionCamera(session.script).screen;
   const tmp = tempDir('webeyetrack-track-');
   const calibCsv = path.join(tmp, 'calib.csv');
   writeFileSync(calibCsv, 't_start_ms,t_end_ms,x,y\n' + calib.map((w) => `${w.fromMs},${w.toMs},${w.target[0]},${w.target[1]}`).join('\n') + '\n');
