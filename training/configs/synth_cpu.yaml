@@ -13,7 +13,7 @@ maml:
   # under the deployment protocol (calibrate with a still head, test after it moved) is shipped
   support_mode: best
   max_train_groups_per_subject: 12  # ~120 of each training subject's ~390 frames (embedding cost)
-  inner_lr_sweep: [0.00001, 0.001, 0.01, 0.1]
+  inner_lr_sweep: [0.00001, 0.001, 0.01, 0.03, 0.1, 0.3]
 eval:
   repeats: 3
 export:
