@@ -7,6 +7,8 @@ import json
 import numpy as np
 from webeyetrack.training.synth.dataset import FIELDS, FORMAT, write_dataset
 
+from webeyetrack.geometry.screen import Screen
+
 
 def test_dataset_shards_follow_the_contract(tmp_path):
     man = write_dataset(tmp_path, n=4, seed=2, workers=1, n_subjects=2, shard_size=2, poses_per_group=2,
@@ -33,5 +35,12 @@ def test_dataset_shards_follow_the_contract(tmp_path):
             ang = np.degrees(np.arccos(np.clip((np.trace(R.T @ Rt) - 1) / 2, -1, 1)))
             assert ang < 25
         assert np.all(np.abs(z["target_norm"]) <= 0.5)
+        # the frame looked at a point of its own screen; the label is that point on the label screen
+        ls = Screen(**man["generator"]["label_screen"])
+        np.testing.assert_allclose(z["target_cm"], ls.norm_to_cm(z["target_norm"]), atol=1e-3)
+        assert z["screen"].shape == (n, 3) and np.all(z["screen"][:, 0] < ls.width_cm)
+        for tn, sc in zip(z["target_norm"], z["screen"], strict=True):
+            own = Screen(width_cm=float(sc[0]), height_cm=float(sc[1]), camera_offset_cm=float(sc[2]))
+            assert np.all(np.abs(own.camera_to_norm(ls.norm_to_camera(tn))) <= 0.5 + 1e-4)
         assert np.all(z["true_eye_to_target_cm"] > 30)
     assert total == man["num_samples"]
