@@ -19,12 +19,11 @@ eval:
 export:
   out_dir: models_tfjs/blazegaze
   notes: >-
-    CPU run on 2 shared cores (about 1 h): stage 1 for 2 epochs on all 33,020 training frames of the
-    synthetic engine's 50k set (84 subjects, variations of the two shipped identities; 18 validation
-    and 18 test subjects held out whole), MAML 1000 steps on 12 pose groups per training subject;
-    both support splits were meta-trained and the random split gave the lower validation error under
-    the still-head deployment protocol, so that head ships. Errors are on the 18 held-out subjects.
-    On these subjects personalisation gains little: removing each subject's own mean error (the
-    oracle_offset ceiling) lowers the k = 0 error only from 4.48 to 4.37 cm, and the 5-step
-    adaptation takes 0.01-0.02 cm of that. Real people differ from one another far more than these
-    synthetic variations do.
+    CPU run on 2 shared cores (about 1 h): stage 1 for 2 epochs on the 32,917 training frames of the
+    synthetic engine's 50k set, version synth-2 (84 subjects, variations of the two shipped
+    identities with literature-spread kappa and eyeball size, screens of 13-27 in, labels on the
+    62 x 40 cm virtual screen; 18 validation and 18 test subjects held out whole), MAML 1000 steps
+    on 12 pose groups per training subject, both support splits meta-trained and the one with the
+    lower validation error under the still-head protocol kept. Errors are on the 18 held-out
+    subjects; personalisation gains little because the per-frame error (about 6 cm after 2 epochs)
+    swamps the per-person bias (about 1.6 cm).
