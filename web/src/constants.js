@@ -49,3 +49,10 @@ export const DEFAULT_SCREEN_WIDTH_CM = 34.0;
 export const DEFAULT_SCREEN_HEIGHT_CM = 19.0;
 /** Distance from the camera to the screen's top edge, cm. */
 export const DEFAULT_CAMERA_OFFSET_CM = 1.0;
+
+// --- BlazeGaze output screen (ours) ------------------------------------------------------------
+/** The virtual screen synthetic training targets (and BlazeGaze's PoG) are normalised on; it holds
+ *  every 13-27 in screen the engine draws. Model cards state theirs as `output_screen`. */
+export const MODEL_SCREEN_WIDTH_CM = 62.0;
+export const MODEL_SCREEN_HEIGHT_CM = 40.0;
+export const MODEL_CAMERA_OFFSET_CM = 0.0;
