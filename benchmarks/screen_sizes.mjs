@@ -16,6 +16,7 @@ import { mkdirSync, readFileSync, writeFileSync } from 'node:fs';
 import path from 'node:path';
 import { parseArgs } from 'node:util';
 
+import { outputScreen } from '../web/src/tracker/gaze_model.js';
 import { REPO_ROOT } from '../web/test/browser/harness.js';
 import { TRAINED_MODEL_DIR, centreBaselineCm, dotWindows, readSession, renderSession, scoreWindows, trackPython } from '../web/test/browser/session_compare.js';
 
@@ -36,8 +37,7 @@ const SCREENS = [
   ['27" monitor', 59.8, 33.6, 2.5],
 ];
 const card = JSON.parse(readFileSync(path.join(args.model, 'model_card.json'), 'utf8'));
-const os = card.output_screen ?? { width_cm: 34, height_cm: 19, camera_offset_cm: 1 };
-const modelScreen = { widthCm: os.width_cm, heightCm: os.height_cm, cameraOffsetCm: os.camera_offset_cm };
+const modelScreen = outputScreen(card);
 const rows = [];
 for (const subject of args.subjects.split(',')) {
   for (const [label, w, h, off] of SCREENS) {

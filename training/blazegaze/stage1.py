@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from webeyetrack import constants
+from webeyetrack.geometry.screen import Screen
 
 from . import keras_modules
 from .config import Config
@@ -39,8 +39,8 @@ def check_label_screen(cfg: Config, manifests: list[dict]) -> None:
         gen = man.get("generator") or {}
         got = gen.get("label_screen")
         if got is None and gen.get("version") == "synth-1":  # before label screens: the default screen
-            got = {"width_cm": constants.DEFAULT_SCREEN_WIDTH_CM, "height_cm": constants.DEFAULT_SCREEN_HEIGHT_CM,
-                   "camera_offset_cm": constants.DEFAULT_CAMERA_OFFSET_CM}
+            d = Screen()
+            got = {"width_cm": d.width_cm, "height_cm": d.height_cm, "camera_offset_cm": d.camera_offset_cm}
         if got is None:
             continue
         if any(abs(float(got.get(k, float("nan"))) - float(v)) > 1e-6 for k, v in want.items()):
