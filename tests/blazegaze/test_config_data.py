@@ -153,6 +153,42 @@ def test_calibration_pick_uses_one_still_pose_and_tests_on_the_others():
         pick_calibration(ids, groups, targets, 11, "pose_group", rng)
 
 
+def test_error_components_recover_known_person_pose_and_frame_parts():
+    from webeyetrack.training.blazegaze.evaluate import error_components
+
+    rng = np.random.default_rng(3)
+    subj, group, parts = [], [], {"subject": [], "pose_group": [], "frame": []}
+    for s in range(4):
+        off_s = rng.normal(0, 2.0, 2)
+        for g in range(5):
+            off_g = rng.normal(0, 1.0, 2)
+            noise = rng.normal(0, 0.5, (12, 2))
+            noise -= noise.mean(axis=0)  # exactly zero-mean within the group
+            subj += [f"p{s}"] * 12
+            group += [g] * 12
+            parts["subject"].append(np.tile(off_s, (12, 1)))
+            parts["pose_group"].append(np.tile(off_g, (12, 1)))
+            parts["frame"].append(noise)
+    P = {k: np.concatenate(v) for k, v in parts.items()}
+    # make each subject's pose offsets sum to zero so the parts are exactly the nested means
+    for s in range(4):
+        m = np.array(subj) == f"p{s}"
+        P["pose_group"][m] -= P["pose_group"][m].mean(axis=0)
+    res = P["subject"] + P["pose_group"] + P["frame"]
+    c = error_components(res, np.array(subj), np.array(group))
+
+    def rms(x):
+        return np.sqrt(np.mean(np.sum(x**2, axis=1)))
+
+    for k in ("subject", "pose_group", "frame"):
+        assert c[k] == pytest.approx(rms(P[k]), rel=1e-9)
+    assert c["total"] ** 2 == pytest.approx(c["subject"] ** 2 + c["pose_group"] ** 2 + c["frame"] ** 2)
+    assert c["frames"] == len(res)
+    # the same group number in two subjects is two clusters, not one
+    assert error_components(np.array([[1.0, 0], [-1, 0], [3, 0], [5, 0]]), np.array(["a", "a", "b", "b"]),
+                            np.array([0, 0, 0, 0]))["pose_group"] == 0
+
+
 def test_stage2_subset_keeps_whole_pose_groups():
     from types import SimpleNamespace
 

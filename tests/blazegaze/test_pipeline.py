@@ -73,6 +73,9 @@ def test_eval_reports_all_methods_on_same_frames(run):
     # the ceiling of a per-person constant correction: no k-dependence. Subtracting the mean
     # residual minimises the SQUARED error, so the mean distance may end a hair above k = 0 on an
     # untrained model; the triangle inequality bounds it by twice the k = 0 error.
+    c = res["error_components"]
+    assert c["total"] ** 2 == pytest.approx(c["subject"] ** 2 + c["pose_group"] ** 2 + c["frame"] ** 2, rel=1e-6)
+    assert "per head-pose cluster" in (ev / "table.md").read_text()
     o = res["mean"]["oracle_offset"]
     assert len({round(o[str(k)]["cm"], 9) for k in res["ks"]}) == 1
     assert o["0"]["cm"] <= 2 * res["mean"]["blazegaze"]["0"]["cm"] + 1e-6

@@ -15,6 +15,12 @@ all poses and the query is the rest. Every method sees exactly the same calibrat
   mean error subtracted (the same for every k). The gap between ``blazegaze`` at k = 0 and this
   is all that a per-person constant correction could ever gain on these subjects.
 
+``error_components`` splits the uncalibrated (k = 0) error of the meta-learned head into what a
+calibration could and could not remove: RMS of each subject's mean error (a per-person constant,
+what personalisation targets), of each head-pose cluster's mean error beyond that (tied to one
+head position, so a still-head calibration cannot transfer it), and of what is left per frame
+(averages out only over many samples). The three squares sum to the total's square.
+
 Errors: cm = ||(pred - true) * screen size||, the screen size (cm) fitted per subject from
 ``target_cm`` and ``target_norm``; degrees = atan(error_cm / true_eye_to_target_cm).
 """
@@ -69,6 +75,27 @@ def pick_calibration(
     return cal, query
 
 
+def error_components(residual: np.ndarray, subject: np.ndarray, group: np.ndarray) -> dict[str, float]:
+    """RMS (same unit as ``residual``, shape (N, 2)) of the nested parts of an error: per subject
+    mean, per (subject, group) mean minus its subject mean, per-frame rest. Each subject and each
+    group counts by its frames, so ``total**2 == subject**2 + pose_group**2 + frame**2``."""
+    r = np.asarray(residual, dtype=np.float64)
+    subj = np.asarray(subject).astype(str)
+    key = np.char.add(np.char.add(subj, "\x00"), np.asarray(group).astype(str))
+    by_subject = np.zeros_like(r)
+    by_group = np.zeros_like(r)
+    for s in np.unique(subj):
+        by_subject[subj == s] = r[subj == s].mean(axis=0)
+    for k in np.unique(key):
+        by_group[key == k] = r[key == k].mean(axis=0)
+
+    def rms(x):
+        return float(np.sqrt(np.mean(np.sum(x**2, axis=1)))) if len(x) else 0.0
+
+    return {"total": rms(r), "subject": rms(by_subject), "pose_group": rms(by_group - by_subject),
+            "frame": rms(r - by_group), "frames": int(len(r))}
+
+
 def run_eval(cfg: Config) -> dict:
     """Evaluate the trained run in ``cfg.out_dir``; writes ``OUT/eval/*`` and returns the results."""
     prep = Prepared(cfg)
@@ -100,6 +127,7 @@ def run_eval(cfg: Config) -> dict:
         for i, v in zip(chunk, webgazer_features(prep.ds.patches(chunk)), strict=True):
             wf[int(i)] = v
     per: dict[str, dict[str, dict[int, list]]] = {}
+    comp_res, comp_subj, comp_group = [], [], []
     rng = np.random.default_rng(cfg.seed + 99)
     for s in tqdm(subjects, desc="eval subjects", unit="subject"):
         ids = prep.idx[e.split if prep.split[e.split] else "val"]
@@ -112,6 +140,9 @@ def run_eval(cfg: Config) -> dict:
         size = screen_size_cm(type(sub_frames)(sub_frames.shard_file[ids], sub_frames.shard_row[ids],
                                                {k: v[ids] for k, v in sub_frames.arrays.items()}))
         rec = per.setdefault(s, {m: {k: [] for k in e.ks} for m in METHODS})
+        comp_res.append((maml.predict(meta_head, feats[ids]) - target[ids]) * size)
+        comp_subj.append(np.full(len(ids), s))
+        comp_group.append(f["pose_group"][ids])
         for _ in range(e.repeats):
             try:
                 cal, qry = pick_calibration(ids, f["pose_group"][ids], target, n_cal, e.calibration_mode, rng)
@@ -141,7 +172,9 @@ def run_eval(cfg: Config) -> dict:
         raise ValueError("no evaluable subject (each needs more frames than the largest k)")
     results = {"methods": METHODS, "ks": list(e.ks), "subjects": sorted(per), "per_subject": {}, "mean": {},
                "protocol": {"calibration_mode": e.calibration_mode, "repeats": e.repeats, "split": e.split,
-                            "adaptation": {"inner_lr": lr, "inner_steps": steps}}}
+                            "adaptation": {"inner_lr": lr, "inner_steps": steps}},
+               "error_components": error_components(np.concatenate(comp_res), np.concatenate(comp_subj),
+                                                    np.concatenate(comp_group))}
     for m in METHODS:
         results["mean"][m] = {}
         for k in e.ks:
@@ -168,6 +201,11 @@ def format_table(results: dict) -> str:
     for m in results["methods"]:
         cells = [f"{results['mean'][m][str(k)]['cm']:.2f} ({results['mean'][m][str(k)]['deg']:.2f})" for k in ks]
         lines.append(f"| {m} | " + " | ".join(cells) + " |")
+    c = results.get("error_components")
+    if c:
+        lines += ["", f"Uncalibrated error of the meta-learned head, RMS over {c['frames']} frames: "
+                  f"{c['total']:.2f} cm = per subject {c['subject']:.2f} (+) per head-pose cluster "
+                  f"{c['pose_group']:.2f} (+) per frame {c['frame']:.2f} (in quadrature)."]
     return "\n".join(lines)
 
 
