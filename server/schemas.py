@@ -37,6 +37,8 @@ class ScreenSettings(StrictModel):
     min_height_px: int = Field(default=600, ge=240, le=16384)
     viewing_distance_cm: float = Field(default=60.0, gt=10, le=300, description="assumed if not measured")
     require_fullscreen: bool = True
+    measure_screen_size: bool = Field(
+        default=True, description="ask the participant to match a bank card on screen (gives the size in cm)")
 
 
 class CalibrationSettings(StrictModel):

@@ -23,8 +23,8 @@ NODE = shutil.which("node")
 
 
 @pytest.mark.skipif(NODE is None, reason="node not installed")
-def test_upload_queue_unit_tests():
-    r = subprocess.run([NODE, "--test", str(JS_DIR / "upload_queue.test.mjs")], capture_output=True, text=True,
+def test_upload_queue_and_screen_size_unit_tests():
+    r = subprocess.run([NODE, "--test", str(JS_DIR / "upload_queue.test.mjs"), str(JS_DIR / "screen_size.test.mjs")], capture_output=True, text=True,
                        timeout=60, cwd=paths.REPO_ROOT)
     assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-2000:]
 
@@ -50,7 +50,9 @@ def test_participant_flow_in_browser(tmp_path):
             link = c.post(f"/api/studies/{study['id']}/links", json={}).raise_for_status().json()[0]
             url = link["url"].replace("/study/#", "/study/?source=pointer#")
             offset_px = 20
-            r = subprocess.run([NODE, str(JS_DIR / "participant_flow.mjs"), url, str(offset_px)], capture_output=True,
+            card_px = 400  # the participant matched a bank card (8.56 cm) with a 400 px outline
+            px_per_cm = card_px / 8.56
+            r = subprocess.run([NODE, str(JS_DIR / "participant_flow.mjs"), url, str(offset_px), str(card_px)], capture_output=True,
                                text=True, timeout=90, cwd=paths.REPO_ROOT)
             assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
             out = json.loads(r.stdout.strip().splitlines()[-1])
@@ -59,13 +61,16 @@ def test_participant_flow_in_browser(tmp_path):
             (sess,) = c.get(f"/api/studies/{study['id']}/sessions").json()
             assert sess["status"] == "completed" and sess["gaze_source"] == "pointer-pilot"
             assert sess["n_samples"] > 50 and sess["screen"]["width_px"] == 1280
+            assert sess["screen"]["width_cm"] == pytest.approx(1280 / px_per_cm, rel=1e-6)
+            assert sess["screen"]["height_cm"] == pytest.approx(720 / px_per_cm, rel=1e-6)
             rep = c.get(f"/api/sessions/{sess['id']}/report").json()
             v = rep["validation"]
-            assert len(v["points"]) == 4 and v["screen_size_assumed"]
-            # the pointer sat offset_px right of every target: 20 CSS px = 0.529 cm at 96 px/inch (the
-            # median over points, since on a busy machine the pointer may still travel in a few samples)
+            assert len(v["points"]) == 4 and not v["screen_size_assumed"]
+            # the pointer sat offset_px right of every target: 20 CSS px = 0.428 cm at the matched
+            # 46.7 px/cm (0.529 cm had the report assumed 96 px/inch); the median over points, since
+            # on a busy machine the pointer may still travel in a few samples
             per_point = sorted(p["accuracy_cm"] for p in v["points"])
-            assert (per_point[1] + per_point[2]) / 2 == pytest.approx(offset_px * 2.54 / 96, abs=0.05), per_point
+            assert (per_point[1] + per_point[2]) / 2 == pytest.approx(offset_px / px_per_cm, abs=0.05), per_point
             assert rep["n_markers"] >= 6 and any(k.startswith("heatmap_") for k in rep["plots"])
             csv = c.get(f"/api/sessions/{sess['id']}/export/csv").text
             assert len(csv.strip().splitlines()) == sess["n_samples"] + 1

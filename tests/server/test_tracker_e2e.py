@@ -74,6 +74,7 @@ def test_participant_session_with_the_tracker(tmp_path):
             rep = c.get(f"/api/sessions/{sess['id']}/report").json()
             assert rep["n_samples"] == sess["n_samples"] and len(rep["validation"]["points"]) == 4
             assert 10 < rep["validation"]["viewing_distance_cm"] <= 300  # measured by the tracker
+            assert rep["validation"]["screen_size_assumed"]  # the participant had no card at hand
             csv = c.get(f"/api/sessions/{sess['id']}/export/csv").text
             assert len(csv.strip().splitlines()) == sess["n_samples"] + 1
             for url in rep["plots"].values():

@@ -3,11 +3,14 @@
 // The mouse follows each calibration/validation dot at a known offset, so the server's accuracy
 // figure can be checked. Only 127.0.0.1 is reachable (every other request is aborted and counted).
 //
-//   node tests/server/js/participant_flow.mjs URL OFFSET_PX
+// The screen-size step is answered by setting the card outline to CARD_PX wide (0: "no card").
+//
+//   node tests/server/js/participant_flow.mjs URL OFFSET_PX [CARD_PX]
 import { chromium } from 'playwright-core';
 
-const [url, offsetArg] = process.argv.slice(2);
+const [url, offsetArg, cardArg] = process.argv.slice(2);
 const offset = Number(offsetArg ?? 0);
+const cardPx = Number(cardArg ?? 0);
 const browser = await chromium.launch({
   executablePath: process.env.CHROMIUM || '/usr/bin/chromium',
   args: ['--headless', '--no-sandbox', '--disable-gpu', '--disable-quic', '--no-first-run',
@@ -29,6 +32,15 @@ try {
   await page.goto(url);
   await page.click('#consent-yes');
   await page.click('#camera-ok');
+  await page.waitForSelector('#step-screen.active');
+  if (cardPx > 0) {
+    await page.fill('#card-size', String(cardPx)); // a range input: sets the value, fires input
+    const shown = await page.evaluate(() => document.getElementById('card-outline').getBoundingClientRect().width);
+    if (Math.abs(shown - cardPx) > 0.5) throw new Error(`card outline is ${shown} px wide, slider says ${cardPx}`);
+    await page.click('#screen-ok');
+  } else {
+    await page.click('#screen-skip');
+  }
   await page.click('#instructions-go');
   const deadline = Date.now() + 60000;
   let moves = 0;

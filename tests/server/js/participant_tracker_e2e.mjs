@@ -30,6 +30,7 @@ try {
   await page.click('#consent-yes');
   await page.waitForSelector('#camera-ok:not([disabled])', { timeout: 30000 });
   await page.click('#camera-ok');
+  await page.click('#screen-skip'); // the card-match path is driven in participant_flow.mjs
   const deadline = Date.now() + 240000;
   let clicks = 0;
   while (Date.now() < deadline) {

@@ -1,8 +1,10 @@
-// Participant flow: consent -> camera check -> calibration -> validation -> stimuli -> thank you.
+// Participant flow: consent -> camera check -> screen size (card match) -> calibration -> validation
+// -> stimuli -> thank you.
 // The link token comes in the URL #fragment (never sent to the server in a URL, so it is not in
 // any access log); it is exchanged for a session token that can only append to this session.
 
 import { loadGazeSource, targetGrid } from './gaze_source.js';
+import { CARD_HEIGHT_CM, CARD_WIDTH_CM, NOMINAL_PX_PER_CM, areaCm, pxPerCmFromCard } from './screen_size.js';
 import { IndexedDBStore, MemoryStore, UploadQueue, httpSender } from './upload_queue.js';
 
 const $ = (id) => document.getElementById(id);
@@ -48,6 +50,27 @@ function targetUI(pointMs) {
     },
     hide() { dot.classList.remove('visible'); },
   };
+}
+
+/** Card-match step: resolves to CSS px per cm, or null when the participant has no card. */
+async function measureScreen() {
+  show('screen');
+  const slider = $('card-size');
+  const outline = $('card-outline');
+  slider.max = String(Math.max(Number(slider.min) + 1, Math.min(800, Math.floor(outline.parentElement.clientWidth || 800))));
+  slider.value = String(Math.round(CARD_WIDTH_CM * NOMINAL_PX_PER_CM));
+  const draw = () => {
+    const w = Number(slider.value);
+    outline.style.width = `${w}px`;
+    outline.style.height = `${(w * CARD_HEIGHT_CM) / CARD_WIDTH_CM}px`;
+    $('card-status').textContent = `${w} px wide`;
+  };
+  draw();
+  slider.addEventListener('input', draw);
+  const matched = await Promise.race([waitClick('screen-ok').then(() => true), waitClick('screen-skip').then(() => false)]);
+  slider.removeEventListener('input', draw);
+  if (!matched) return null;
+  try { return pxPerCmFromCard(Number(slider.value)); } catch { return null; }
 }
 
 async function main() {
@@ -100,6 +123,8 @@ async function main() {
   addEventListener('resize', updateSize);
   await waitClick('camera-ok');
   removeEventListener('resize', updateSize);
+  // Physical size (the click on the step's button is also the user gesture fullscreen needs)
+  const pxPerCm = study.screen.measure_screen_size === false ? null : await measureScreen();
   if (study.screen.require_fullscreen && document.documentElement.requestFullscreen) {
     try { await document.documentElement.requestFullscreen(); } catch { /* allowed to refuse */ }
   }
@@ -109,7 +134,8 @@ async function main() {
     // ?model=/path/ (same origin only) picks another BlazeGaze export, e.g. a test fixture
     const model = params.get('model');
     const modelUrl = model && /^\/[\w\-/.]*$/.test(model) && !model.includes('..') ? model : undefined;
-    source = await loadGazeSource(pilot ? 'pointer' : 'tracker', { stream, modelUrl });
+    const screenCm = pxPerCm ? areaCm(innerWidth, innerHeight, pxPerCm) : null;
+    source = await loadGazeSource(pilot ? 'pointer' : 'tracker', { stream, modelUrl, tracker: screenCm ? { screen: screenCm } : {} });
   } catch (e) {
     return fail(e.message);
   }
@@ -126,7 +152,8 @@ async function main() {
         device_pixel_ratio: devicePixelRatio, camera_label: (stream?.getVideoTracks()[0]?.label ?? '').slice(0, 200),
         camera_width_px: track.width ?? null, camera_height_px: track.height ?? null,
       },
-      screen: { width_px: innerWidth, height_px: innerHeight },
+      screen: { width_px: innerWidth, height_px: innerHeight,
+        ...(pxPerCm ? { width_cm: innerWidth / pxPerCm, height_cm: innerHeight / pxPerCm } : {}) },
     });
   } catch (e) {
     return fail(e.status === 409 ? 'This link has already been used.' : `Could not start the session: ${e.message}`);

@@ -20,13 +20,16 @@ const sleep = (ms) => new Promise((r) => setTimeout(r, ms));
  * @param {object} [o]
  * @param {MediaStream} [o.stream] camera stream opened by the page (never uploaded)
  * @param {string} [o.modelUrl] BlazeGaze export directory (default the tracker's, /models/blazegaze/)
- * @param {object} [o.tracker] extra WebEyeTrack options
+ * @param {object} [o.tracker] extra WebEyeTrack options (``screen`` is merged into the window's size,
+ *   e.g. {screen: {widthCm, heightCm}} from the participant page's card match)
  */
 export async function createGazeSource({ stream = null, modelUrl = undefined, tracker: extra = {} } = {}) {
+  const { screen = {}, ...rest } = extra;
   const tracker = await WebEyeTrack.create({
+    ...rest,
     ...(modelUrl ? { modelUrl } : {}),
-    screen: { widthPx: globalThis.innerWidth, heightPx: globalThis.innerHeight, ...(extra.screen ?? {}) },
-    ...extra,
+    // the stimulus window, with its physical size when the page measured it (else the tracker's default)
+    screen: { widthPx: globalThis.innerWidth, heightPx: globalThis.innerHeight, ...screen },
   });
   let offset = Infinity; // performance.now() - tracker time, ms
   const distances = [];
