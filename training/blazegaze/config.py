@@ -124,6 +124,12 @@ class MAMLConfig:
     #: embed every frame it uses with the frozen encoder, which dominates its cost on a CPU;
     #: whole groups are kept so pose_group tasks stay possible. Validation/test frames are all used.
     max_train_groups_per_subject: int = 0
+    #: After the head steps, a per-axis output correction (webeyetrack/tracker/correction.py) fitted
+    #: on the calibration samples, shrunk toward "no change" by these ridges (multiples of N);
+    #: null = no correction. Chosen on synthetic sessions of validation faces, where a still head
+    #: calibrates and validates (benchmarks/calibration_correction.py).
+    correction_gain_ridge: float | None = 0.01
+    correction_offset_ridge: float | None = 0.0
 
 
 @dataclass

@@ -60,9 +60,11 @@ def save_tfjs(model, out_dir: Path) -> None:
     save_keras_model(model, str(out_dir))
 
 
-def adaptation_procedure(lr: float, steps: int, support_mode: str, face_origin_scale_cm: float) -> dict:
-    """The on-device personalisation exactly as meta-training assumed it (model card section)."""
-    return {
+def adaptation_procedure(lr: float, steps: int, support_mode: str, face_origin_scale_cm: float,
+                         correction: tuple[float, float] | None = None) -> dict:
+    """The on-device personalisation exactly as meta-training assumed it (model card section);
+    ``correction`` = (gain ridge, offset ridge) of the output correction after the head steps."""
+    out = {
         "model": "head/model.json",
         "adapt_layers": list(HEAD_LAYER_NAMES),
         "frozen": "everything else (the encoder runs once per calibration frame; cache its embeddings)",
@@ -85,6 +87,15 @@ def adaptation_procedure(lr: float, steps: int, support_mode: str, face_origin_s
             "pog": "normalised point of gaze in [-0.5,0.5]^2, (0,0) screen centre, +x right, +y down",
         },
     }
+    if correction is not None:
+        out["output_correction"] = {
+            "gain_ridge": float(correction[0]), "offset_ridge": float(correction[1]),
+            "method": "after the head steps, per axis: corrected = p + gain (p - mean_p) + offset, with "
+                      "offset = sum(t - p) / (N (1 + offset_ridge)) and gain = sum((t - p)(p - mean_p)) / "
+                      "(sum((p - mean_p)^2) + gain_ridge N), on the adapted head's answers p to the N "
+                      "calibration samples (targets t, output space); webeyetrack/tracker/correction.py",
+        }
+    return out
 
 
 def export_run(cfg: Config, models: BlazeGazeModels | None = None, out_dir: str | Path | None = None) -> Path:
@@ -134,8 +145,10 @@ def export_run(cfg: Config, models: BlazeGazeModels | None = None, out_dir: str 
                        "encoder_plus_head": models.inference_param_count()},
         "weight_bytes_full_model": weight_bytes,
         "architecture": cfg.to_dict()["model"],
-        "adaptation": adaptation_procedure(float(chosen["inner_lr"]), int(chosen["inner_steps"]),
-                                           chosen["support_mode"], cfg.data.face_origin_scale_cm),
+        "adaptation": adaptation_procedure(
+            float(chosen["inner_lr"]), int(chosen["inner_steps"]), chosen["support_mode"], cfg.data.face_origin_scale_cm,
+            None if cfg.maml.correction_gain_ridge is None
+            else (cfg.maml.correction_gain_ridge, cfg.maml.correction_offset_ridge or 0.0)),
         "training": {
             "data": s1.get("data"),
             "stage1": {"epochs_run": len(s1.get("history", [])), "best_val_gaze_loss": s1.get("best_val_gaze_loss"),

@@ -312,7 +312,9 @@ export declare class GazePipeline {
 }
 
 export interface NamedWeight { name: string; shape: number[]; data: Float32Array }
-export interface AdaptResult { samples: number; steps: number; learningRate: number; startLoss: number; finalLoss: number; ms: number }
+/** Per-axis correction after the head steps: corrected = p + gain (p - meanP) + offset (model output space). */
+export interface OutputCorrection { meanP: [number, number]; gain: [number, number]; offset: [number, number] }
+export interface AdaptResult { samples: number; steps: number; learningRate: number; startLoss: number; finalLoss: number; ms: number; correction: OutputCorrection | null }
 export declare function checkCard(card: unknown): object;
 export declare function poseVector(R: number[][], faceOriginCm: ArrayLike<number>, scaleCm: number): Float32Array;
 export declare class GazeModel {
@@ -323,7 +325,9 @@ export declare class GazeModel {
   predict(embedding: Float32Array, pose: Float32Array): [number, number];
   adapt(samples: { embedding: Float32Array; pose: Float32Array; target: [number, number] }[]): AdaptResult;
   getHeadWeights(): NamedWeight[];
-  setHeadWeights(weights: NamedWeight[], personalised?: boolean): void;
+  /** the output correction fitted by adapt() (null: uncalibrated, or the card has none) */
+  readonly correction: OutputCorrection | null;
+  setHeadWeights(weights: NamedWeight[], personalised?: boolean, correction?: OutputCorrection | null): void;
   resetHead(): void;
   dispose(): void;
 }

@@ -69,9 +69,9 @@ const handlers = {
   reset: () => need().resetCalibration(),
   getHead: () => {
     const model = need().requireModel();
-    return { weights: model.getHeadWeights(), personalised: model.personalised, card: { name: model.card.name } };
+    return { weights: model.getHeadWeights(), personalised: model.personalised, correction: model.correction, card: { name: model.card.name } };
   },
-  setHead: (m) => need().requireModel().setHeadWeights(m.weights),
+  setHead: (m) => need().requireModel().setHeadWeights(m.weights, true, m.correction ?? null),
   memory: () => ({ ...tf.memory() }),
   dispose: () => {
     core?.dispose();

@@ -20,6 +20,8 @@ import numpy as np
 from webeyetrack import constants
 from webeyetrack.geometry.screen import Screen
 
+from .correction import OutputCorrection, card_correction_options, fit_output_correction
+
 
 class ModelError(Exception):
     """A missing or unusable model directory (message says what to do)."""
@@ -44,6 +46,10 @@ def check_card(card: dict) -> dict:
     if not (a.get("learning_rate", 0) > 0 and int(a.get("steps", 0)) > 0):
         raise ModelError("model card: adaptation.learning_rate and steps must be positive")
     face_origin_scale(card)
+    try:
+        card_correction_options(card)
+    except ValueError as exc:
+        raise ModelError(str(exc)) from exc
     return card
 
 
@@ -62,6 +68,8 @@ class AdaptResult:
     start_loss: float
     final_loss: float
     ms: float
+    #: the output correction fitted after the head steps (None: the card has none)
+    correction: OutputCorrection | None = None
 
 
 def output_screen(card: dict) -> Screen:
@@ -105,6 +113,8 @@ class GazeModel:
         if missing:
             raise ModelError(f"model card: adapt layers {missing} are not in the head model")
         self.initial_head = [w.copy() for w in self.head.get_weights()]
+        self.correction_options = card_correction_options(self.card)
+        self.correction: OutputCorrection | None = None
         self.personalised = False
         self._encode = tf.function(lambda x: self.encoder(x, training=False))
         self._head = tf.function(lambda e, p: self.head([e, p], training=False))
@@ -119,21 +129,27 @@ class GazeModel:
 
     def predict(self, embedding: np.ndarray, pose: np.ndarray) -> tuple[float, float]:
         out = self._head(np.asarray(embedding, np.float32)[None], np.asarray(pose, np.float32)[None]).numpy()[0]
+        if self.correction is not None:
+            out = self.correction.apply(out)
         return float(out[0]), float(out[1])
 
     def reset_head(self) -> None:
         self.head.set_weights(self.initial_head)
+        self.correction = None
         self.personalised = False
 
     def adapt(self, embeddings: np.ndarray, poses: np.ndarray, targets: np.ndarray) -> AdaptResult:
         """The card's procedure: from the shipped head, ``steps`` SGD steps at ``learning_rate`` on
-        the ``adapt_layers`` with loss mean_i sum_xy (pred - target)^2, all samples in one batch."""
+        the ``adapt_layers`` with loss mean_i sum_xy (pred - target)^2, all samples in one batch;
+        then, when the card has ``output_correction``, the per-axis correction of
+        :mod:`webeyetrack.tracker.correction` fitted on the adapted head's answers."""
         tf = self.tf
         if len(embeddings) == 0:
             raise ValueError("adapt: no calibration samples")
         a = self.card["adaptation"]
         t0 = time.perf_counter()
         self.head.set_weights(self.initial_head)
+        self.correction = None
         e = tf.constant(np.asarray(embeddings, np.float32))
         p = tf.constant(np.asarray(poses, np.float32))
         y = tf.constant(np.asarray(targets, np.float32))
@@ -151,5 +167,9 @@ class GazeModel:
             for v, g in zip(variables, tape.gradient(loss, variables), strict=True):
                 v.assign_sub(lr * g)
         final = float(loss_fn())
+        if self.correction_options is not None:
+            pred = self.head([e, p], training=False).numpy()
+            self.correction = fit_output_correction(pred, targets, **self.correction_options)
         self.personalised = True
-        return AdaptResult(len(embeddings), int(a["steps"]), lr, start, final, 1000 * (time.perf_counter() - t0))
+        return AdaptResult(len(embeddings), int(a["steps"]), lr, start, final, 1000 * (time.perf_counter() - t0),
+                           self.correction)

@@ -7,10 +7,12 @@
 // that adapt; every other weight is frozen), optimizer ('sgd'), learning_rate, steps, the loss
 // (mean over samples of the squared PoG error, all samples in one batch every step), start_from
 // (the shipped head weights, every time calibration restarts) and input_normalisation
-// (patch = uint8 / 255; head pose = [R row-major (9), face_origin_cm / S (3)]).
+// (patch = uint8 / 255; head pose = [R row-major (9), face_origin_cm / S (3)]) and, optionally,
+// output_correction (the per-axis correction of correction.js fitted after the head steps).
 
 import { DEFAULT_CAMERA_OFFSET_CM, DEFAULT_SCREEN_HEIGHT_CM, DEFAULT_SCREEN_WIDTH_CM } from '../constants.js';
 import { Screen } from '../geometry/screen.js';
+import { applyOutputCorrection, cardCorrectionOptions, checkCorrection, fitOutputCorrection } from './correction.js';
 
 /**
  * @typedef {Object} ModelCard  the parts of webeyetrack-model-card/1 the tracker uses
@@ -26,7 +28,8 @@ import { Screen } from '../geometry/screen.js';
  *
  * @typedef {{embedding: Float32Array, pose: Float32Array, target: [number, number]}} AdaptSample
  * @typedef {{name: string, shape: number[], data: Float32Array}} NamedWeight
- * @typedef {{samples: number, steps: number, learningRate: number, startLoss: number, finalLoss: number, ms: number}} AdaptResult
+ * @typedef {{samples: number, steps: number, learningRate: number, startLoss: number, finalLoss: number, ms: number,
+ *            correction: import('./correction.js').OutputCorrection | null}} AdaptResult
  */
 
 /** Read the face-origin scale S (cm) from the card's head-pose normalisation text. */
@@ -69,6 +72,7 @@ export function checkCard(card) {
   if (!(a.learning_rate > 0) || !(Number.isInteger(a.steps) && a.steps > 0)) throw new Error('model card: adaptation.learning_rate and steps must be positive');
   faceOriginScale(card);
   outputScreen(card);
+  cardCorrectionOptions(card);
   return card;
 }
 
@@ -104,6 +108,9 @@ export class GazeModel {
     }
     /** @type {NamedWeight[]} the shipped head weights (start of every adaptation) */
     this.initialHead = this.getHeadWeights();
+    this.correctionOptions = cardCorrectionOptions(card);
+    /** @type {import('./correction.js').OutputCorrection | null} applied after the head (set by adapt / setHeadWeights) */
+    this.correction = null;
     /** true once adapt() or setHeadWeights() gave a personalised head */
     this.personalised = false;
   }
@@ -151,7 +158,9 @@ export class GazeModel {
     const tf = this.tf;
     return tf.tidy(() => {
       const out = this.head.predict([tf.tensor2d(embedding, [1, embedding.length]), tf.tensor2d(pose, [1, pose.length])]).dataSync();
-      return [out[0], out[1]];
+      /** @type {[number, number]} */
+      const p = [out[0], out[1]];
+      return this.correction ? applyOutputCorrection(this.correction, p) : p;
     });
   }
 
@@ -160,8 +169,12 @@ export class GazeModel {
     return this.head.weights.map((w) => ({ name: w.originalName ?? w.name, shape: w.shape.slice(), data: Float32Array.from(w.read().dataSync()) }));
   }
 
-  /** Replace the head weights (e.g. restored from IndexedDB); shapes must match. @param {NamedWeight[]} weights */
-  setHeadWeights(weights, personalised = true) {
+  /**
+   * Replace the head weights (e.g. restored from IndexedDB); shapes must match.
+   * @param {NamedWeight[]} weights @param {boolean} [personalised]
+   * @param {import('./correction.js').OutputCorrection | null} [correction]  saved with the weights
+   */
+  setHeadWeights(weights, personalised = true, correction = null) {
     const cur = this.head.weights;
     if (!Array.isArray(weights) || weights.length !== cur.length) {
       throw new Error(`head weights: expected ${cur.length} arrays, got ${weights?.length}`);
@@ -171,8 +184,10 @@ export class GazeModel {
       if (w.shape.join('x') !== cur[i].shape.join('x')) throw new Error(`head weight ${i} has shape ${w.shape}, expected ${cur[i].shape}`);
       return tf.tensor(w.data, w.shape);
     });
+    const corr = checkCorrection(correction);
     this.head.setWeights(tensors);
     tf.dispose(tensors);
+    this.correction = corr;
     this.personalised = personalised;
   }
 
@@ -214,12 +229,17 @@ export class GazeModel {
       startLoss = tf.tidy(() => loss().dataSync()[0]);
       for (let i = 0; i < a.steps; i++) opt.minimize(loss, false, varList);
       finalLoss = tf.tidy(() => loss().dataSync()[0]);
+      if (this.correctionOptions) {
+        const out = tf.tidy(() => this.head.predict([emb, pose]).dataSync());
+        const pred = samples.map((_, i) => [out[2 * i], out[2 * i + 1]]);
+        this.correction = fitOutputCorrection(pred, samples.map((s) => s.target), this.correctionOptions);
+      }
     } finally {
       opt.dispose();
       tf.dispose([emb, pose, target]);
     }
     this.personalised = true;
-    return { samples: n, steps: a.steps, learningRate: a.learning_rate, startLoss, finalLoss, ms: Date.now() - t0 };
+    return { samples: n, steps: a.steps, learningRate: a.learning_rate, startLoss, finalLoss, ms: Date.now() - t0, correction: this.correction };
   }
 
   dispose() {

@@ -504,7 +504,7 @@ export class WebEyeTrack {
   async saveCalibration() {
     const { key, head } = await this.calibrationKey();
     if (!head.personalised) throw new Error('nothing to save: the tracker is not calibrated');
-    await saveHead(key, head.weights, { screen: this.options.screen });
+    await saveHead(key, head.weights, { screen: this.options.screen, correction: head.correction ?? null });
     return key;
   }
 
@@ -513,7 +513,7 @@ export class WebEyeTrack {
     const { key } = await this.calibrationKey();
     const rec = await loadHead(key);
     if (!rec) return false;
-    await this._call('setHead', { weights: rec.weights });
+    await this._call('setHead', { weights: rec.weights, correction: rec.meta?.correction ?? null });
     return true;
   }
 

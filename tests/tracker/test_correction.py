@@ -1,0 +1,89 @@
+"""Output correction after the head steps (webeyetrack/tracker/correction.py): the closed form,
+the shared vectors the JS twin is tested on, and GazeModel.adapt applying the card's correction."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from webeyetrack.tracker.correction import OutputCorrection, card_correction_options, fit_output_correction
+from webeyetrack.tracker.gaze_model import GazeModel, ModelError
+
+from .conftest import TEST_MODEL
+from .make_correction_vectors import OUT, PARITY, PARITY_RIDGES, build
+
+
+def test_shared_vectors_are_up_to_date():
+    got, want = build(), json.loads(OUT.read_text())
+    assert got["parity_case"] == want["parity_case"] and len(got["cases"]) == len(want["cases"])
+    for g, w in zip(got["cases"], want["cases"], strict=True):
+        for k in ("mean_p", "gain", "offset"):
+            np.testing.assert_allclose(g["correction"][k], w["correction"][k], rtol=1e-12, atol=1e-15)
+        np.testing.assert_allclose(g["corrected"], w["corrected"], rtol=1e-12, atol=1e-15)
+
+
+def test_unregularised_fit_undoes_an_affine_distortion_exactly():
+    rng = np.random.default_rng(0)
+    t = rng.uniform(-0.4, 0.4, (9, 2))
+    p = t * np.array([0.55, 0.8]) + np.array([0.2, -0.07])  # compressed, shifted answers
+    c = fit_output_correction(p, t, 0.0, 0.0)
+    np.testing.assert_allclose(c.apply(p), t, atol=1e-12)
+    q = rng.uniform(-0.5, 0.5, (5, 2))
+    np.testing.assert_allclose(c.apply(q * np.array([0.55, 0.8]) + np.array([0.2, -0.07])), q, atol=1e-12)
+
+
+def test_ridges_shrink_toward_no_change():
+    rng = np.random.default_rng(1)
+    t = rng.uniform(-0.4, 0.4, (20, 2))
+    p = 0.5 * t + 0.1
+    full = fit_output_correction(p, t, 0.0, 0.0)
+    half = fit_output_correction(p, t, 0.0, 1.0)
+    np.testing.assert_allclose(np.asarray(half.offset), np.asarray(full.offset) / 2)
+    big = fit_output_correction(p, t, 1e9, 1e9)
+    np.testing.assert_allclose(big.apply(p), p, atol=1e-8)
+    # one sample: a pure offset (no spread to fit a gain on), even without a gain ridge
+    one = fit_output_correction(p[:1], t[:1], 0.0, 0.0)
+    assert one.gain == (0.0, 0.0)
+    np.testing.assert_allclose(one.apply(p[:1]), t[:1])
+    with pytest.raises(ValueError, match="non-empty"):
+        fit_output_correction(np.zeros((0, 2)), np.zeros((0, 2)), 0.0, 0.0)
+    assert OutputCorrection.from_dict(full.to_dict()) == full and OutputCorrection.from_dict(None) is None
+
+
+def test_card_options_are_checked():
+    assert card_correction_options({"adaptation": {}}) is None
+    assert card_correction_options({"adaptation": {"output_correction": {"gain_ridge": 0.01, "offset_ridge": 0}}}) == {
+        "gain_ridge": 0.01, "offset_ridge": 0.0}
+    for bad in ({"gain_ridge": -1, "offset_ridge": 0}, {"gain_ridge": "x", "offset_ridge": 0}, {"offset_ridge": 0}):
+        with pytest.raises(ValueError, match="output_correction"):
+            card_correction_options({"adaptation": {"output_correction": bad}})
+
+
+def test_adapt_fits_the_cards_correction_on_the_adapted_head():
+    """From the parity fixture's start weights and samples, adapt() ends at the fixture's head and
+    then at the correction the shared vectors state for its answers (what the JS test checks too)."""
+    fx = json.loads(PARITY.read_text())["adaptation"]
+    model = GazeModel(TEST_MODEL)
+    model.initial_head = [np.asarray(w, np.float32) for w in fx["start_weights"]]
+    model.card = {**model.card, "adaptation": {**model.card["adaptation"], "learning_rate": fx["learning_rate"],
+                                               "steps": fx["steps"]}}
+    model.correction_options = {"gain_ridge": PARITY_RIDGES[0], "offset_ridge": PARITY_RIDGES[1]}
+    r = model.adapt(np.array(fx["embedding"]), np.array(fx["head_pose"]), np.array(fx["target"]))
+    want = json.loads(OUT.read_text())
+    want = want["cases"][want["parity_case"]]["correction"]
+    for k in ("mean_p", "gain", "offset"):
+        np.testing.assert_allclose(getattr(r.correction, k), want[k], atol=2e-6)
+    # predict() answers the corrected point, and the correction lowers the calibration error
+    emb, pose, tgt = np.array(fx["embedding"]), np.array(fx["head_pose"]), np.array(fx["target"])
+    pred = np.array([model.predict(e, p) for e, p in zip(emb, pose, strict=True)])
+    np.testing.assert_allclose(pred, r.correction.apply(np.array(fx["final_pred"])), atol=2e-6)
+    assert np.mean(np.sum((pred - tgt) ** 2, 1)) < fx["final_loss"]
+    model.reset_head()
+    assert model.correction is None and not model.personalised
+    with pytest.raises(ModelError, match="output_correction"):
+        from webeyetrack.tracker.gaze_model import check_card
+
+        check_card({**model.card, "adaptation": {**model.card["adaptation"], "output_correction": {"gain_ridge": -1,
+                                                                                                  "offset_ridge": 0}}})

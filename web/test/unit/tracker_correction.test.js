@@ -1,0 +1,86 @@
+// Output correction (src/tracker/correction.js) against the Python twin's shared vectors
+// (tests/golden/correction_vectors.json), and GazeModel.adapt() ending at the correction Python
+// states for the parity fixture's adapted head; saved/restored with the head weights.
+import { test } from 'node:test';
+import assert from 'node:assert/strict';
+import fs from 'node:fs';
+import path from 'node:path';
+import { fileURLToPath } from 'node:url';
+import * as tf from '@tensorflow/tfjs';
+import { applyOutputCorrection, cardCorrectionOptions, checkCorrection, fitOutputCorrection } from '../../src/tracker/correction.js';
+import { GazeModel, checkCard } from '../../src/tracker/gaze_model.js';
+
+const here = path.dirname(fileURLToPath(import.meta.url));
+const root = path.resolve(here, '..', '..', '..');
+const golden = JSON.parse(fs.readFileSync(path.join(root, 'tests', 'golden', 'correction_vectors.json'), 'utf8'));
+const parity = path.join(root, 'tests', 'blazegaze', 'fixtures', 'parity');
+const fixture = JSON.parse(fs.readFileSync(path.join(parity, 'fixture.json'), 'utf8'));
+
+function close(a, b, tol, what) {
+  a.forEach((v, i) => assert.ok(Math.abs(v - b[i]) <= tol, `${what}[${i}]: ${v} vs ${b[i]}`));
+}
+
+test('fit and apply match Python on every shared case', () => {
+  for (const c of golden.cases) {
+    const got = fitOutputCorrection(c.pred, c.target, { gainRidge: c.gain_ridge, offsetRidge: c.offset_ridge });
+    close(got.meanP, c.correction.mean_p, 1e-12, 'meanP');
+    close(got.gain, c.correction.gain, 1e-12, 'gain');
+    close(got.offset, c.correction.offset, 1e-12, 'offset');
+    c.query.forEach((q, i) => close(applyOutputCorrection(got, q), c.corrected[i], 1e-12, 'corrected'));
+  }
+});
+
+test('card options and stored corrections are checked', () => {
+  assert.equal(cardCorrectionOptions({ adaptation: {} }), null);
+  assert.deepEqual(cardCorrectionOptions({ adaptation: { output_correction: { gain_ridge: 0.01, offset_ridge: 0 } } }), { gainRidge: 0.01, offsetRidge: 0 });
+  assert.throws(() => cardCorrectionOptions({ adaptation: { output_correction: { gain_ridge: -1, offset_ridge: 0 } } }), /output_correction/);
+  assert.throws(() => cardCorrectionOptions({ adaptation: { output_correction: { offset_ridge: 0 } } }), /output_correction/);
+  assert.equal(checkCorrection(null), null);
+  assert.throws(() => checkCorrection({ meanP: [0, 0], gain: [0], offset: [0, 0] }), /bad output correction/);
+  assert.throws(() => fitOutputCorrection([], [], { gainRidge: 0, offsetRidge: 0 }), /non-empty/);
+});
+
+/** tf.io handler reading model.json + shards from disk. */
+function diskHandler(dir) {
+  const json = JSON.parse(fs.readFileSync(path.join(dir, 'model.json'), 'utf8'));
+  const specs = [];
+  const bufs = [];
+  for (const g of json.weightsManifest) {
+    specs.push(...g.weights);
+    for (const p of g.paths) bufs.push(fs.readFileSync(path.join(dir, p)));
+  }
+  const all = Buffer.concat(bufs);
+  return tf.io.fromMemory({ modelTopology: json.modelTopology, weightSpecs: specs, weightData: all.buffer.slice(all.byteOffset, all.byteOffset + all.byteLength) });
+}
+
+test('adapt() with the card correction ends at the Python correction; save/restore keeps it', async () => {
+  await tf.setBackend('cpu');
+  const pc = golden.cases[golden.parity_case];
+  const card = {
+    name: 'parity fixture', format: 'webeyetrack-model-card/1', test_fixture: true,
+    files: { encoder: 'encoder/model.json', head: 'head/model.json' },
+    inputs: { patch: [128, 512, 3], head_pose: [12] }, embedding_dim: fixture.adaptation.embedding[0].length,
+    adaptation: { ...fixture.adaptation, output_correction: { gain_ridge: pc.gain_ridge, offset_ridge: pc.offset_ridge } },
+  };
+  checkCard(card);
+  assert.throws(() => checkCard({ ...card, adaptation: { ...card.adaptation, output_correction: { gain_ridge: 'x', offset_ridge: 0 } } }), /output_correction/);
+  const m = await GazeModel.load(tf, { card, encoder: diskHandler(path.join(parity, 'model', 'encoder')), head: diskHandler(path.join(parity, 'model', 'head')) });
+  const a = fixture.adaptation;
+  const samples = a.embedding.map((e, i) => ({ embedding: Float32Array.from(e), pose: Float32Array.from(a.head_pose[i]), target: a.target[i] }));
+  const r = m.adapt(samples);
+  close(r.correction.meanP, pc.correction.mean_p, 2e-6, 'meanP');
+  close(r.correction.gain, pc.correction.gain, 2e-5, 'gain');
+  close(r.correction.offset, pc.correction.offset, 2e-6, 'offset');
+  const p0 = m.predict(samples[0].embedding, samples[0].pose);
+  const pyCorr = { meanP: pc.correction.mean_p, gain: pc.correction.gain, offset: pc.correction.offset };
+  close(p0, applyOutputCorrection(pyCorr, a.final_pred[0]), 2e-5, 'corrected answer');
+  // what the tracker saves (weights + correction) restores the same answers
+  const saved = structuredClone({ weights: m.getHeadWeights(), correction: m.correction });
+  m.resetHead();
+  assert.equal(m.correction, null);
+  const p1 = m.predict(samples[0].embedding, samples[0].pose);
+  assert.ok(Math.hypot(p1[0] - p0[0], p1[1] - p0[1]) > 1e-3, 'the shipped head answers differently');
+  m.setHeadWeights(saved.weights, true, saved.correction);
+  close(m.predict(samples[0].embedding, samples[0].pose), p0, 1e-6, 'restored');
+  m.dispose();
+});
