@@ -8,7 +8,9 @@
 //                 used as if it were on the participant's screen (what the tracker did before)
 // and the error of always answering the screen centre. Errors in cm on the real screen.
 //
-//   node benchmarks/screen_sizes.mjs [--subjects a,b] [--out build/bench/screen_sizes.json]
+//   node benchmarks/screen_sizes.mjs [--subjects a,b] [--model DIR] [--no-naive] [--out build/bench/screen_sizes.json]
+//
+// --no-naive skips the naive column (half the tracking time), e.g. to compare two models.
 //
 // Sessions are rendered once into build/bench/screens/ (about 40 s each; tracking about 20 s each).
 
@@ -25,6 +27,7 @@ const { values: args } = parseArgs({
     subjects: { type: 'string', default: 'grace_hopper-v093,astronaut-v107' },
     model: { type: 'string', default: TRAINED_MODEL_DIR },
     out: { type: 'string', default: path.join(REPO_ROOT, 'build', 'bench', 'screen_sizes.json') },
+    'no-naive': { type: 'boolean', default: false },
   },
 });
 
@@ -50,14 +53,15 @@ for (const subject of args.subjects.split(',')) {
     const calib = dotWindows(session.truth, 'calibration');
     const valid = dotWindows(session.truth, 'validation');
     const aware = scoreWindows(trackPython(session, calib, args.model).samples, valid, session.script).overall;
-    const naive = scoreWindows(trackPython(session, calib, args.model, { screen: modelScreen }).samples, valid, session.script).overall;
+    const naive = args['no-naive'] ? null
+      : scoreWindows(trackPython(session, calib, args.model, { screen: modelScreen }).samples, valid, session.script).overall;
     const row = { subject, screen: label, width_cm: w, height_cm: h, camera_offset_cm: off,
-      aware_cm: aware.accuracy.cm, aware_deg: aware.accuracy.deg, naive_cm: naive.accuracy.cm, centre_cm: centreBaselineCm(valid, session.script) };
+      aware_cm: aware.accuracy.cm, aware_deg: aware.accuracy.deg, naive_cm: naive ? naive.accuracy.cm : null, centre_cm: centreBaselineCm(valid, session.script) };
     rows.push(row);
-    console.log(`${subject.padEnd(18)} ${label.padEnd(32)} screen-aware ${row.aware_cm.toFixed(2)} cm (${row.aware_deg.toFixed(2)} deg)  naive ${row.naive_cm.toFixed(2)} cm  centre ${row.centre_cm.toFixed(2)} cm`);
+    console.log(`${subject.padEnd(18)} ${label.padEnd(32)} screen-aware ${row.aware_cm.toFixed(2)} cm (${row.aware_deg.toFixed(2)} deg)  naive ${naive ? `${row.naive_cm.toFixed(2)} cm` : 'n/a'}  centre ${row.centre_cm.toFixed(2)} cm`);
   }
 }
 const mean = (k) => rows.reduce((a, r) => a + r[k], 0) / rows.length;
-console.log(`mean over ${rows.length} sessions: screen-aware ${mean('aware_cm').toFixed(2)} cm, naive ${mean('naive_cm').toFixed(2)} cm, centre ${mean('centre_cm').toFixed(2)} cm`);
+console.log(`mean over ${rows.length} sessions: screen-aware ${mean('aware_cm').toFixed(2)} cm, naive ${args['no-naive'] ? 'n/a' : `${mean('naive_cm').toFixed(2)} cm`}, centre ${mean('centre_cm').toFixed(2)} cm`);
 mkdirSync(path.dirname(args.out), { recursive: true });
 writeFileSync(args.out, JSON.stringify({ model: card.exported_at, rows }, null, 2));

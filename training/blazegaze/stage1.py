@@ -176,6 +176,19 @@ def train_stage1(cfg: Config, prep: Prepared | None = None, resume: bool = True)
         val_idx = np.random.default_rng(cfg.seed).choice(val_idx, s.max_val_samples, replace=False)
     history = []
     t0 = time.time()
+    summary_path = out / "summary.json"
+    prev_history = json.loads(summary_path.read_text()).get("history", []) if summary_path.exists() else []
+    prev_seconds = json.loads(summary_path.read_text()).get("seconds", 0.0) if summary_path.exists() else 0.0
+
+    def write_summary() -> dict:
+        # after every epoch, so a run stopped between epochs keeps its whole history
+        first = history[0]["epoch"] if history else 0
+        summary = {"history": [h for h in prev_history if h["epoch"] < first] + history,
+                   "best_val_gaze_loss": float(best_var.numpy()),
+                   "seconds": prev_seconds + time.time() - t0, "data": prep.summary()}
+        summary_path.write_text(json.dumps(summary, indent=2))
+        return summary
+
     for epoch in range(int(epoch_var.numpy()), s.epochs):
         rng = np.random.default_rng(cfg.seed * 1000 + epoch)
         sums = np.zeros(5)
@@ -215,22 +228,17 @@ def train_stage1(cfg: Config, prep: Prepared | None = None, resume: bool = True)
             models.train.save_weights(str(out / "best.h5"))
         epoch_var.assign(epoch + 1)
         manager.save()
+        write_summary()
         print(
             f"stage1 epoch {epoch + 1}/{s.epochs}: train loss {train_m[0]:.4f} err {train_m[4]:.4f} | "
             f"val loss {val_m[0]:.4f} gaze {val_m[2]:.4f} err {val_m[4]:.4f}{' *' if improved else ''}"
         )
     if not (out / "best.h5").exists():
         models.train.save_weights(str(out / "best.h5"))
-    summary = {"history": history, "best_val_gaze_loss": float(best_var.numpy()),
-               "seconds": time.time() - t0, "data": prep.summary()}
     old = out / "summary.json"
     if old.exists() and not history:
         return json.loads(old.read_text())
-    if old.exists():
-        prev = json.loads(old.read_text()).get("history", [])
-        summary["history"] = [h for h in prev if h["epoch"] < (history[0]["epoch"] if history else 0)] + history
-    old.write_text(json.dumps(summary, indent=2))
-    return summary
+    return write_summary()
 
 
 def load_stage1(cfg: Config) -> BlazeGazeModels:

@@ -1,0 +1,153 @@
+"""Choose (and measure) the output correction that ends personalisation, on synthetic sessions.
+
+The model card's ``adaptation.output_correction`` (webeyetrack/tracker/correction.py) is a
+per-axis gain + offset fitted on the calibration samples after the head's SGD steps, shrunk
+toward "no change" by two ridges. Which ridges is an empirical question: too little shrinkage
+and noise in 9 dots is fitted, too much and a person's offset stays. This script renders sessions
+of faces that no training set and no other benchmark uses (ids 2xx), each one
+
+    calibration (3x3 dots) -> validation (5 dots, head still) -> 4 s free viewing while the head
+    moves (3-7 cm, 5-10 deg) -> validation again (same 5 dots, head moved)
+
+on a mix of laptop and monitor screens, runs the Python tracker (the browser's pipeline) once per
+session, and scores every (gain ridge, offset ridge) of a grid on both validation phases: accuracy
+in cm of each dot's mean answer, averaged over dots and sessions. "none" is the head steps alone
+(what the tracker did before); "offset only" has an infinite gain ridge.
+
+    .venv/bin/python benchmarks/calibration_correction.py [--model models_tfjs/blazegaze] [--sessions 6]
+        [--out build/bench/calibration_correction.json]
+
+Sessions are rendered once into build/bench/correction/ (about a minute each).
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+ROOT = Path(__file__).resolve().parents[1]
+# (label, width cm, height cm, camera above the top edge cm)
+SCREENS = [("15.6 in laptop", 34.0, 19.0, 1.0), ("24 in monitor", 53.1, 29.9, 2.0), ("13.3 in laptop", 28.6, 17.9, 0.7),
+           ("27 in monitor", 59.8, 33.6, 2.5), ("14 in laptop", 31.0, 17.4, 0.8), ("21.5 in monitor", 47.6, 26.8, 2.0)]
+OFFSETS = [{"x_cm": 4, "y_cm": -1, "distance_cm": -6, "yaw_deg": 8}, {"x_cm": -5, "y_cm": 2, "distance_cm": 7, "yaw_deg": -10},
+           {"x_cm": 3, "y_cm": -2, "distance_cm": -5, "yaw_deg": -6, "pitch_deg": 6}]
+VALIDATION = [[0, 0], [-0.25, -0.25], [0.25, -0.25], [-0.25, 0.25], [0.25, 0.25]]
+GRID = [("none", None), ("offset only", (1e12, 0.0)), ("gain 1", (1.0, 0.0)), ("gain 0.1", (0.1, 0.0)),
+        ("gain 0.03", (0.03, 0.0)), ("gain 0.01", (0.01, 0.0)), ("gain 0.003", (0.003, 0.0)), ("gain 0", (0.0, 0.0)),
+        ("gain 0.01, offset 0.25", (0.01, 0.25)), ("gain 0.01, offset 1", (0.01, 1.0))]
+
+
+def session_script(i: int) -> tuple[str, dict]:
+    identity = ("astronaut", "grace_hopper")[i % 2]
+    subject = f"{identity}-v{201 + i:03d}"
+    label, w, h, off = SCREENS[i % len(SCREENS)]
+    dots = {"dot_ms": 1500, "margin": 0.1}
+    moved = OFFSETS[i % len(OFFSETS)]
+    return label, {
+        "seed": 301 + i, "subject": subject, "fps": 15, "width": 640, "height": 480, "hfov_deg": 60,
+        "screen": {"width_cm": w, "height_cm": h, "camera_offset_cm": off},
+        "head": {"x_cm": 0, "y_cm": 4, "distance_cm": 60},
+        "phases": [{"type": "calibration", "grid": 3, **dots}, {"type": "validation", "targets": VALIDATION, **dots},
+                   {"type": "free", "duration_ms": 4000, "fixation_ms": [250, 900], "drift_cm": 1, "head_offset": moved},
+                   {"type": "validation", "targets": VALIDATION, "head_offset": moved, **dots}],
+    }
+
+
+def render(script: dict, out: Path) -> Path:
+    if (out / "truth.csv").exists():
+        return out
+    out.parent.mkdir(parents=True, exist_ok=True)
+    spec = out.parent / f"{out.name}.json"
+    spec.write_text(json.dumps(script))
+    subprocess.run([str(ROOT / ".venv" / "bin" / "webeyetrack"), "synth", "session", "--script", str(spec), "--out", str(out)],
+                   check=True, stdout=subprocess.DEVNULL)
+    return out
+
+
+def windows(truth: list[dict], phase: str) -> list[dict]:
+    """One window per settled dot of ``phase`` (phase_index kept apart), as the JS benchmarks do."""
+    by: dict[str, dict] = {}
+    for r in truth:
+        if r["phase"] != phase or r["saccade"] != "0":
+            continue
+        k = f"{r['phase_index']}/{r['dot_index']}"
+        t = float(r["t_ms"])
+        w = by.setdefault(k, {"target": (float(r["dot_x"]), float(r["dot_y"])), "from": t, "to": t,
+                              "phase_index": int(r["phase_index"])})
+        w["to"] = t
+    return list(by.values())
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--model", default=str(ROOT / "models_tfjs" / "blazegaze"))
+    ap.add_argument("--sessions", type=int, default=6)
+    ap.add_argument("--out", default=str(ROOT / "build" / "bench" / "calibration_correction.json"))
+    a = ap.parse_args()
+
+    from webeyetrack.geometry.screen import Screen
+    from webeyetrack.tracker import Tracker
+    from webeyetrack.tracker.io import read_video
+
+    results = []
+    for i in range(a.sessions):
+        label, script = session_script(i)
+        d = render(script, ROOT / "build" / "bench" / "correction" / f"{i}-{script['subject']}")
+        truth = list(csv.DictReader(open(d / "truth.csv")))
+        cal = windows(truth, "calibration")
+        val = windows(truth, "validation")
+        phases = sorted({w["phase_index"] for w in val})
+        sc = script["screen"]
+        screen = Screen(width_cm=sc["width_cm"], height_cm=sc["height_cm"], camera_offset_cm=sc["camera_offset_cm"])
+        focal = 320 / np.tan(np.radians(30))
+        tracker = Tracker(model_dir=a.model, screen=screen, focal_px=focal)
+        tracker.collector.keep_all = True
+        _, frames = read_video(d / "session.webm")
+        try:
+            ms = [tracker.measure(rgb, t) for _, t, rgb in tqdm(frames, desc=f"session {i} measure", unit="frame", leave=False)]
+        finally:
+            tracker.close()
+        for w in cal:
+            tracker.add_calibration_point(w["target"], w["from"], w["to"], adapt=False)
+        row = {"subject": script["subject"], "screen": label, "still": {}, "moved": {}}
+        size = np.array([sc["width_cm"], sc["height_cm"]])
+        for name, ridges in GRID:
+            tracker.model.correction_options = (None if ridges is None
+                                                else {"gain_ridge": ridges[0], "offset_ridge": ridges[1]})
+            tracker.personalise(ms[-1].t)
+            samples = [tracker.emit(m)[0] for m in ms]
+            t = np.array([s.t for s in samples])
+            xy = np.array([[np.nan, np.nan] if s.x is None else [s.x, s.y] for s in samples], dtype=float)
+            for key, ph in (("still", phases[0]), ("moved", phases[-1])):
+                errs = []
+                for w in (w for w in val if w["phase_index"] == ph):
+                    m = (t >= w["from"] - 1e-6) & (t <= w["to"] + 1e-6) & np.isfinite(xy[:, 0])
+                    if m.any():
+                        errs.append(float(np.linalg.norm((xy[m].mean(axis=0) - np.asarray(w["target"])) * size)))
+                row[key][name] = float(np.mean(errs)) if errs else float("nan")
+        results.append(row)
+        print(f"{i} {script['subject']:18s} {label:16s} still: none {row['still']['none']:.2f} -> gain 0.01 "
+              f"{row['still']['gain 0.01']:.2f} cm | moved: none {row['moved']['none']:.2f} -> {row['moved']['gain 0.01']:.2f} cm",
+              flush=True)
+
+    print(f"\nmodel {a.model}; {len(results)} sessions; accuracy (cm) of each dot's mean answer, mean over dots and sessions")
+    print(f"{'correction (ridges x N)':26s} {'head still':>11s} {'head moved':>11s}   per session (still / moved)")
+    for name, _ in GRID:
+        s = [r["still"][name] for r in results]
+        m = [r["moved"][name] for r in results]
+        per = "  ".join(f"{x:.1f}/{y:.1f}" for x, y in zip(s, m, strict=True))
+        print(f"{name:26s} {np.nanmean(s):11.2f} {np.nanmean(m):11.2f}   {per}")
+    Path(a.out).parent.mkdir(parents=True, exist_ok=True)
+    Path(a.out).write_text(json.dumps({"model": a.model, "grid": [[n, r] for n, r in GRID], "sessions": results}, indent=2))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
