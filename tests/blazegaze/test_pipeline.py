@@ -59,7 +59,8 @@ def test_eval_reports_all_methods_on_same_frames(run):
     ev = run["out"] / "eval"
     res = json.loads((ev / "results.json").read_text())
     assert res["ks"] == [0, 1, 3, 5, 9]
-    assert set(res["methods"]) == {"blazegaze", "blazegaze_stage1_head", "webgazer", "geometry_ridge", "oracle_offset"}
+    assert set(res["methods"]) == {"blazegaze", "blazegaze_corrected", "blazegaze_stage1_head", "webgazer",
+                                   "geometry_ridge", "oracle_offset"}
     for m in res["methods"]:
         for k in res["ks"]:
             v = res["mean"][m][str(k)]
@@ -69,7 +70,10 @@ def test_eval_reports_all_methods_on_same_frames(run):
     assert res["mean"]["webgazer"]["0"]["cm"] != res["mean"]["webgazer"]["1"]["cm"]
     assert (ev / "errors_vs_k.png").stat().st_size > 10_000
     assert "| blazegaze |" in (ev / "table.md").read_text()
-    assert len((ev / "per_subject.csv").read_text().splitlines()) == 1 + len(res["subjects"]) * 5 * 5
+    assert len((ev / "per_subject.csv").read_text().splitlines()) == 1 + len(res["subjects"]) * 6 * 5
+    # the output correction only acts once there are calibration samples
+    assert res["mean"]["blazegaze_corrected"]["0"] == res["mean"]["blazegaze"]["0"]
+    assert res["mean"]["blazegaze_corrected"]["9"] != res["mean"]["blazegaze"]["9"]
     # the ceiling of a per-person constant correction: no k-dependence. Subtracting the mean
     # residual minimises the SQUARED error, so the mean distance may end a hair above k = 0 on an
     # untrained model; the triangle inequality bounds it by twice the k = 0 error.
@@ -95,6 +99,7 @@ def test_export_writes_tfjs_models_and_card(run):
     assert a["optimizer"] == "sgd" and a["learning_rate"] == s2["chosen"]["inner_lr"]
     assert a["steps"] == 3 and a["adapt_layers"] == ["head_dense_1", "head_dense_2", "head_out"]
     assert "uint8 / 255" in a["input_normalisation"]["patch"]
+    assert a["output_correction"]["gain_ridge"] == 0.01 and a["output_correction"]["offset_ridge"] == 0.0  # config defaults
     assert card["embedding_dim"] == 4 * 16 * 8
     assert card["evaluation"]["pose_group"]["mean"]["blazegaze"]["9"]["cm"] > 0
     assert card["training"]["data"]["frames"]["train"] > 0

@@ -7,7 +7,10 @@ midpoints, so that k = 1, 3, 5, 9 use the first k. The query frames are the subj
 pose clusters (the head has moved since calibration); in ``random`` mode calibration frames come from
 all poses and the query is the rest. Every method sees exactly the same calibration and query frames:
 
-* ``blazegaze``: meta-learned head adapted with the model card's procedure (k = 0: no adaptation);
+* ``blazegaze``: meta-learned head adapted with the model card's SGD steps (k = 0: no adaptation);
+* ``blazegaze_corrected``: the same, then the output correction of the config's ridges
+  (``maml.correction_*``, what the card ships; webeyetrack/tracker/correction.py) fitted on the k
+  calibration frames; equal to ``blazegaze`` when the config has no correction;
 * ``blazegaze_stage1_head``: the same adaptation from the stage-1 head (shows what MAML adds);
 * ``webgazer``: :class:`~.baselines.WebGazerRidge` (k = 0: screen centre);
 * ``geometry_ridge``: :class:`~.baselines.GeometryRidge` (k = 0: population fit on training subjects).
@@ -34,6 +37,8 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
+from webeyetrack.tracker.correction import fit_output_correction
+
 from .baselines import GeometryRidge, WebGazerRidge, webgazer_features
 from .config import Config
 from .data import screen_size_cm
@@ -42,7 +47,7 @@ from .stage1 import Prepared, load_stage1
 
 GRID_ORDER = [(0, 0), (-1, -1), (1, 1), (1, -1), (-1, 1), (0, -1), (0, 1), (-1, 0), (1, 0)]
 GRID_STEP = 0.35
-METHODS = ["blazegaze", "blazegaze_stage1_head", "webgazer", "geometry_ridge", "oracle_offset"]
+METHODS = ["blazegaze", "blazegaze_corrected", "blazegaze_stage1_head", "webgazer", "geometry_ridge", "oracle_offset"]
 
 
 def pick_calibration(
@@ -153,8 +158,15 @@ def run_eval(cfg: Config) -> dict:
             oracle = p0 + (target[qry] - p0).mean(axis=0)
             for k in e.ks:
                 c = cal[:k]
+                w_k = maml.adapt_weights(feats[c], target[c], lr, steps, meta_head)
+                p_k = maml.predict(w_k, feats[qry])
+                corrected = p_k
+                if k and cfg.maml.correction_gain_ridge is not None:
+                    corrected = fit_output_correction(maml.predict(w_k, feats[c]), target[c], cfg.maml.correction_gain_ridge,
+                                                      cfg.maml.correction_offset_ridge or 0.0).apply(p_k)
                 preds = {
-                    "blazegaze": maml.predict(maml.adapt_weights(feats[c], target[c], lr, steps, meta_head), feats[qry]),
+                    "blazegaze": p_k,
+                    "blazegaze_corrected": corrected,
                     "blazegaze_stage1_head": maml.predict(
                         maml.adapt_weights(feats[c], target[c], lr, steps, stage1_head), feats[qry]),
                     "webgazer": WebGazerRidge(e.webgazer_lambda).fit(
