@@ -144,8 +144,13 @@ def main() -> int:
         m = [r["moved"][name] for r in results]
         per = "  ".join(f"{x:.1f}/{y:.1f}" for x, y in zip(s, m, strict=True))
         print(f"{name:26s} {np.nanmean(s):11.2f} {np.nanmean(m):11.2f}   {per}")
+    score = {n: np.nanmean([r["still"][n] for r in results] + [r["moved"][n] for r in results]) for n, _ in GRID}
+    best = min(score, key=score.get)
+    print(f"lowest mean over both phases: {best} ({score[best]:.2f} cm; none {score['none']:.2f} cm); card: "
+          f"adaptation.output_correction = {dict(zip(('gain_ridge', 'offset_ridge'), dict(GRID)[best], strict=True))}"
+          if dict(GRID)[best] else f"lowest mean over both phases: no correction ({score[best]:.2f} cm)")
     Path(a.out).parent.mkdir(parents=True, exist_ok=True)
-    Path(a.out).write_text(json.dumps({"model": a.model, "grid": [[n, r] for n, r in GRID], "sessions": results}, indent=2))
+    Path(a.out).write_text(json.dumps({"model": a.model, "grid": [[n, r] for n, r in GRID], "best": best, "sessions": results}, indent=2))
     return 0
 
 
