@@ -12,7 +12,8 @@ of faces that no training set and no other benchmark uses (ids 2xx), each one
 on a mix of laptop and monitor screens, runs the Python tracker (the browser's pipeline) once per
 session, and scores every (gain ridge, offset ridge) of a grid on both validation phases: accuracy
 in cm of each dot's mean answer, averaged over dots and sessions. "none" is the head steps alone
-(what the tracker did before); "offset only" has an infinite gain ridge.
+(what the tracker did before); "offset only" has an infinite gain ridge. Then, with no correction
+and with the best one, the same for k = 0, 1, 3, 5, 9 calibration dots (error vs k).
 
     .venv/bin/python benchmarks/calibration_correction.py [--model models_tfjs/blazegaze] [--sessions 6]
         [--out build/bench/calibration_correction.json]
@@ -39,6 +40,7 @@ SCREENS = [("15.6 in laptop", 34.0, 19.0, 1.0), ("24 in monitor", 53.1, 29.9, 2.
 OFFSETS = [{"x_cm": 4, "y_cm": -1, "distance_cm": -6, "yaw_deg": 8}, {"x_cm": -5, "y_cm": 2, "distance_cm": 7, "yaw_deg": -10},
            {"x_cm": 3, "y_cm": -2, "distance_cm": -5, "yaw_deg": -6, "pitch_deg": 6}]
 VALIDATION = [[0, 0], [-0.25, -0.25], [0.25, -0.25], [-0.25, 0.25], [0.25, 0.25]]
+KS = (0, 1, 3, 5, 9)
 GRID = [("none", None), ("offset only", (1e12, 0.0)), ("gain 1", (1.0, 0.0)), ("gain 0.1", (0.1, 0.0)),
         ("gain 0.03", (0.03, 0.0)), ("gain 0.01", (0.01, 0.0)), ("gain 0.003", (0.003, 0.0)), ("gain 0", (0.0, 0.0)),
         ("gain 0.01, offset 0.25", (0.01, 0.25)), ("gain 0.01, offset 1", (0.01, 1.0))]
@@ -85,12 +87,30 @@ def windows(truth: list[dict], phase: str) -> list[dict]:
     return list(by.values())
 
 
+def score(tracker, ms, val, phases, size) -> tuple[float, float]:
+    """(head still, head moved) accuracy in cm: each validation dot's mean answer vs its target."""
+    samples = [tracker.emit(m)[0] for m in ms]
+    t = np.array([s.t for s in samples])
+    xy = np.array([[np.nan, np.nan] if s.x is None else [s.x, s.y] for s in samples], dtype=float)
+    out = []
+    for ph in (phases[0], phases[-1]):
+        errs = []
+        for w in (w for w in val if w["phase_index"] == ph):
+            m = (t >= w["from"] - 1e-6) & (t <= w["to"] + 1e-6) & np.isfinite(xy[:, 0])
+            if m.any():
+                errs.append(float(np.linalg.norm((xy[m].mean(axis=0) - np.asarray(w["target"])) * size)))
+        out.append(float(np.mean(errs)) if errs else float("nan"))
+    return out[0], out[1]
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--model", default=str(ROOT / "models_tfjs" / "blazegaze"))
     ap.add_argument("--sessions", type=int, default=6)
     ap.add_argument("--out", default=str(ROOT / "build" / "bench" / "calibration_correction.json"))
     a = ap.parse_args()
+
+    from webeyetrack.training.blazegaze.evaluate import GRID_ORDER
 
     from webeyetrack.geometry.screen import Screen
     from webeyetrack.tracker import Tracker
@@ -122,16 +142,27 @@ def main() -> int:
             tracker.model.correction_options = (None if ridges is None
                                                 else {"gain_ridge": ridges[0], "offset_ridge": ridges[1]})
             tracker.personalise(ms[-1].t)
-            samples = [tracker.emit(m)[0] for m in ms]
-            t = np.array([s.t for s in samples])
-            xy = np.array([[np.nan, np.nan] if s.x is None else [s.x, s.y] for s in samples], dtype=float)
-            for key, ph in (("still", phases[0]), ("moved", phases[-1])):
-                errs = []
-                for w in (w for w in val if w["phase_index"] == ph):
-                    m = (t >= w["from"] - 1e-6) & (t <= w["to"] + 1e-6) & np.isfinite(xy[:, 0])
-                    if m.any():
-                        errs.append(float(np.linalg.norm((xy[m].mean(axis=0) - np.asarray(w["target"])) * size)))
-                row[key][name] = float(np.mean(errs)) if errs else float("nan")
+            row["still"][name], row["moved"][name] = score(tracker, ms, val, phases, size)
+        # error vs the number of calibration dots k (first k of the 9-dot order: centre, corners,
+        # edge midpoints), without and with the correction the grid will pick; k = 0 is the
+        # meta-learned head unadapted
+        order = sorted(cal, key=lambda w: GRID_ORDER.index((int(np.sign(round(w["target"][0], 3))),
+                                                            int(np.sign(round(w["target"][1], 3))))))
+        row["k"] = {}
+        for k in KS:
+            tracker.collector.clear_points()
+            for w in order[:k]:
+                tracker.add_calibration_point(w["target"], w["from"], w["to"], adapt=False)
+            for name, ridges in GRID:
+                tracker.model.correction_options = (None if ridges is None
+                                                    else {"gain_ridge": ridges[0], "offset_ridge": ridges[1]})
+                if k:
+                    tracker.personalise(ms[-1].t)
+                else:
+                    tracker.model.reset_head()
+                    tracker.model.personalised = True  # answer with the unadapted head
+                    tracker.pipeline.reset()
+                row["k"].setdefault(name, {})[str(k)] = score(tracker, ms, val, phases, size)
         results.append(row)
         print(f"{i} {script['subject']:18s} {label:16s} still: none {row['still']['none']:.2f} -> gain 0.01 "
               f"{row['still']['gain 0.01']:.2f} cm | moved: none {row['moved']['none']:.2f} -> {row['moved']['gain 0.01']:.2f} cm",
@@ -144,11 +175,20 @@ def main() -> int:
         m = [r["moved"][name] for r in results]
         per = "  ".join(f"{x:.1f}/{y:.1f}" for x, y in zip(s, m, strict=True))
         print(f"{name:26s} {np.nanmean(s):11.2f} {np.nanmean(m):11.2f}   {per}")
-    score = {n: np.nanmean([r["still"][n] for r in results] + [r["moved"][n] for r in results]) for n, _ in GRID}
-    best = min(score, key=score.get)
-    print(f"lowest mean over both phases: {best} ({score[best]:.2f} cm; none {score['none']:.2f} cm); card: "
+    mean_score = {n: np.nanmean([r["still"][n] for r in results] + [r["moved"][n] for r in results]) for n, _ in GRID}
+    best = min(mean_score, key=mean_score.get)
+    print(f"lowest mean over both phases: {best} ({mean_score[best]:.2f} cm; none {mean_score['none']:.2f} cm); card: "
           f"adaptation.output_correction = {dict(zip(('gain_ridge', 'offset_ridge'), dict(GRID)[best], strict=True))}"
-          if dict(GRID)[best] else f"lowest mean over both phases: no correction ({score[best]:.2f} cm)")
+          if dict(GRID)[best] else f"lowest mean over both phases: no correction ({mean_score[best]:.2f} cm)")
+    print("\nerror vs calibration dots k (first k of centre, corners, edges), cm, head still / head moved")
+    print(f"{'correction':26s} " + " ".join(f"{'k=' + str(k):>11s}" for k in KS))
+    for name in ("none", best):
+        cells = []
+        for k in KS:
+            st = np.nanmean([r["k"][name][str(k)][0] for r in results])
+            mv = np.nanmean([r["k"][name][str(k)][1] for r in results])
+            cells.append(f"{st:5.2f}/{mv:5.2f}")
+        print(f"{name:26s} " + " ".join(f"{c:>11s}" for c in cells))
     Path(a.out).parent.mkdir(parents=True, exist_ok=True)
     Path(a.out).write_text(json.dumps({"model": a.model, "grid": [[n, r] for n, r in GRID], "best": best, "sessions": results}, indent=2))
     return 0

@@ -28,6 +28,12 @@ def build() -> dict:
         t = rng.uniform(-0.45, 0.45, (n, 2))
         p = 0.6 * t + np.array([0.15, -0.05]) + rng.normal(0, 0.03, (n, 2))  # compressed and offset
         cases.append((p, t, gain_ridge, offset_ridge))
+    # dots of several frames each (answers vary by noise within a dot), and a single dot
+    for dots, frames, gain_ridge, offset_ridge in [(9, 10, 0.1, 0.0), (3, 8, 0.01, 0.25), (1, 10, 0.0, 0.0)]:
+        tj = rng.uniform(-0.45, 0.45, (dots, 2))
+        t = np.repeat(tj, frames, axis=0)
+        p = 0.7 * t + np.array([-0.1, 0.08]) + rng.normal(0, 0.04, t.shape)
+        cases.append((p, t, gain_ridge, offset_ridge))
     fx = json.loads(PARITY.read_text())["adaptation"]
     cases.append((np.array(fx["final_pred"]), np.array(fx["target"]), *PARITY_RIDGES))
     out = []

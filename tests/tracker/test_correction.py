@@ -47,6 +47,22 @@ def test_ridges_shrink_toward_no_change():
     one = fit_output_correction(p[:1], t[:1], 0.0, 0.0)
     assert one.gain == (0.0, 0.0)
     np.testing.assert_allclose(one.apply(p[:1]), t[:1])
+    # one dot of many frames: no gain from within-dot noise, only the offset
+    rng = np.random.default_rng(2)
+    t1 = np.repeat([[0.3, -0.2]], 12, axis=0)
+    p1 = 0.5 * t1 + rng.normal(0, 0.02, t1.shape)
+    c1 = fit_output_correction(p1, t1, 0.0, 0.0)
+    assert c1.gain == (0.0, 0.0)
+    np.testing.assert_allclose(c1.apply(p1).mean(axis=0), t1[0])
+    # the gain comes from dot means: frame noise within dots does not change it
+    tj = rng.uniform(-0.4, 0.4, (9, 2))
+    t9 = np.repeat(tj, 10, axis=0)
+    noise = rng.normal(0, 0.05, t9.shape)
+    noise -= np.repeat(noise.reshape(9, 10, 2).mean(axis=1), 10, axis=0)  # zero mean within each dot
+    clean = fit_output_correction(np.repeat(0.6 * tj, 10, axis=0), t9, 0.0, 0.0)
+    noisy = fit_output_correction(0.6 * t9 + noise, t9, 0.0, 0.0)
+    np.testing.assert_allclose(noisy.gain, clean.gain, atol=1e-12)
+    np.testing.assert_allclose(noisy.gain, [1 / 0.6 - 1] * 2, atol=1e-12)
     with pytest.raises(ValueError, match="non-empty"):
         fit_output_correction(np.zeros((0, 2)), np.zeros((0, 2)), 0.0, 0.0)
     assert OutputCorrection.from_dict(full.to_dict()) == full and OutputCorrection.from_dict(None) is None

@@ -6,11 +6,14 @@ in the model's output space (normalised on the card's ``output_screen``):
 
     corrected = p + gain * (p - mean_p) + offset          (per axis x, y)
 
-    offset = sum(t - p) / (N * (1 + offset_ridge))
-    gain   = sum((t - p) * (p - mean_p)) / (sum((p - mean_p)^2) + gain_ridge * N)
+    offset = sum_j n_j (t_j - p_j) / (N * (1 + offset_ridge))
+    gain   = sum_j n_j (t_j - p_j) (p_j - mean_p) / (sum_j n_j (p_j - mean_p)^2 + gain_ridge * N)
 
-i.e. ridge regression of the residual on the centred answer, shrunk toward "no change" (the two
-terms are orthogonal, so they are fitted separately). It removes what a few gradient steps on the
+over the calibration dots j (samples grouped by target; p_j their mean answer, n_j their count,
+N = sum n_j, mean_p = sum n_j p_j / N): ridge regression of the residual on the centred answer,
+shrunk toward "no change" (the two terms are orthogonal, so they are fitted separately). The gain
+is fitted on dot means, not frames: within one dot the answers vary only by noise, and a fit on
+frames would take that noise for a gain (one dot would collapse every answer onto its target). It removes what a few gradient steps on the
 head cannot: a person's constant offset (several cm are common: kappa, eye shape, a face unlike
 the training faces) and a compressed or stretched range. The card's
 ``adaptation.output_correction`` gives the two ridges (absent: no correction); the values shipped
@@ -62,16 +65,26 @@ def card_correction_options(card: dict) -> dict | None:
 
 
 def fit_output_correction(pred, target, gain_ridge: float, offset_ridge: float) -> OutputCorrection:
-    """Fit on calibration answers ``pred`` (N, 2) and their ``target`` (N, 2), same space."""
+    """Fit on calibration answers ``pred`` (N, 2) and their ``target`` (N, 2), same space; samples
+    of one dot share the exact same target."""
     p = np.asarray(pred, dtype=np.float64).reshape(-1, 2)
     t = np.asarray(target, dtype=np.float64).reshape(-1, 2)
     if len(p) == 0 or len(p) != len(t):
         raise ValueError(f"fit_output_correction: need matching non-empty (N, 2) arrays, got {p.shape} and {t.shape}")
     n = len(p)
+    # dots: samples with the same target (exact equality: they come from one calibration point)
+    _, group, counts = np.unique(t, axis=0, return_inverse=True, return_counts=True)
+    group = group.reshape(-1)
+    w = counts.astype(np.float64)[:, None]
+    pj = np.zeros((len(counts), 2))
+    tj = np.zeros((len(counts), 2))
+    np.add.at(pj, group, p)
+    np.add.at(tj, group, t)
+    pj, tj = pj / w, tj / w
     mean_p = p.mean(axis=0)
-    r = t - p
-    d = p - mean_p
-    offset = r.sum(axis=0) / (n * (1.0 + offset_ridge))
-    den = (d * d).sum(axis=0) + gain_ridge * n
-    gain = np.where(den > 0, (r * d).sum(axis=0) / np.where(den > 0, den, 1.0), 0.0)
+    r = tj - pj
+    d = pj - mean_p
+    offset = (w * r).sum(axis=0) / (n * (1.0 + offset_ridge))
+    den = (w * d * d).sum(axis=0) + gain_ridge * n
+    gain = np.where(den > 1e-15, (w * r * d).sum(axis=0) / np.where(den > 1e-15, den, 1.0), 0.0)
     return OutputCorrection(tuple(mean_p.tolist()), tuple(gain.tolist()), tuple(offset.tolist()))

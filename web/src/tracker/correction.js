@@ -1,8 +1,10 @@
 // Output correction: the last step of personalisation. Twin of webeyetrack/tracker/correction.py
 // (the maths and the reasons are documented there). After the head's SGD steps, per axis:
 //   corrected = p + gain * (p - meanP) + offset
-//   offset = sum(t - p) / (N (1 + offsetRidge)),  gain = sum((t - p)(p - meanP)) / (sum((p - meanP)^2) + gainRidge N)
-// fitted on the adapted head's answers to the calibration samples, in the model's output space.
+//   offset = sum_j n_j (t_j - p_j) / (N (1 + offsetRidge))
+//   gain = sum_j n_j (t_j - p_j)(p_j - meanP) / (sum_j n_j (p_j - meanP)^2 + gainRidge N)
+// over calibration dots j (samples grouped by identical target, p_j their mean answer), fitted on
+// the adapted head's answers to the calibration samples, in the model's output space.
 
 /** @typedef {{meanP: [number, number], gain: [number, number], offset: [number, number]}} OutputCorrection */
 
@@ -29,6 +31,17 @@ export function cardCorrectionOptions(card) {
 export function fitOutputCorrection(pred, target, { gainRidge, offsetRidge }) {
   const n = pred.length;
   if (!n || n !== target.length) throw new Error(`fitOutputCorrection: need matching non-empty arrays, got ${n} and ${target.length}`);
+  // dots: samples with the exact same target
+  /** @type {Map<string, {n: number, p: [number, number], t: [number, number]}>} */
+  const dots = new Map();
+  for (let i = 0; i < n; i++) {
+    const key = `${target[i][0]},${target[i][1]}`;
+    const g = dots.get(key) ?? { n: 0, p: [0, 0], t: [Number(target[i][0]), Number(target[i][1])] };
+    g.n += 1;
+    g.p[0] += pred[i][0];
+    g.p[1] += pred[i][1];
+    dots.set(key, g);
+  }
   /** @type {OutputCorrection} */
   const c = { meanP: [0, 0], gain: [0, 0], offset: [0, 0] };
   for (let a = 0; a < 2; a++) {
@@ -36,14 +49,14 @@ export function fitOutputCorrection(pred, target, { gainRidge, offsetRidge }) {
     for (let i = 0; i < n; i++) mean += pred[i][a];
     mean /= n;
     let sr = 0, srd = 0, sdd = 0;
-    for (let i = 0; i < n; i++) {
-      const r = target[i][a] - pred[i][a], d = pred[i][a] - mean;
-      sr += r; srd += r * d; sdd += d * d;
+    for (const g of dots.values()) {
+      const pj = g.p[a] / g.n, r = g.t[a] - pj, d = pj - mean;
+      sr += g.n * r; srd += g.n * r * d; sdd += g.n * d * d;
     }
     const den = sdd + gainRidge * n;
     c.meanP[a] = mean;
     c.offset[a] = sr / (n * (1 + offsetRidge));
-    c.gain[a] = den > 0 ? srd / den : 0;
+    c.gain[a] = den > 1e-15 ? srd / den : 0;
   }
   return c;
 }
