@@ -99,7 +99,7 @@ def test_export_writes_tfjs_models_and_card(run):
     assert a["optimizer"] == "sgd" and a["learning_rate"] == s2["chosen"]["inner_lr"]
     assert a["steps"] == 3 and a["adapt_layers"] == ["head_dense_1", "head_dense_2", "head_out"]
     assert "uint8 / 255" in a["input_normalisation"]["patch"]
-    assert a["output_correction"]["gain_ridge"] == 0.01 and a["output_correction"]["offset_ridge"] == 0.0  # config defaults
+    assert a["output_correction"]["gain_ridge"] == 0.003 and a["output_correction"]["offset_ridge"] == 0.0  # config defaults
     assert card["embedding_dim"] == 4 * 16 * 8
     assert card["evaluation"]["pose_group"]["mean"]["blazegaze"]["9"]["cm"] > 0
     assert card["training"]["data"]["frames"]["train"] > 0

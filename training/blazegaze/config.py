@@ -126,9 +126,10 @@ class MAMLConfig:
     max_train_groups_per_subject: int = 0
     #: After the head steps, a per-axis output correction (webeyetrack/tracker/correction.py) fitted
     #: on the calibration samples, shrunk toward "no change" by these ridges (multiples of N);
-    #: null = no correction. Chosen on synthetic sessions of validation faces, where a still head
-    #: calibrates and validates (benchmarks/calibration_correction.py).
-    correction_gain_ridge: float | None = 0.01
+    #: null = no correction. The defaults are the shipped model's, chosen on synthetic sessions of
+    #: faces outside every training set (benchmarks/calibration_correction.py): rerun it for a new
+    #: model and set the lowest-error pair here.
+    correction_gain_ridge: float | None = 0.003
     correction_offset_ridge: float | None = 0.0
 
 
