@@ -16,7 +16,7 @@ in cm of each dot's mean answer, averaged over dots and sessions. "none" is the 
 and with the best one, the same for k = 0, 1, 3, 5, 9 calibration dots (error vs k).
 
     .venv/bin/python benchmarks/calibration_correction.py [--model models_tfjs/blazegaze] [--sessions 6]
-        [--out build/bench/calibration_correction.json]
+        [--start 0] [--out build/bench/calibration_correction.json]
 
 Sessions are rendered once into build/bench/correction/ (about a minute each).
 """
@@ -107,6 +107,8 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--model", default=str(ROOT / "models_tfjs" / "blazegaze"))
     ap.add_argument("--sessions", type=int, default=6)
+    ap.add_argument("--start", type=int, default=0,
+                    help="first session index (e.g. --start 6: six further faces, to check a choice made on 0-5)")
     ap.add_argument("--out", default=str(ROOT / "build" / "bench" / "calibration_correction.json"))
     a = ap.parse_args()
 
@@ -117,7 +119,7 @@ def main() -> int:
     from webeyetrack.tracker.io import read_video
 
     results = []
-    for i in range(a.sessions):
+    for i in range(a.start, a.start + a.sessions):
         label, script = session_script(i)
         d = render(script, ROOT / "build" / "bench" / "correction" / f"{i}-{script['subject']}")
         truth = list(csv.DictReader(open(d / "truth.csv")))
