@@ -13,6 +13,22 @@ export const GOLDEN_DIR = path.join(REPO_ROOT, 'tests', 'golden');
 export const GOLDEN_JSON = path.join(GOLDEN_DIR, 'geometry_vectors.json');
 export const FACE_GEOMETRY_JSON = path.join(REPO_ROOT, 'webeyetrack', 'assets', 'face_geometry.json');
 
+/**
+ * tf.io handler for a TF.js LayersModel directory on disk (model.json + weight shards), for
+ * `tf.loadLayersModel`; `tf` is the caller's module so that one TF.js instance owns the tensors.
+ */
+export function diskModelHandler(tf, dir) {
+  const json = JSON.parse(readFileSync(path.join(dir, 'model.json'), 'utf8'));
+  const specs = [];
+  const bufs = [];
+  for (const group of json.weightsManifest) {
+    specs.push(...group.weights);
+    for (const p of group.paths) bufs.push(readFileSync(path.join(dir, p)));
+  }
+  const all = Buffer.concat(bufs);
+  return tf.io.fromMemory({ modelTopology: json.modelTopology, weightSpecs: specs, weightData: all.buffer.slice(all.byteOffset, all.byteOffset + all.byteLength) });
+}
+
 /** The golden document written by `python -m webeyetrack.geometry.golden`. */
 export function loadGolden() {
   if (!existsSync(GOLDEN_JSON)) {

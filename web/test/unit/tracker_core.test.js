@@ -12,21 +12,11 @@ import { setWasmPaths } from '@tensorflow/tfjs-backend-wasm';
 import { TrackerCore } from '../../src/tracker/core.js';
 import { GazeModel } from '../../src/tracker/gaze_model.js';
 import { Screen, screenTransform } from '../../src/geometry/screen.js';
-import { REPO_ROOT, loadFaceModel, loadGolden, readRGB } from './golden.js';
+import { REPO_ROOT, diskModelHandler, loadFaceModel, loadGolden, readRGB } from './golden.js';
 
 const modelDir = path.join(REPO_ROOT, 'tests', 'tracker', 'fixtures', 'test_model');
 
-function diskHandler(dir) {
-  const json = JSON.parse(fs.readFileSync(path.join(dir, 'model.json'), 'utf8'));
-  const specs = [];
-  const bufs = [];
-  for (const g of json.weightsManifest) {
-    specs.push(...g.weights);
-    for (const p of g.paths) bufs.push(fs.readFileSync(path.join(dir, p)));
-  }
-  const all = Buffer.concat(bufs);
-  return tf.io.fromMemory({ modelTopology: json.modelTopology, weightSpecs: specs, weightData: all.buffer.slice(all.byteOffset, all.byteOffset + all.byteLength) });
-}
+const diskHandler = (dir) => diskModelHandler(tf, dir);
 
 const wasmDir = path.dirname(createRequire(import.meta.url).resolve('@tensorflow/tfjs-backend-wasm/dist/tfjs-backend-wasm.wasm'));
 

@@ -9,6 +9,7 @@ import { fileURLToPath } from 'node:url';
 import * as tf from '@tensorflow/tfjs';
 import { applyOutputCorrection, cardCorrectionOptions, checkCorrection, fitOutputCorrection } from '../../src/tracker/correction.js';
 import { GazeModel, checkCard } from '../../src/tracker/gaze_model.js';
+import { diskModelHandler } from './golden.js';
 
 const here = path.dirname(fileURLToPath(import.meta.url));
 const root = path.resolve(here, '..', '..', '..');
@@ -40,18 +41,7 @@ test('card options and stored corrections are checked', () => {
   assert.throws(() => fitOutputCorrection([], [], { gainRidge: 0, offsetRidge: 0 }), /non-empty/);
 });
 
-/** tf.io handler reading model.json + shards from disk. */
-function diskHandler(dir) {
-  const json = JSON.parse(fs.readFileSync(path.join(dir, 'model.json'), 'utf8'));
-  const specs = [];
-  const bufs = [];
-  for (const g of json.weightsManifest) {
-    specs.push(...g.weights);
-    for (const p of g.paths) bufs.push(fs.readFileSync(path.join(dir, p)));
-  }
-  const all = Buffer.concat(bufs);
-  return tf.io.fromMemory({ modelTopology: json.modelTopology, weightSpecs: specs, weightData: all.buffer.slice(all.byteOffset, all.byteOffset + all.byteLength) });
-}
+const diskHandler = (dir) => diskModelHandler(tf, dir);
 
 test('adapt() with the card correction ends at the Python correction; save/restore keeps it', async () => {
   await tf.setBackend('cpu');

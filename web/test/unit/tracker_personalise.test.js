@@ -9,24 +9,14 @@ import { fileURLToPath } from 'node:url';
 import * as tf from '@tensorflow/tfjs';
 import { GazeModel, checkCard, faceOriginScale, poseVector } from '../../src/tracker/gaze_model.js';
 import { calibrationKey, modelId } from '../../src/tracker/calibration_store.js';
+import { diskModelHandler } from './golden.js';
 
 const here = path.dirname(fileURLToPath(import.meta.url));
 const root = path.resolve(here, '..', '..', '..');
 const parity = path.join(root, 'tests', 'blazegaze', 'fixtures', 'parity');
 const fixture = JSON.parse(fs.readFileSync(path.join(parity, 'fixture.json'), 'utf8'));
 
-/** tf.io handler reading model.json + shards from disk. */
-function diskHandler(dir) {
-  const json = JSON.parse(fs.readFileSync(path.join(dir, 'model.json'), 'utf8'));
-  const specs = [];
-  const bufs = [];
-  for (const g of json.weightsManifest) {
-    specs.push(...g.weights);
-    for (const p of g.paths) bufs.push(fs.readFileSync(path.join(dir, p)));
-  }
-  const all = Buffer.concat(bufs);
-  return tf.io.fromMemory({ modelTopology: json.modelTopology, weightSpecs: specs, weightData: all.buffer.slice(all.byteOffset, all.byteOffset + all.byteLength) });
-}
+const diskHandler = (dir) => diskModelHandler(tf, dir);
 
 const card = {
   name: 'parity fixture', format: 'webeyetrack-model-card/1', test_fixture: true,
