@@ -132,6 +132,12 @@ class MAMLConfig:
     correction_gain_ridge: float | None = 0.003
     correction_offset_ridge: float | None = 0.0
 
+    def correction_ridges(self) -> tuple[float, float] | None:
+        """(gain ridge, offset ridge) of the output correction, or None when there is none."""
+        if self.correction_gain_ridge is None:
+            return None
+        return float(self.correction_gain_ridge), float(self.correction_offset_ridge or 0.0)
+
 
 @dataclass
 class ExportConfig:

@@ -132,6 +132,7 @@ def run_eval(cfg: Config) -> dict:
         for i, v in zip(chunk, webgazer_features(prep.ds.patches(chunk)), strict=True):
             wf[int(i)] = v
     per: dict[str, dict[str, dict[int, list]]] = {}
+    ridges = cfg.maml.correction_ridges()
     comp_res, comp_subj, comp_group = [], [], []
     rng = np.random.default_rng(cfg.seed + 99)
     for s in tqdm(subjects, desc="eval subjects", unit="subject"):
@@ -161,9 +162,8 @@ def run_eval(cfg: Config) -> dict:
                 w_k = maml.adapt_weights(feats[c], target[c], lr, steps, meta_head)
                 p_k = maml.predict(w_k, feats[qry])
                 corrected = p_k
-                if k and cfg.maml.correction_gain_ridge is not None:
-                    corrected = fit_output_correction(maml.predict(w_k, feats[c]), target[c], cfg.maml.correction_gain_ridge,
-                                                      cfg.maml.correction_offset_ridge or 0.0).apply(p_k)
+                if k and ridges is not None:
+                    corrected = fit_output_correction(maml.predict(w_k, feats[c]), target[c], *ridges).apply(p_k)
                 preds = {
                     "blazegaze": p_k,
                     "blazegaze_corrected": corrected,

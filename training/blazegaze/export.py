@@ -147,8 +147,7 @@ def export_run(cfg: Config, models: BlazeGazeModels | None = None, out_dir: str 
         "architecture": cfg.to_dict()["model"],
         "adaptation": adaptation_procedure(
             float(chosen["inner_lr"]), int(chosen["inner_steps"]), chosen["support_mode"], cfg.data.face_origin_scale_cm,
-            None if cfg.maml.correction_gain_ridge is None
-            else (cfg.maml.correction_gain_ridge, cfg.maml.correction_offset_ridge or 0.0)),
+            cfg.maml.correction_ridges()),
         "training": {
             "data": s1.get("data"),
             "stage1": {"epochs_run": len(s1.get("history", [])), "best_val_gaze_loss": s1.get("best_val_gaze_loss"),

@@ -177,8 +177,8 @@ def train_stage1(cfg: Config, prep: Prepared | None = None, resume: bool = True)
     history = []
     t0 = time.time()
     summary_path = out / "summary.json"
-    prev_history = json.loads(summary_path.read_text()).get("history", []) if summary_path.exists() else []
-    prev_seconds = json.loads(summary_path.read_text()).get("seconds", 0.0) if summary_path.exists() else 0.0
+    prev = json.loads(summary_path.read_text()) if summary_path.exists() else {}
+    prev_history, prev_seconds = prev.get("history", []), prev.get("seconds", 0.0)
 
     def write_summary() -> dict:
         # after every epoch, so a run stopped between epochs keeps its whole history

@@ -13,11 +13,12 @@ over the calibration dots j (samples grouped by target; p_j their mean answer, n
 N = sum n_j, mean_p = sum n_j p_j / N): ridge regression of the residual on the centred answer,
 shrunk toward "no change" (the two terms are orthogonal, so they are fitted separately). The gain
 is fitted on dot means, not frames: within one dot the answers vary only by noise, and a fit on
-frames would take that noise for a gain (one dot would collapse every answer onto its target). It removes what a few gradient steps on the
-head cannot: a person's constant offset (several cm are common: kappa, eye shape, a face unlike
-the training faces) and a compressed or stretched range. The card's
-``adaptation.output_correction`` gives the two ridges (absent: no correction); the values shipped
-were chosen on synthetic sessions of validation faces (``benchmarks/calibration_correction.py``).
+frames would take that noise for a gain (one dot would collapse every answer onto its target).
+It removes what a few gradient steps on the head cannot: a person's constant offset (several cm
+are common: kappa, eye shape, a face unlike the training faces) and a compressed or stretched
+range. The card's ``adaptation.output_correction`` gives the two ridges (absent: no correction);
+the values shipped were chosen on synthetic sessions of faces outside every training set
+(``benchmarks/calibration_correction.py``).
 Hand-written because it is four closed-form numbers, not a model fit a library would add to.
 """
 

@@ -129,12 +129,13 @@ async function main() {
     try { await document.documentElement.requestFullscreen(); } catch { /* allowed to refuse */ }
   }
 
+  // measured after fullscreen: the stimulus window in cm (null: no card, the size stays assumed)
+  const screenCm = pxPerCm ? areaCm(innerWidth, innerHeight, pxPerCm) : null;
   let source;
   try {
     // ?model=/path/ (same origin only) picks another BlazeGaze export, e.g. a test fixture
     const model = params.get('model');
     const modelUrl = model && /^\/[\w\-/.]*$/.test(model) && !model.includes('..') ? model : undefined;
-    const screenCm = pxPerCm ? areaCm(innerWidth, innerHeight, pxPerCm) : null;
     source = await loadGazeSource(pilot ? 'pointer' : 'tracker', { stream, modelUrl, tracker: screenCm ? { screen: screenCm } : {} });
   } catch (e) {
     return fail(e.message);
@@ -153,7 +154,7 @@ async function main() {
         camera_width_px: track.width ?? null, camera_height_px: track.height ?? null,
       },
       screen: { width_px: innerWidth, height_px: innerHeight,
-        ...(pxPerCm ? { width_cm: innerWidth / pxPerCm, height_cm: innerHeight / pxPerCm } : {}) },
+        ...(screenCm ? { width_cm: screenCm.widthCm, height_cm: screenCm.heightCm } : {}) },
     });
   } catch (e) {
     return fail(e.status === 409 ? 'This link has already been used.' : `Could not start the session: ${e.message}`);
