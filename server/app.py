@@ -15,10 +15,11 @@ from fastapi.exceptions import RequestValidationError
 from fastapi.middleware.cors import CORSMiddleware
 from fastapi.responses import JSONResponse
 from webeyetrack.server import migrate
+from webeyetrack.server.api_docs import mount_docs
 from webeyetrack.server.db import database_from_settings
 from webeyetrack.server.ingest import GroupWriter
 from webeyetrack.server.routers import pages, participant, researchers, sessions, studies
-from webeyetrack.server.security import BodySizeLimit, RateLimiter, SecurityHeaders, SessionCache
+from webeyetrack.server.security import BodySizeLimit, SecurityHeaders, SessionCache, make_rate_limiter
 from webeyetrack.server.settings import Settings
 from webeyetrack.server.static_assets import mount_static
 
@@ -46,13 +47,16 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         app.state.ingest_writer.close()
         db.dispose()
 
-    app = FastAPI(title="WebEyeTrack", version=__version__, description=DESCRIPTION, lifespan=lifespan)
+    app = FastAPI(title="WebEyeTrack", version=__version__, description=DESCRIPTION, lifespan=lifespan,
+                  docs_url=None, redoc_url=None)  # /docs is ours (api_docs.py): nothing from a CDN
     app.state.settings = settings
     app.state.db = db
     app.state.session_cache = SessionCache()
     app.state.ingest_writer = GroupWriter(db)
-    app.state.ingest_limiter = RateLimiter(settings.ingest_rate_per_s, settings.ingest_burst)
-    app.state.link_limiter = RateLimiter(settings.session_create_per_min / 60.0, settings.session_create_burst)
+    app.state.ingest_limiter = make_rate_limiter(settings, db, "ingest", settings.ingest_rate_per_s,
+                                                 settings.ingest_burst)
+    app.state.link_limiter = make_rate_limiter(settings, db, "link", settings.session_create_per_min / 60.0,
+                                               settings.session_create_burst)
 
     @app.get("/api/health", tags=["meta"])
     def health() -> dict:
@@ -70,6 +74,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         log.exception("unhandled error on %s %s", request.method, request.url.path)
         return JSONResponse({"detail": "internal server error"}, 500)
 
+    mount_docs(app)
     for r in (participant.router, researchers.router, studies.router, sessions.router, pages.router):  # hot path first
         app.include_router(r)
     if settings.cors_origins:

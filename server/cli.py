@@ -31,20 +31,55 @@ def register(sub: argparse._SubParsersAction) -> None:
     m.set_defaults(func=_migrate)
 
 
-def _database(args: argparse.Namespace):
-    from webeyetrack.server import migrate
-    from webeyetrack.server.db import database_from_settings
+def database_errors() -> tuple[type[BaseException], ...]:
+    """What opening or migrating the database raises when its place is unusable."""
+    from sqlalchemy.exc import SQLAlchemyError
+
+    return (OSError, SQLAlchemyError)
+
+
+def describe_database_error(settings, exc: BaseException) -> str:
+    where = (f"the data directory {settings.data_dir}" if settings.sqlalchemy_url.startswith("sqlite")
+             else "DATABASE_URL")
+    first = (str(exc).strip().splitlines() or [type(exc).__name__])[0]
+    return f"cannot open the database in {where}: {first}"
+
+
+def load_settings(**overrides):
+    """The server settings from the environment (plus ``overrides``); bad values are a CLIError."""
+    from pydantic import ValidationError
     from webeyetrack.server.settings import Settings
 
+    from webeyetrack.cli import CLIError
+
+    try:
+        return Settings(**overrides)
+    except ValidationError as exc:
+        raise CLIError(f"bad server setting: {exc.errors()[0].get('loc')}: {exc.errors()[0].get('msg')}") from None
+
+
+def open_database(settings):
+    """The settings' database with its migrations applied; an unusable one is a CLIError."""
+    from webeyetrack.server import migrate
+    from webeyetrack.server.db import database_from_settings
+
+    from webeyetrack.cli import CLIError
+
+    try:
+        db = database_from_settings(settings)
+        migrate.upgrade(db.engine)
+    except database_errors() as exc:
+        raise CLIError(describe_database_error(settings, exc)) from None
+    return db
+
+
+def _database(args: argparse.Namespace):
     overrides = {}
     if args.data_dir:
         overrides["data_dir"] = args.data_dir
     if args.database_url:
         overrides["database_url"] = args.database_url
-    settings = Settings(**overrides)
-    db = database_from_settings(settings)
-    migrate.upgrade(db.engine)
-    return db
+    return open_database(load_settings(**overrides))
 
 
 def create_researcher(db, name: str) -> str:

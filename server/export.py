@@ -56,8 +56,25 @@ def add_pixels(samples: pd.DataFrame, screens: dict[int, dict]) -> pd.DataFrame:
     return out
 
 
+#: A text cell starting with one of these is a formula to spreadsheet programs (CSV injection).
+FORMULA_START = ("=", "+", "-", "@", "\t", "\r")
+
+
+def spreadsheet_safe(df: pd.DataFrame) -> pd.DataFrame:
+    """Text cells that a spreadsheet would evaluate (``=HYPERLINK(...)``, ``+1``, ``@SUM``) get a
+    leading ``'``, so they open as the text the participant's page sent. Numbers are untouched."""
+    import pandas as pd
+
+    out = df.copy()
+    for col in out.columns:
+        if out[col].dtype == object or pd.api.types.is_string_dtype(out[col]):
+            out[col] = out[col].map(lambda v: "'" + v if isinstance(v, str) and v.startswith(FORMULA_START) else v)
+    return out
+
+
 def to_csv(df: pd.DataFrame) -> bytes:
-    return df.to_csv(index=False).encode("utf-8")
+    """CSV for spreadsheets and scripts; text cells are made :func:`spreadsheet_safe`."""
+    return spreadsheet_safe(df).to_csv(index=False).encode("utf-8")
 
 
 def to_parquet(df: pd.DataFrame, metadata: dict | None = None) -> bytes:
@@ -79,7 +96,7 @@ def _label(text: str) -> str:
 
 
 def _tsv(df: pd.DataFrame) -> bytes:
-    return df.to_csv(sep="\t", index=False, na_rep="n/a").encode("utf-8")
+    return spreadsheet_safe(df).to_csv(sep="\t", index=False, na_rep="n/a").encode("utf-8")
 
 
 def bids_zip(study: dict, sessions: list[dict], samples: pd.DataFrame, markers: pd.DataFrame) -> bytes:

@@ -5,6 +5,10 @@ A batch is identified by (session, seq). The first time it arrives, its samples 
 retry of the same batch (same seq, same content) hits the unique constraint and is acknowledged
 as a duplicate without storing anything; the same seq with different content is a client bug and
 answers 409. Clients therefore retry until acknowledged, and nothing is lost or stored twice.
+
+Only an open session (status ``started``) takes new batches: the status is read in the storing
+transaction itself, with a share lock on PostgreSQL, so a finish committed by any server process
+either precedes the batch (409) or waits for it to commit.
 """
 
 from __future__ import annotations
@@ -24,6 +28,22 @@ class BatchConflict(Exception):
 
 class SessionGone(Exception):
     """The session was deleted (its study was deleted) while its participant still uploads."""
+
+
+class SessionClosed(Exception):
+    """The session was finished; it takes no new batches (a retry of a stored one is still acknowledged)."""
+
+
+def _closed(seq: int) -> SessionClosed:
+    return SessionClosed(f"batch {seq}: this session is finished; it accepts no more data")
+
+
+def _session_status(conn, session_ids) -> dict[int, str]:
+    """Status of each existing session, share-locked until the transaction ends (PostgreSQL)."""
+    rows = conn.execute(select(models.StudySession.id, models.StudySession.status)
+                        .where(models.StudySession.id.in_(sorted(session_ids)))
+                        .order_by(models.StudySession.id).with_for_update(read=True))
+    return {r.id: r.status for r in rows}
 
 
 def payload_hash(batch: BatchIn) -> str:
@@ -51,6 +71,17 @@ def store_batch(db: Database, session_id: int, batch: BatchIn) -> BatchAck:
     marker_rows = [(session_id, seq, i, m.t_ms, m.kind, m.stimulus_id, m.label) for i, m in enumerate(batch.markers)]
     try:
         with db.write_connection() as conn:
+            state = _session_status(conn, [session_id]).get(session_id)
+            if state is None:
+                raise SessionGone(f"session {session_id} no longer exists")
+            if state != "started":
+                stored = conn.execute(select(models.IngestBatch.payload_sha256).where(
+                    models.IngestBatch.session_id == session_id, models.IngestBatch.seq == seq)).scalar_one_or_none()
+                if stored is None:
+                    raise _closed(seq)
+                if stored != digest:
+                    raise BatchConflict(f"batch {seq} was stored before with different content")
+                return BatchAck(seq=seq, duplicate=True, stored_samples=0, stored_markers=0)
             conn.execute(
                 insert(models.IngestBatch).values(
                     session_id=session_id, seq=seq, payload_sha256=digest, n_samples=len(sample_rows),
@@ -156,6 +187,7 @@ class GroupWriter:
         results: list = [None] * len(group)
         new: list[int] = []
         with self.db.write_connection() as conn:
+            status = _session_status(conn, sessions)
             stored = {
                 (r.session_id, r.seq): r.payload_sha256
                 for r in conn.execute(
@@ -169,6 +201,12 @@ class GroupWriter:
                     results[i] = (BatchAck(seq=batch.seq, duplicate=True, stored_samples=0, stored_markers=0)
                                   if stored[key] == digest else
                                   BatchConflict(f"batch {batch.seq} was stored before with different content"))
+                    continue
+                if session_id not in status:
+                    results[i] = SessionGone(f"session {session_id} no longer exists")
+                    continue
+                if status[session_id] != "started":
+                    results[i] = _closed(batch.seq)
                     continue
                 stored[key] = digest
                 new.append(i)

@@ -19,10 +19,18 @@ def alembic_config(url: str | None = None) -> Config:
     return cfg
 
 
+#: PostgreSQL advisory lock held while migrating, so that server processes starting together
+#: (``--workers N``) migrate one after the other instead of racing to create the same tables.
+MIGRATION_LOCK_ID = 0x57455431  # "WET1"
+
+
 def upgrade(engine: Engine, revision: str = "head") -> None:
-    """Bring the schema to ``revision`` (default: the newest). Safe to call on every start."""
+    """Bring the schema to ``revision`` (default: the newest). Safe to call on every start, from
+    several processes at once (on SQLite the database's write lock serialises them)."""
     cfg = alembic_config()
     with engine.begin() as conn:
+        if conn.dialect.name == "postgresql":
+            conn.exec_driver_sql(f"SELECT pg_advisory_xact_lock({MIGRATION_LOCK_ID})")
         cfg.attributes["connection"] = conn
         command.upgrade(cfg, revision)
 

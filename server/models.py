@@ -159,3 +159,12 @@ class Marker(Base):
     kind: Mapped[str] = mapped_column(String(30))  # stimulus_onset|stimulus_offset|custom|...
     stimulus_id: Mapped[int | None] = mapped_column(Integer, nullable=True)
     label: Mapped[str] = mapped_column(String(200), default="")
+
+
+class RateLimit(Base):
+    """Rate-limit state shared by every server process (generic cell rate algorithm): a request of
+    ``key`` is allowed while its theoretical arrival time ``tat`` is at most one burst ahead of now."""
+
+    __tablename__ = "rate_limits"
+    key: Mapped[str] = mapped_column(String(100), primary_key=True)  # "<limit>:<session hash or client IP>"
+    tat: Mapped[float] = mapped_column(Float)  # Unix time, s

@@ -1,5 +1,6 @@
-"""Wire schemas (Pydantic). Inputs are strict: unknown fields are rejected, floats must be finite,
-strings and lists have size limits. Database models live in ``models.py``.
+"""Wire schemas (Pydantic). Inputs are strict: unknown fields are rejected, types are not coerced
+(``"1"`` is not a number, ``true`` is not 1.0; an integer is accepted where a float is expected),
+floats must be finite, strings and lists have size limits. Database models live in ``models.py``.
 
 Units: gaze ``x``/``y`` normalised screen coordinates (screen centre (0, 0), +x right, +y down,
 on-screen range [-0.5, 0.5]; up to +-2 is accepted for gaze just off the screen); ``t_ms``
@@ -24,7 +25,7 @@ ShortText = Annotated[str, Field(max_length=200)]
 
 
 class StrictModel(BaseModel):
-    model_config = ConfigDict(extra="forbid", allow_inf_nan=False, str_strip_whitespace=True)
+    model_config = ConfigDict(extra="forbid", strict=True, allow_inf_nan=False, str_strip_whitespace=True)
 
 
 # ---------------------------------------------------------------- study configuration

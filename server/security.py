@@ -7,11 +7,17 @@
 * A session token only lets its holder append to its own session (see ``routers/participant.py``).
 * Tokens never appear in URLs the server receives (participant links carry theirs in the
   ``#fragment``), so access logs hold no secrets.
+* Rate limits live in the database when several server processes share it
+  (:class:`DatabaseRateLimiter`), in process memory otherwise (:class:`RateLimiter`). The client
+  address they key on is the TCP peer's; ``X-Forwarded-For`` counts only when that peer is one of
+  the configured ``trusted_proxies`` (:func:`client_address`).
 """
 
 from __future__ import annotations
 
 import hashlib
+import ipaddress
+import itertools
 import secrets
 import threading
 import time
@@ -20,7 +26,7 @@ from dataclasses import dataclass
 from fastapi import Depends, HTTPException, Request, status
 from fastapi.concurrency import run_in_threadpool
 from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
-from sqlalchemy import select
+from sqlalchemy import delete, select, text
 from starlette.types import ASGIApp, Receive, Scope, Send
 from webeyetrack.server import models
 
@@ -76,9 +82,12 @@ def require_researcher(
 
 @dataclass(frozen=True)
 class CurrentSession:
+    """Who a session token belongs to. Only facts that never change for a token: whether the
+    session is still open (not finished, not deleted) is checked by every write in its own
+    transaction, so a cached entry is right in every server process."""
+
     id: int
     study_id: int
-    status: str
     token_hash: str
 
 
@@ -87,8 +96,9 @@ async def require_session(
 ) -> CurrentSession:
     token = _bearer_token(creds, SESSION_PREFIX, "session")
     th = hash_token(token)
-    limiter: RateLimiter = request.app.state.ingest_limiter
-    if not limiter.allow(th):
+    limiter: RateLimiter | DatabaseRateLimiter = request.app.state.ingest_limiter
+    allowed = await run_in_threadpool(limiter.allow, th) if limiter.blocking else limiter.allow(th)
+    if not allowed:
         raise HTTPException(status.HTTP_429_TOO_MANY_REQUESTS, "too many requests", headers={"Retry-After": "1"})
     cache: SessionCache = request.app.state.session_cache
     cached = cache.get(th)
@@ -97,7 +107,7 @@ async def require_session(
     row = await run_in_threadpool(_session_row, request.app.state.db, th)
     if row is None:
         raise _unauthorized("invalid session token")
-    current = CurrentSession(id=row.id, study_id=row.study_id, status=row.status, token_hash=th)
+    current = CurrentSession(id=row.id, study_id=row.study_id, token_hash=th)
     cache.put(th, current)
     return current
 
@@ -105,14 +115,49 @@ async def require_session(
 def _session_row(db, token_hash: str):
     with db.read() as s:
         return s.execute(
-            select(models.StudySession.id, models.StudySession.study_id, models.StudySession.status).where(
+            select(models.StudySession.id, models.StudySession.study_id).where(
                 models.StudySession.token_hash == token_hash
             )
         ).first()
 
 
+def client_address(request: Request, trusted_proxies: list[str]) -> str:
+    """The address a request comes from, for rate limits and logs.
+
+    The TCP peer, unless the peer is a trusted proxy: then the right-most ``X-Forwarded-For``
+    entry that is not itself a trusted proxy (entries further left were written by the client and
+    prove nothing)."""
+    peer = request.client.host if request.client else "unknown"
+    networks = _networks(tuple(trusted_proxies))
+    if not networks or not _is_trusted(peer, networks):
+        return peer
+    hops = [h.strip() for v in request.headers.getlist("x-forwarded-for") for h in v.split(",") if h.strip()]
+    for hop in reversed(hops):
+        if not _is_trusted(hop, networks):
+            return hop[:64]
+    return hops[0][:64] if hops else peer
+
+
+_NETWORK_CACHE: dict[tuple[str, ...], tuple] = {}
+
+
+def _networks(items: tuple[str, ...]) -> tuple:
+    if items not in _NETWORK_CACHE:
+        _NETWORK_CACHE[items] = tuple(ipaddress.ip_network(x, strict=False) for x in items)
+    return _NETWORK_CACHE[items]
+
+
+def _is_trusted(address: str, networks) -> bool:
+    try:
+        ip = ipaddress.ip_address(address)
+    except ValueError:
+        return False
+    return any(ip in n for n in networks)
+
+
 class SessionCache:
-    """Small in-process cache of authenticated sessions (saves one query per upload)."""
+    """Small in-process cache of authenticated sessions (saves one query per upload). Its entries
+    never go stale (see :class:`CurrentSession`); dropping them only frees memory."""
 
     def __init__(self, max_items: int = 10_000):
         self._items: dict[str, CurrentSession] = {}
@@ -139,7 +184,10 @@ class SessionCache:
 
 
 class RateLimiter:
-    """Token bucket per key: ``rate`` tokens per second, at most ``burst`` saved up."""
+    """Token bucket per key: ``rate`` tokens per second, at most ``burst`` saved up. In process
+    memory: right only while one server process serves every request (SQLite)."""
+
+    blocking = False
 
     def __init__(self, rate: float, burst: int, max_keys: int = 100_000):
         self.rate, self.burst, self.max_keys = float(rate), float(burst), max_keys
@@ -160,6 +208,54 @@ class RateLimiter:
             return ok
 
 
+class DatabaseRateLimiter:
+    """The same limit as :class:`RateLimiter`, kept in the ``rate_limits`` table so that every
+    server process on the database shares it.
+
+    Generic cell rate algorithm: each request of cost c moves the key's theoretical arrival time
+    ``tat`` forward by ``c / rate`` seconds (from now, if ``tat`` lies in the past); it is refused,
+    leaving ``tat`` unchanged, when that would put ``tat`` more than ``burst / rate`` seconds ahead
+    of now. One upsert per request, atomic on SQLite and PostgreSQL; on PostgreSQL without waiting
+    for the WAL flush (losing the last limits in a crash is harmless)."""
+
+    blocking = True
+
+    def __init__(self, db, namespace: str, rate: float, burst: int, clock=time.time, prune_every: int = 1000):
+        self.db, self.namespace = db, namespace
+        self.rate, self.burst, self.clock = float(rate), float(burst), clock
+        self._calls = itertools.count(1)
+        self._prune_every = prune_every
+        greatest = "MAX" if db.is_sqlite else "GREATEST"
+        self._sql = text(
+            "INSERT INTO rate_limits (key, tat) VALUES (:key, :first) "
+            f"ON CONFLICT (key) DO UPDATE SET tat = {greatest}(rate_limits.tat, :now) + :step "
+            f"WHERE {greatest}(rate_limits.tat, :now) + :step - :window <= :now RETURNING tat"
+        )
+
+    def allow(self, key: str, cost: float = 1.0) -> bool:
+        now = self.clock()
+        step, window = cost / self.rate, self.burst / self.rate
+        if step > window:
+            return False
+        params = {"key": f"{self.namespace}:{key}"[:100], "first": now + step, "now": now, "step": step,
+                  "window": window}
+        with self.db.write_connection() as conn:
+            if not self.db.is_sqlite:
+                conn.exec_driver_sql("SET LOCAL synchronous_commit = off")
+            allowed = conn.execute(self._sql, params).first() is not None
+            if next(self._calls) % self._prune_every == 0:  # a row in the past means a full burst: as if absent
+                conn.execute(delete(models.RateLimit).where(models.RateLimit.tat < now))
+        return allowed
+
+
+def make_rate_limiter(settings, db, namespace: str, rate: float, burst: int):
+    """A :class:`DatabaseRateLimiter` when the settings share limits between processes, else a
+    :class:`RateLimiter`."""
+    if settings.shared_rate_limits:
+        return DatabaseRateLimiter(db, namespace, rate, burst)
+    return RateLimiter(rate, burst)
+
+
 class BodySizeLimit:
     """ASGI middleware: answer 413 to bodies over the limit, whether or not Content-Length is sent.
 
@@ -174,8 +270,10 @@ class BodySizeLimit:
             await self.app(scope, receive, send)
             return
         limit = self.upload_limit if scope["path"].endswith("/upload") else self.limit
+        has_length = False
         for name, value in scope.get("headers", []):
             if name == b"content-length":
+                has_length = True
                 try:
                     too_big = int(value) > limit
                 except ValueError:
@@ -183,6 +281,29 @@ class BodySizeLimit:
                 if too_big:
                     await _send_413(send, limit)
                     return
+        if not has_length:
+            # Chunked (or length-less) body: read it here, up to the limit, before the app sees it.
+            # Raising from inside the app's receive() would reach FastAPI's body parser, which turns
+            # every error into a 400.
+            buffered, size = [], 0
+            while True:
+                message = await receive()
+                buffered.append(message)
+                if message["type"] != "http.request":
+                    break
+                size += len(message.get("body", b""))
+                if size > limit:
+                    await _send_413(send, limit)
+                    return
+                if not message.get("more_body", False):
+                    break
+
+            upstream = receive
+
+            async def replay():
+                return buffered.pop(0) if buffered else await upstream()
+
+            receive = replay
         received = 0
         started = False
 

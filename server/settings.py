@@ -6,7 +6,9 @@ server uses an embedded SQLite database (WAL mode) at ``<data_dir>/webeyetrack.s
 
 from __future__ import annotations
 
+import ipaddress
 from pathlib import Path
+from typing import Literal
 
 from pydantic import AliasChoices, Field, field_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
@@ -43,6 +45,28 @@ class Settings(BaseSettings):
     ingest_burst: int = Field(default=60, gt=0)
     session_create_per_min: float = Field(default=30.0, gt=0, description="new sessions per client IP")
     session_create_burst: int = Field(default=30, gt=0)
+    rate_limit_storage: Literal["memory", "database"] | None = Field(
+        default=None,
+        description="where rate-limit state lives: 'database' (shared by every server process; the default on "
+                    "PostgreSQL) or 'memory' (this process only; the default on SQLite, which runs one process)",
+    )
+
+    # Reverse proxies
+    trusted_proxies: list[str] = Field(
+        default_factory=list,
+        description="addresses or networks (CIDR) of reverse proxies whose X-Forwarded-For is believed; "
+                    "empty = none: the client address is the TCP peer's, whatever the headers say",
+    )
+
+    @field_validator("trusted_proxies")
+    @classmethod
+    def _networks(cls, value: list[str]) -> list[str]:
+        for item in value:
+            try:
+                ipaddress.ip_network(item.strip(), strict=False)
+            except ValueError:
+                raise ValueError(f"trusted_proxies: {item!r} is not an IP address or network") from None
+        return [item.strip() for item in value]
 
     @field_validator("database_url")
     @classmethod
@@ -54,6 +78,13 @@ class Settings(BaseSettings):
             if value.startswith(prefix):
                 return "postgresql+psycopg://" + value[len(prefix) :]
         return value
+
+    @property
+    def shared_rate_limits(self) -> bool:
+        """Whether rate limits are kept in the database (see ``rate_limit_storage``)."""
+        if self.rate_limit_storage is None:
+            return not self.sqlalchemy_url.startswith("sqlite")
+        return self.rate_limit_storage == "database"
 
     @property
     def sqlalchemy_url(self) -> str:

@@ -2,12 +2,18 @@
 
 from __future__ import annotations
 
-from fastapi import HTTPException, Request
+from typing import Annotated
+
+from fastapi import HTTPException, Path, Request
 from sqlalchemy import func, select
 from sqlalchemy.orm import Session, selectinload
 from webeyetrack.server import models, schemas
 from webeyetrack.server.db import Database
 from webeyetrack.server.security import CurrentResearcher
+
+#: A database id in a URL: the columns are 32-bit integers, so anything larger cannot exist (422
+#: instead of an overflow deep in the database driver).
+Id = Annotated[int, Path(ge=0, le=2**31 - 1)]
 
 
 async def get_db(request: Request) -> Database:

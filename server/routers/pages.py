@@ -43,3 +43,11 @@ def participant_page():
 @router.api_route("/study/researcher", methods=["GET", "HEAD"])
 def researcher_page():
     return _page("researcher.html")
+
+
+@router.api_route("/static/study/{name}.html", methods=["GET", "HEAD"])
+def study_page_as_static(name: str):
+    """The same pages under their static URL keep their CSP (the static mount would serve them bare)."""
+    if name not in {p.stem for p in STUDY_PAGES.glob("*.html")}:
+        return JSONResponse({"detail": "Not Found"}, 404)
+    return _page(f"{name}.html")

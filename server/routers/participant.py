@@ -16,12 +16,13 @@ from fastapi.responses import FileResponse, JSONResponse
 from sqlalchemy import select, update
 from webeyetrack.server import models, schemas
 from webeyetrack.server.db import Database
-from webeyetrack.server.ingest import BatchConflict, SessionGone
+from webeyetrack.server.ingest import BatchConflict, SessionClosed, SessionGone
 from webeyetrack.server.quality import validation_summary
-from webeyetrack.server.routers.common import get_db, stimulus_out
+from webeyetrack.server.routers.common import Id, get_db, stimulus_out
 from webeyetrack.server.security import (
     SESSION_PREFIX,
     CurrentSession,
+    client_address,
     hash_token,
     new_token,
     require_session,
@@ -33,7 +34,7 @@ Participant = Annotated[CurrentSession, Depends(require_session)]
 
 
 def _client_key(request: Request) -> str:
-    return request.client.host if request.client else "unknown"
+    return client_address(request, request.app.state.settings.trusted_proxies)
 
 
 def _link(s, token: str) -> models.ParticipantLink:
@@ -86,8 +87,15 @@ def start_session(body: schemas.SessionCreate, db: DB, request: Request):
 
 
 def _set(db: Database, me: CurrentSession, **values) -> None:
+    """Update this session while it is still open: 409 once finished, 410 once deleted."""
     with db.write() as s:
-        s.execute(update(models.StudySession).where(models.StudySession.id == me.id).values(**values))
+        n = s.execute(update(models.StudySession).where(
+            models.StudySession.id == me.id, models.StudySession.status == "started").values(**values)).rowcount
+        gone = not n and s.get(models.StudySession, me.id) is None
+    if gone:
+        raise HTTPException(410, "this session no longer exists")
+    if not n:
+        raise HTTPException(409, "this session is finished; it accepts no more data")
 
 
 @router.post("/session/calibration", status_code=204)
@@ -103,6 +111,8 @@ def post_validation(body: schemas.ValidationResult, me: Participant, db: DB):
     with db.read() as s:
         sess = s.get(models.StudySession, me.id)
         study = s.get(models.Study, me.study_id)
+        if sess is None or study is None:
+            raise HTTPException(410, "this session no longer exists")
         screen, distance = sess.screen, study.screen.get("viewing_distance_cm", 60.0)
     data = body.model_dump()
     _set(db, me, validation=data)
@@ -116,7 +126,7 @@ async def post_batch(body: schemas.BatchIn, me: Participant, request: Request):
     """Store one batch exactly once. Retrying an acknowledged batch is safe (``duplicate: true``)."""
     try:
         ack = await request.app.state.ingest_writer.submit(me.id, body)
-    except BatchConflict as exc:
+    except (BatchConflict, SessionClosed) as exc:
         raise HTTPException(409, str(exc)) from None
     except SessionGone:
         request.app.state.session_cache.drop(me.token_hash)
@@ -125,15 +135,16 @@ async def post_batch(body: schemas.BatchIn, me: Participant, request: Request):
     return JSONResponse(ack.model_dump(), status_code=200 if ack.duplicate else 201)
 
 
-@router.post("/session/finish", status_code=204)
+@router.post("/session/finish", status_code=204, responses={409: {"description": "finished before"}})
 def finish(body: schemas.SessionFinish, me: Participant, db: DB):
+    """End the session (``completed`` or ``aborted``), once: afterwards it accepts no more data."""
     _set(db, me, status=body.status, finished_at=models.utcnow())
     return Response(status_code=204)
 
 
 @router.get("/stimuli/{stimulus_id}/image", response_class=FileResponse,
             responses={200: {"content": {"image/png": {}, "image/jpeg": {}, "image/webp": {}}}})
-def stimulus_image(stimulus_id: int, me: Participant, db: DB, request: Request):
+def stimulus_image(stimulus_id: Id, me: Participant, db: DB, request: Request):
     """An image stimulus of this session's own study."""
     with db.read() as s:
         st = s.get(models.Stimulus, stimulus_id)

@@ -10,7 +10,7 @@ from webeyetrack.server import export, models, plots, schemas
 from webeyetrack.server.data import markers_frame, samples_frame, stimulus_intervals, valid_mask
 from webeyetrack.server.db import Database
 from webeyetrack.server.quality import stream_quality, validation_summary
-from webeyetrack.server.routers.common import get_db, owned_session, owned_study
+from webeyetrack.server.routers.common import Id, get_db, owned_session, owned_study
 from webeyetrack.server.security import CurrentResearcher, require_researcher
 
 router = APIRouter(prefix="/api", tags=["sessions"])
@@ -41,7 +41,7 @@ def _session_out(sess: models.StudySession, counts: tuple[int, int, int]) -> sch
 
 
 @router.get("/studies/{study_id}/sessions", response_model=list[schemas.SessionOut])
-def list_sessions(study_id: int, researcher: Researcher, db: DB):
+def list_sessions(study_id: Id, researcher: Researcher, db: DB):
     with db.read() as s:
         owned_study(s, researcher, study_id)
         rows = s.execute(select(models.StudySession).where(models.StudySession.study_id == study_id)
@@ -51,7 +51,7 @@ def list_sessions(study_id: int, researcher: Researcher, db: DB):
 
 
 @router.get("/sessions/{session_id}", response_model=schemas.SessionOut)
-def get_session(session_id: int, researcher: Researcher, db: DB):
+def get_session(session_id: Id, researcher: Researcher, db: DB):
     with db.read() as s:
         sess = owned_session(s, researcher, session_id)
         return _session_out(sess, _counts(s, [sess.id])[sess.id])
@@ -66,7 +66,7 @@ def _context(db: Database, researcher: CurrentResearcher, session_id: int):
 
 
 @router.get("/sessions/{session_id}/report", response_model=schemas.QualityReport)
-def quality_report(session_id: int, researcher: Researcher, db: DB):
+def quality_report(session_id: Id, researcher: Researcher, db: DB):
     sess, study, stimuli = _context(db, researcher, session_id)
     smp = samples_frame(db, [session_id])
     mk = markers_frame(db, [session_id])
@@ -86,7 +86,7 @@ def quality_report(session_id: int, researcher: Researcher, db: DB):
 
 
 @router.get("/sessions/{session_id}/plots/{kind}.png", response_class=Response, responses=PNG)
-def plot(session_id: int, kind: Literal["validation", "timeline", "heatmap"], researcher: Researcher, db: DB,
+def plot(session_id: Id, kind: Literal["validation", "timeline", "heatmap"], researcher: Researcher, db: DB,
          request: Request, stimulus_id: Annotated[int | None, Query(ge=0, le=2**31 - 1)] = None):
     sess, study, stimuli = _context(db, researcher, session_id)
     if kind == "validation":
@@ -141,13 +141,13 @@ Table = Annotated[Literal["samples", "markers"], Query(description="csv/parquet:
 
 
 @router.get("/sessions/{session_id}/export/{fmt}", response_class=Response, responses=FILES)
-def export_session(session_id: int, fmt: Fmt, researcher: Researcher, db: DB, table: Table = "samples"):
+def export_session(session_id: Id, fmt: Fmt, researcher: Researcher, db: DB, table: Table = "samples"):
     sess, study, _ = _context(db, researcher, session_id)
     return _export({"name": study.name, "screen": study.screen}, [sess], db, fmt, table, f"session-{session_id}")
 
 
 @router.get("/studies/{study_id}/export/{fmt}", response_class=Response, responses=FILES)
-def export_study(study_id: int, fmt: Fmt, researcher: Researcher, db: DB, table: Table = "samples"):
+def export_study(study_id: Id, fmt: Fmt, researcher: Researcher, db: DB, table: Table = "samples"):
     with db.read() as s:
         study = owned_study(s, researcher, study_id)
         sessions = s.execute(select(models.StudySession).where(models.StudySession.study_id == study_id)

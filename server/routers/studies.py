@@ -11,7 +11,7 @@ from fastapi.responses import FileResponse
 from sqlalchemy import func, select
 from webeyetrack.server import models, schemas
 from webeyetrack.server.db import Database
-from webeyetrack.server.routers.common import get_db, owned_study, stimulus_out, study_out
+from webeyetrack.server.routers.common import Id, get_db, owned_study, stimulus_out, study_out
 from webeyetrack.server.security import (
     LINK_PREFIX,
     CurrentResearcher,
@@ -51,13 +51,13 @@ def create_study(body: schemas.StudyCreate, researcher: Researcher, db: DB):
 
 
 @router.get("/{study_id}", response_model=schemas.StudyOut)
-def get_study(study_id: int, researcher: Researcher, db: DB):
+def get_study(study_id: Id, researcher: Researcher, db: DB):
     with db.read() as s:
         return study_out(s, owned_study(s, researcher, study_id))
 
 
 @router.patch("/{study_id}", response_model=schemas.StudyOut)
-def update_study(study_id: int, body: schemas.StudyUpdate, researcher: Researcher, db: DB):
+def update_study(study_id: Id, body: schemas.StudyUpdate, researcher: Researcher, db: DB):
     with db.write() as s:
         study = owned_study(s, researcher, study_id)
         for field in ("name", "description", "consent_text"):
@@ -73,7 +73,7 @@ def update_study(study_id: int, body: schemas.StudyUpdate, researcher: Researche
 
 
 @router.delete("/{study_id}", status_code=204)
-def delete_study(study_id: int, researcher: Researcher, db: DB, request: Request):
+def delete_study(study_id: Id, researcher: Researcher, db: DB, request: Request):
     with db.write() as s:
         study = owned_study(s, researcher, study_id)
         files = [st.file_name for st in study.stimuli if st.file_name]
@@ -93,7 +93,7 @@ def _next_position(s, study_id: int) -> int:
 
 
 @router.post("/{study_id}/stimuli", response_model=schemas.StimulusOut, status_code=201)
-def add_url_stimulus(study_id: int, body: schemas.StimulusUrlCreate, researcher: Researcher, db: DB):
+def add_url_stimulus(study_id: Id, body: schemas.StimulusUrlCreate, researcher: Researcher, db: DB):
     with db.write() as s:
         owned_study(s, researcher, study_id)
         st = models.Stimulus(study_id=study_id, position=_next_position(s, study_id), name=body.name, kind="url",
@@ -105,7 +105,7 @@ def add_url_stimulus(study_id: int, body: schemas.StimulusUrlCreate, researcher:
 
 @router.post("/{study_id}/stimuli/upload", response_model=schemas.StimulusOut, status_code=201)
 def upload_image_stimulus(
-    study_id: int,
+    study_id: Id,
     researcher: Researcher,
     db: DB,
     request: Request,
@@ -145,7 +145,7 @@ def upload_image_stimulus(
 
 @router.get("/{study_id}/stimuli/{stimulus_id}/image", response_class=FileResponse,
             responses={200: {"content": {"image/png": {}, "image/jpeg": {}, "image/webp": {}}}})
-def get_stimulus_image(study_id: int, stimulus_id: int, researcher: Researcher, db: DB, request: Request):
+def get_stimulus_image(study_id: Id, stimulus_id: Id, researcher: Researcher, db: DB, request: Request):
     with db.read() as s:
         study = owned_study(s, researcher, study_id)
         st = next((x for x in study.stimuli if x.id == stimulus_id and x.file_name), None)
@@ -155,7 +155,7 @@ def get_stimulus_image(study_id: int, stimulus_id: int, researcher: Researcher, 
 
 
 @router.delete("/{study_id}/stimuli/{stimulus_id}", status_code=204)
-def delete_stimulus(study_id: int, stimulus_id: int, researcher: Researcher, db: DB, request: Request):
+def delete_stimulus(study_id: Id, stimulus_id: Id, researcher: Researcher, db: DB, request: Request):
     with db.write() as s:
         study = owned_study(s, researcher, study_id)
         st = next((x for x in study.stimuli if x.id == stimulus_id), None)
@@ -172,7 +172,7 @@ def delete_stimulus(study_id: int, stimulus_id: int, researcher: Researcher, db:
 
 
 @router.post("/{study_id}/links", response_model=list[schemas.LinkCreated], status_code=201)
-def create_links(study_id: int, body: schemas.LinkCreate, researcher: Researcher, db: DB, request: Request):
+def create_links(study_id: Id, body: schemas.LinkCreate, researcher: Researcher, db: DB, request: Request):
     """Create participant links. Each token is returned once; the server keeps only its hash."""
     base = (request.app.state.settings.public_base_url or str(request.base_url)).rstrip("/")
     out = []
@@ -190,7 +190,7 @@ def create_links(study_id: int, body: schemas.LinkCreate, researcher: Researcher
 
 
 @router.get("/{study_id}/links", response_model=list[schemas.LinkOut])
-def list_links(study_id: int, researcher: Researcher, db: DB):
+def list_links(study_id: Id, researcher: Researcher, db: DB):
     with db.read() as s:
         owned_study(s, researcher, study_id)
         links = s.execute(select(models.ParticipantLink).where(models.ParticipantLink.study_id == study_id)
@@ -201,7 +201,7 @@ def list_links(study_id: int, researcher: Researcher, db: DB):
 
 
 @router.delete("/{study_id}/links/{link_id}", status_code=204)
-def revoke_link(study_id: int, link_id: int, researcher: Researcher, db: DB):
+def revoke_link(study_id: Id, link_id: Id, researcher: Researcher, db: DB):
     with db.write() as s:
         owned_study(s, researcher, study_id)
         link = s.get(models.ParticipantLink, link_id)

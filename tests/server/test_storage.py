@@ -17,12 +17,12 @@ from tests.server.conftest import batch, bearer
 
 def test_migrations_create_schema_and_are_idempotent(backend_env):
     engine = backend_env.app.state.db.engine
-    assert migrate.current_revision(engine) == "0001"
+    assert migrate.current_revision(engine) == "0002"
     tables = set(inspect(engine).get_table_names())
     assert {"researchers", "studies", "stimuli", "participant_links", "sessions", "ingest_batches",
-            "gaze_samples", "markers", "alembic_version"} <= tables
+            "gaze_samples", "markers", "rate_limits", "alembic_version"} <= tables
     migrate.upgrade(engine)  # running again at the next start changes nothing
-    assert migrate.current_revision(engine) == "0001"
+    assert migrate.current_revision(engine) == "0002"
     if backend_env.app.state.db.is_sqlite:
         with engine.connect() as c:
             assert c.execute(text("PRAGMA journal_mode")).scalar() == "wal"
