@@ -80,3 +80,56 @@ def test_bad_inputs_are_clear_errors(tmp_path, capsys):
     empty.mkdir()
     assert _run(empty, "--out", tmp_path / "o.jsonl") == 2
     assert "holds no images" in capsys.readouterr().err
+
+
+def test_empty_folder_leaves_an_existing_output_alone(tmp_path, capsys):
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    out = tmp_path / "o.jsonl"
+    out.write_text('{"frame": "kept"}\n')
+    assert _run(empty, "--out", out) == 2
+    assert "holds no images" in capsys.readouterr().err
+    assert out.read_text() == '{"frame": "kept"}\n'
+
+
+def test_one_image_file_is_one_frame(tmp_path, astronaut):
+    img = tmp_path / "face.png"
+    cv2.imwrite(str(img), astronaut[:, :, ::-1])
+    out = tmp_path / "o.jsonl"
+    assert _run(img, "--out", out) == 0
+    (rec,) = _read(out)
+    assert rec["frame"] == "face.png" and rec["t_ms"] is None and rec["status"] == "ok"
+
+
+def test_unwritable_output_is_a_clear_error(tmp_path, astronaut, capsys):
+    d = tmp_path / "imgs"
+    d.mkdir()
+    cv2.imwrite(str(d / "face.png"), astronaut[:, :, ::-1])
+    assert _run(d, "--out", "/proc/x/y.jsonl") == 2
+    err = capsys.readouterr().err
+    assert "cannot write" in err and "Traceback" not in err
+
+
+def test_camera_flags_have_one_spelling(tmp_path, astronaut, capsys):
+    """--hfov-deg and --focal-px as in `track`; the old --fov-deg still works."""
+    img = tmp_path / "face.png"
+    cv2.imwrite(str(img), astronaut[:, :, ::-1])
+    outs = {}
+    for flag in ("--hfov-deg", "--fov-deg"):
+        outs[flag] = tmp_path / f"{flag.strip('-')}.jsonl"
+        assert _run(img, "--out", outs[flag], flag, 50) == 0
+    assert _read(outs["--hfov-deg"]) == _read(outs["--fov-deg"])
+    assert _read(outs["--hfov-deg"])[0]["face_origin_cm"] != _read_default(tmp_path, img)[0]["face_origin_cm"]
+    with pytest.raises(SystemExit):
+        _run(img, "--out", tmp_path / "x.jsonl", "--focal-px", 500, "--hfov-deg", 50)
+    capsys.readouterr()
+    from webeyetrack.cli import build_parser
+
+    helptext = build_parser()._subparsers._group_actions[0].choices["preprocess"].format_help()
+    assert "--hfov-deg" in helptext and "--fov-deg" not in helptext
+
+
+def _read_default(tmp_path, img):
+    out = tmp_path / "default.jsonl"
+    assert _run(img, "--out", out) == 0
+    return _read(out)

@@ -28,6 +28,24 @@ class CLIError(Exception):
     """An error the user can fix; printed without a traceback."""
 
 
+class _DeprecatedAlias(argparse.Action):
+    """An old spelling of an option: accepted (with a warning), absent from ``--help``."""
+
+    def __init__(self, option_strings, dest, new: str = "", **kwargs):
+        self.new = new
+        super().__init__(option_strings, dest, **kwargs)
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        print(f"warning: {option_string} is deprecated, use {self.new}", file=sys.stderr)
+        setattr(namespace, self.dest, values)
+
+
+def add_deprecated_alias(container, old: str, new: str, dest: str, **kwargs) -> None:
+    """Accept ``old`` as a hidden alias of option ``new`` (same ``dest``, same ``type``)."""
+    container.add_argument(old, dest=dest, action=_DeprecatedAlias, new=new, help=argparse.SUPPRESS,
+                           default=argparse.SUPPRESS, **kwargs)
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="webeyetrack",

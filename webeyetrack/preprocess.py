@@ -1,5 +1,5 @@
-"""``webeyetrack preprocess INPUT --out OUT.jsonl``: the geometry of every frame of a video or of
-every image in a folder, one JSON object per frame.
+"""``webeyetrack preprocess INPUT --out OUT.jsonl``: the geometry of every frame of a video, of one
+image, or of every image in a folder, one JSON object per frame.
 
 Fields: ``frame`` (file name, or frame index for a video), ``t_ms`` (video time; null for
 images), ``face`` (bool), ``num_faces``, ``status`` (``ok`` | ``no_face`` | ``too_small`` |
@@ -24,12 +24,15 @@ IMAGE_SUFFIXES = {".png", ".jpg", ".jpeg", ".bmp", ".webp", ".tif", ".tiff"}
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("preprocess", help="per-frame geometry (eye state, head pose, eye patch) of a video or image folder")
-    p.add_argument("input", type=Path, help="a video file or a folder of images")
-    p.add_argument("--out", type=Path, required=True, help="output JSON-lines file")
+    from webeyetrack.cli import add_deprecated_alias
+
+    p = sub.add_parser("preprocess", help="per-frame geometry (eye state, head pose, eye patch) of a video or images")
+    p.add_argument("input", type=Path, help="a video file, an image file or a folder of images")
+    p.add_argument("--out", type=Path, required=True, help="output JSON-lines file (replaced only once complete)")
     cam = p.add_mutually_exclusive_group()
     cam.add_argument("--focal-px", type=float, help="real focal length in pixels")
-    cam.add_argument("--fov-deg", type=float, help="assumed horizontal field of view (default 60)")
+    cam.add_argument("--hfov-deg", type=float, help="assumed horizontal field of view without --focal-px (default 60)")
+    add_deprecated_alias(cam, "--fov-deg", "--hfov-deg", "hfov_deg", type=float)
     p.add_argument("--cx", type=float, help="principal point x in px (default: image centre)")
     p.add_argument("--cy", type=float, help="principal point y in px (default: image centre)")
     p.add_argument("--patches", type=Path, help="write each eye patch as a PNG into this folder")
@@ -43,20 +46,24 @@ def _intrinsics(args, width: int, height: int):
 
     if args.focal_px:
         return Intrinsics.from_focal(width, height, args.focal_px, args.cx, args.cy)
-    intr = Intrinsics.from_fov(width, height, args.fov_deg or constants.DEFAULT_HFOV_DEG)
+    intr = Intrinsics.from_fov(width, height, getattr(args, "hfov_deg", None) or constants.DEFAULT_HFOV_DEG)
     if args.cx is not None or args.cy is not None:
         intr = Intrinsics.from_focal(width, height, intr.fx, args.cx, args.cy)
     return intr
 
 
-def _iter_images(folder: Path) -> Iterator[tuple[str, float | None, np.ndarray | None, str]]:
-    import cv2
-
+def _image_files(folder: Path) -> list[Path]:
     files = sorted(p for p in folder.iterdir() if p.is_file() and p.suffix.lower() in IMAGE_SUFFIXES)
     if not files:
         from webeyetrack.cli import CLIError
 
         raise CLIError(f"{folder} holds no images ({', '.join(sorted(IMAGE_SUFFIXES))})")
+    return files
+
+
+def _iter_images(files: list[Path]) -> Iterator[tuple[str, float | None, np.ndarray | None, str]]:
+    import cv2
+
     for path in files:
         bgr = cv2.imread(str(path), cv2.IMREAD_COLOR)
         if bgr is None:
@@ -122,12 +129,9 @@ def frame_record(frame, t_ms, feats, patch_name: str | None = None) -> dict:
 
 def run(args: argparse.Namespace) -> int:
     import cv2
-    from tqdm import tqdm
 
     from webeyetrack.cli import CLIError
     from webeyetrack.geometry.face_model import FaceModel, FaceModelError
-    from webeyetrack.geometry.frame import FrameFeatures, FrameGeometry
-    from webeyetrack.landmarks import FaceLandmarker
 
     src: Path = args.input
     if not src.exists():
@@ -136,21 +140,52 @@ def run(args: argparse.Namespace) -> int:
         face_model = FaceModel.load()
     except FaceModelError as exc:
         raise CLIError(str(exc)) from exc
-    is_video = src.is_file()
+    is_video = src.is_file() and src.suffix.lower() not in IMAGE_SUFFIXES
     if is_video:
         cap = _open_video(src)
         total = int(cap.get(cv2.CAP_PROP_FRAME_COUNT)) or None
         frames = _iter_video(cap)
     else:
-        total = None
-        frames = _iter_images(src)
-    if args.patches:
-        args.patches.mkdir(parents=True, exist_ok=True)
-    args.out.parent.mkdir(parents=True, exist_ok=True)
+        files = _image_files(src) if src.is_dir() else [src]
+        total = len(files)
+        frames = _iter_images(files)
+    # Written next to --out and renamed at the end: a failed run leaves an existing --out as it was.
+    partial = args.out.with_name(args.out.name + ".partial")
+    try:
+        if args.patches:
+            args.patches.mkdir(parents=True, exist_ok=True)
+        args.out.parent.mkdir(parents=True, exist_ok=True)
+        out = partial.open("w")
+    except OSError as exc:
+        if is_video:
+            cap.release()
+        raise CLIError(f"cannot write {exc.filename or args.out}: {exc.strerror or exc}") from None
     kw = {} if args.ear_threshold is None else {"ear_threshold": args.ear_threshold}
     counts: dict[str, int] = {}
+    try:
+        _write_frames(frames, total, is_video, args, face_model, kw, counts, out)
+        out.close()
+        partial.replace(args.out)
+    finally:
+        out.close()
+        partial.unlink(missing_ok=True)
+        if is_video:
+            cap.release()
+    summary = ", ".join(f"{k}: {v}" for k, v in sorted(counts.items()))
+    print(f"wrote {args.out} ({sum(counts.values())} frames; {summary})", file=sys.stderr)
+    return 0
+
+
+def _write_frames(frames, total, is_video, args, face_model, kw, counts: dict[str, int], out) -> None:
+    """Measure every frame and write its record to ``out``; ``counts`` tallies the statuses."""
+    import cv2
+    from tqdm import tqdm
+
+    from webeyetrack.geometry.frame import FrameFeatures, FrameGeometry
+    from webeyetrack.landmarks import FaceLandmarker
+
     geo = None
-    with FaceLandmarker(static_image_mode=not is_video) as lmk, args.out.open("w") as out:
+    with FaceLandmarker(static_image_mode=not is_video) as lmk:
         for frame, t_ms, img, err in tqdm(frames, total=total, unit="frame", disable=None, file=sys.stderr):
             if img is None:
                 rec = {"frame": frame, "t_ms": t_ms, "face": False, "num_faces": 0, "status": "unreadable", "message": err}
@@ -175,8 +210,3 @@ def run(args: argparse.Namespace) -> int:
                 rec = frame_record(frame, t_ms, feats, patch_name)
             counts[rec["status"]] = counts.get(rec["status"], 0) + 1
             out.write(json.dumps(rec) + "\n")
-    if is_video:
-        cap.release()
-    summary = ", ".join(f"{k}: {v}" for k, v in sorted(counts.items()))
-    print(f"wrote {args.out} ({sum(counts.values())} frames; {summary})", file=sys.stderr)
-    return 0

@@ -49,7 +49,10 @@ def register(subparsers) -> None:
 def _camera_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--width", type=int, default=640)
     p.add_argument("--height", type=int, default=480)
-    p.add_argument("--focal", type=float, default=None, help="focal length in px (default: sampled 52-72 deg hfov)")
+    from webeyetrack.cli import add_deprecated_alias
+
+    p.add_argument("--focal-px", type=float, default=None, help="focal length in px (default: sampled 52-72 deg hfov)")
+    add_deprecated_alias(p, "--focal", "--focal-px", "focal_px", type=float)
     p.add_argument("--degradation", type=float, default=1.0, help="webcam degradation strength (0 = clean)")
 
 
@@ -64,9 +67,9 @@ def _positive(args, *names) -> None:
 def _frames(args) -> int:
     from .frames import write_frames
 
-    _positive(args, "n", "width", "height", "focal", "subjects")
+    _positive(args, "n", "width", "height", "focal_px", "subjects")
     path = write_frames(args.out, args.n, args.seed, n_subjects=args.subjects, width=args.width,
-                        height=args.height, focal_px=args.focal, degradation=args.degradation,
+                        height=args.height, focal_px=args.focal_px, degradation=args.degradation,
                         blink_prob=args.blink_prob)
     print(f"wrote {args.n} frames and {path}")
     return 0

@@ -20,6 +20,8 @@ from webeyetrack import paths
 
 
 def register(sub: argparse._SubParsersAction) -> None:
+    from webeyetrack.cli import add_deprecated_alias
+
     p = sub.add_parser("track", help="track gaze in a recorded video, calibrated on known targets (PRED.csv)")
     p.add_argument("video", type=Path, help="video file (WebM, MP4, AVI, ... anything FFmpeg/OpenCV decodes)")
     p.add_argument("--calib", type=Path, required=True, help="CSV with rows t_start_ms,t_end_ms,x,y (normalised targets)")
@@ -30,6 +32,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="camera height above the screen's top edge, cm (default 1)")
     p.add_argument("--focal-px", type=float, default=None, help="camera focal length in px (default: from --hfov-deg)")
     p.add_argument("--hfov-deg", type=float, default=60.0, help="assumed horizontal field of view without --focal-px (default 60)")
+    add_deprecated_alias(p, "--fov-deg", "--hfov-deg", "hfov_deg", type=float)
+    add_deprecated_alias(p, "--focal", "--focal-px", "focal_px", type=float)
     p.add_argument("--model", type=Path, default=paths.MODELS_TFJS / "blazegaze",
                    help="BlazeGaze export directory with model_card.json and keras/*.h5 (default models_tfjs/blazegaze)")
     p.set_defaults(func=run)
@@ -41,7 +45,13 @@ def run(args: argparse.Namespace) -> int:
     from webeyetrack.cli import CLIError
     from webeyetrack.geometry.screen import Screen
     from webeyetrack.tracker import ModelError, Tracker
-    from webeyetrack.tracker.io import TrackInputError, read_calib_csv, read_video, write_pred_csv
+    from webeyetrack.tracker.io import (
+        TrackInputError,
+        read_calib_csv,
+        read_video,
+        windows_after_end,
+        write_pred_csv,
+    )
 
     try:
         windows = read_calib_csv(args.calib)
@@ -62,6 +72,12 @@ def run(args: argparse.Namespace) -> int:
         measurements = [tracker.measure(rgb, t) for _, t, rgb in tqdm(frames, desc="measure", unit="frame")]
     finally:
         tracker.close()
+    last_ms = measurements[-1].t if measurements else 0.0
+    late = windows_after_end(windows, last_ms)
+    if late:
+        spans = ", ".join(f"{w.t_start_ms:g}-{w.t_end_ms:g} ms" for w in late)
+        raise CLIError(f"{len(late)} of {len(windows)} calibration windows start after the video ends "
+                       f"(last frame at {last_ms:.0f} ms): {spans}; CALIB.csv times are ms from the video's first frame")
     per_point = [tracker.add_calibration_point((w.x, w.y), w.t_start_ms, w.t_end_ms, adapt=False) for w in windows]
     result = tracker.personalise(measurements[-1].t if measurements else 0.0)
     if result is None:

@@ -84,6 +84,14 @@ def output_screen(card: dict) -> Screen:
         raise ModelError(f"model card: bad output_screen {sc!r}") from exc
 
 
+def _load_keras(keras, path: Path):
+    try:
+        return keras.models.load_model(str(path), compile=False)
+    except Exception as exc:  # noqa: BLE001 - h5py and Keras raise OSError, ValueError, KeyError, TypeError ...
+        raise ModelError(f"cannot load {path}: {type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''} "
+                         "(a damaged or incomplete export? export the model again)") from exc
+
+
 class GazeModel:
     """Encoder (patch -> embedding) and head ((embedding, pose) -> PoG) with personalisation."""
 
@@ -104,8 +112,7 @@ class GazeModel:
         import tf_keras as keras
 
         self.tf = tf
-        self.encoder = keras.models.load_model(str(enc), compile=False)
-        self.head = keras.models.load_model(str(head), compile=False)
+        self.encoder, self.head = _load_keras(keras, enc), _load_keras(keras, head)
         self.pose_scale_cm = face_origin_scale(self.card)
         self.screen = output_screen(self.card)
         names = {layer.name for layer in self.head.layers}

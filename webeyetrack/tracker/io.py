@@ -44,6 +44,8 @@ def read_calib_csv(path: str | Path) -> list[CalibWindow]:
             if not all(math.isfinite(v) for v in vals):
                 raise TrackInputError(f"{p}:{i}: non-finite value")
             w = CalibWindow(*vals)
+            if w.t_start_ms < 0 or w.t_end_ms < 0:
+                raise TrackInputError(f"{p}:{i}: negative time ({w.t_start_ms}, {w.t_end_ms}); times are ms from the video's start")
             if w.t_end_ms < w.t_start_ms:
                 raise TrackInputError(f"{p}:{i}: t_end_ms < t_start_ms")
             if not (-0.5 <= w.x <= 0.5 and -0.5 <= w.y <= 0.5):
@@ -52,6 +54,11 @@ def read_calib_csv(path: str | Path) -> list[CalibWindow]:
     if not out:
         raise TrackInputError(f"{p}: no calibration rows")
     return out
+
+
+def windows_after_end(windows: list[CalibWindow], last_frame_ms: float) -> list[CalibWindow]:
+    """The calibration windows that start after the video's last frame (they can hold no sample)."""
+    return [w for w in windows if w.t_start_ms > last_frame_ms]
 
 
 def read_video(path: str | Path) -> tuple[float, Iterator[tuple[int, float, np.ndarray]]]:
