@@ -54,7 +54,7 @@
 // WebEyeTrack.create({modelUrl: --model, focalPx: the session's, screen 34 x 19 cm / 1280 x 720 px,
 // camera 1 cm above, calibration.bufferMs and historyMs 1e9}), a detached <video> seeked to frame
 // k as above, then tracker.processFrame(video, t_k) with t_k from truth.csv; right after the last
-// calibration frame every calibration window is added (`addPoint`, adapt: false) and the head is
+// calibration frame every calibration window is added (`addCalibrationPoint`, adapt: false) and the head is
 // personalised once (`personalise`). One sample per frame.
 //
 // WEBGAZER 3.5.3 (node_modules/webgazer, dist/webgazer.js; nothing fetched from a CDN). A second
@@ -254,8 +254,8 @@ async function runOurs(context, serverUrl, s) {
       const smp = await tracker.processFrame(v, t);
       out.push({ t: smp.t, x: smp.x, y: smp.y, state: smp.state, sum });
       if (!calibrated && t >= lastCalib) {
-        for (const w of calib) await tracker._call('addPoint', { target: w.target, fromMs: w.fromMs, toMs: w.toMs, adapt: false });
-        await tracker._call('personalise', { t });
+        for (const w of calib) await tracker.addCalibrationPoint(w.target, { fromMs: w.fromMs, toMs: w.toMs, adapt: false });
+        await tracker.personalise(t);
         calibrated = true;
       }
       if ((k + 1) % 100 === 0) console.log(`[drift] ${name} WebEyeTrack ${k + 1}/${times.length} frames`);

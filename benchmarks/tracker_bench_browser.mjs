@@ -67,9 +67,9 @@ try {
     const targets = targetGrid(9);
     const c0 = performance.now();
     for (let i = 0; i < 9; i++) {
-      await tracker._call('addPoint', { target: targets[i], fromMs: tNow - 4000 + i * span, toMs: tNow - 4000 + (i + 1) * span, adapt: false });
+      await tracker.addCalibrationPoint(targets[i], { fromMs: tNow - 4000 + i * span, toMs: tNow - 4000 + (i + 1) * span, adapt: false });
     }
-    const adapt = await tracker._call('personalise', { t: tNow });
+    const adapt = await tracker.personalise(tNow);
     const calibrationMs = performance.now() - c0;
     const memory = [];
     const start = performance.now();

@@ -5,7 +5,7 @@
 //
 // Outputs (ES modules, each with a source map, minified and not):
 //   web/dist/webeyetrack.js / .min.js        the library developers embed (web/src/index.js)
-//   web/dist/geometry_worker.js / .min.js    Web Worker running the geometry core off the main thread
+//   web/dist/tracker_worker.js / .min.js     Web Worker running the tracker (web/src/tracker_worker.js)
 //   web/dist/demo.js / .min.js               the demo page's script (web/public/index.html)
 //   web/dist/chunks/*                        lazily loaded code (the optional tasks-vision backend)
 //   web/dist/webeyetrack.d.ts                type declarations (web/src/index.d.ts + generated namespaces)
@@ -24,7 +24,6 @@ const dist = path.join(here, 'dist');
 /** Entry points: output name -> source file. */
 export const ENTRIES = {
   webeyetrack: path.join(src, 'index.js'),
-  geometry_worker: path.join(src, 'geometry_worker.js'),
   tracker_worker: path.join(src, 'tracker_worker.js'),
   demo: path.join(src, 'demo', 'main.js'),
 };

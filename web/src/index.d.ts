@@ -173,19 +173,6 @@ export declare class FrameGeometry {
   process(landmarksPx: LandmarksInput | null, imageRgb?: RGBImage | null, numFaces?: number | null): FrameFeatures;
 }
 
-// ---- geometry in a Web Worker ----
-export interface GeometryWorker {
-  process(landmarksPx: Float64Array | null, image?: RGBImage | null, numFaces?: number | null): Promise<FrameFeatures>;
-  reset(): void;
-  terminate(): void;
-}
-export declare function createGeometryWorker(options: {
-  workerUrl?: string | URL;
-  intrinsics: { fx: number; fy: number; cx: number; cy: number; width: number; height: number };
-  faceGeometryUrl?: string;
-  earThreshold?: number;
-}): Promise<GeometryWorker>;
-
 // ---- small linear algebra and array helpers ----
 export declare function jacobiEigenSymmetric(A: number[][], opts?: { tol?: number; maxSweeps?: number }): { values: number[]; vectors: number[][] };
 export declare function quaternionToMatrix(w: number, x: number, y: number, z: number): Mat3;
@@ -294,7 +281,7 @@ export declare class CalibrationCollector {
   constructor(options?: CalibrationOptions);
   addFrame(rec: FrameRecord): FrameRecord;
   samplesIn(fromMs: number, toMs: number): FrameRecord[];
-  addPoint(target: [number, number], fromMs: number, toMs: number): CalibrationPoint;
+  addCalibrationPoint(target: [number, number], fromMs: number, toMs: number): CalibrationPoint;
   addClick(target: [number, number], tMs: number): CalibrationPoint;
   activePoints(nowMs: number): CalibrationPoint[];
   clearPoints(): void;
@@ -353,15 +340,96 @@ export interface TrackerOptions {
   /** default 'default' */ userId?: string;
   /** default null: camera label and resolution */ deviceId?: string | null;
   /** GazeSamples kept for validationReport(), ms (default 120000) */ historyMs?: number;
+  /** ...and at most this many (default 10000) */ historyMax?: number;
+  /** where face landmarks run (default 'auto': face_mesh today) */ landmarks?: LandmarkChoice;
+  /** every result carries the frame's features (onResult; default false) */ features?: boolean;
+  /** frames over which lastTimings' latency p50 / p95 are taken (default 120) */ statsWindow?: number;
+}
+export declare const TRACKER_DEFAULTS: Readonly<Required<TrackerOptions>>;
+
+// ---- one worker protocol (web/src/rpc.js) ----
+export interface RpcClient {
+  call(type: string, fields?: object, transfer?: Transferable[]): Promise<any>;
+  close(reason?: Error): void;
+  readonly pending: number;
+  readonly failure: Error | null;
+}
+export declare function createRpc(worker: Worker | MessagePort, options?: { name?: string }): RpcClient;
+export declare function serveRpc(scope: any, handlers: Record<string, (fields: any) => any>): () => void;
+export declare function withTransfer<T>(value: T, transfer: Transferable[]): { value: T };
+
+// ---- the one tracker result (web/src/tracker/result.js; Python: webeyetrack/tracker/result.py) ----
+export interface FrameTimings { geometry: number; eyePatch: number; model: number }
+export interface ResultFeatures {
+  status: 'ok' | 'no_face' | 'too_small'; message: string; numFaces: number;
+  eyeState: 'open' | 'closed' | null; ear: [number, number] | null;
+  /** 478*3 (u, v, z*width) px */ landmarksPx: Float64Array | null;
+  /** head -> camera, row-major (9) */ R: number[] | null;
+  faceOriginCm: [number, number, number] | null; distanceCm: number | null; faceWidthCm: number | null;
+  /** TL, TR, BR, BL (u, v) px */ eyePatchCornersPx: number[] | null;
+  /** 128 x 512 x 3 RGB */ eyePatch: Uint8Array | null;
+  eyeFeatures: Float64Array | null;
+  /** mean luma 0-255 in the landmarks' box */ faceLuma: number | null;
+}
+export interface TrackerResult { sample: GazeSample; events: FixationEvent[]; features: ResultFeatures | null; timings: FrameTimings }
+/** Everything after the landmarks (the twin of Python's webeyetrack.tracker.Tracker); runs in the tracker worker or in Node. */
+export declare class Tracker {
+  constructor(faceModel: FaceModel, screen: Screen, model: GazeModel | null, options?: { smoothing?: OneEuroOptions | false; fixation?: FixationOptions; calibration?: CalibrationOptions; earThreshold?: number });
+  configure(intrinsics: { fx: number; fy: number; cx: number; cy: number; width: number; height: number }): void;
+  process(tMs: number, landmarksPx: Float64Array | null, image: RGBImage | null, numFaces?: number, options?: { features?: boolean }): TrackerResult;
+  addCalibrationPoint(target: [number, number], fromMs: number, toMs: number, adapt?: boolean): { samples: number; points: number; adapt: AdaptResult | null };
+  addClick(target: [number, number], tMs: number, adapt?: boolean): { samples: number; points: number; adapt: AdaptResult | null };
+  personalise(nowMs: number): AdaptResult | null;
+  resetCalibration(): void;
+  dispose(): void;
+}
+
+// ---- the pipelined frame loop and its landmark stage ----
+export type LandmarkChoice = 'auto' | 'face_mesh' | 'cpu';
+export declare const LANDMARK_CHOICES: readonly LandmarkChoice[];
+export interface LandmarkOutput {
+  result: LandmarkResult;
+  /** the same bitmap (main-thread stage) ... */ bitmap: ImageBitmap | null;
+  /** ... or the frame's RGBA pixels (a worker stage; the bitmap is then consumed) */ pixels: { data: Uint8ClampedArray; width: number; height: number } | null;
+  ms: number;
+}
+export interface LandmarkStage { where: 'main' | 'worker'; backend: string; detect(bitmap: ImageBitmap, tMs: number): Promise<LandmarkOutput>; close(): void }
+export declare function createLandmarkStage(opts: { landmarks?: LandmarkChoice; faceMeshBase?: string; taskModelUrl?: string | null; maxFaces?: number }): Promise<LandmarkStage>;
+export interface Percentiles { p50: number | null; p95: number | null; count: number }
+export interface LoopTimings {
+  capture: number; landmarks: number; wait: number; worker: number; geometry: number; eyePatch: number; model: number;
+  /** capture to result of this frame, ms */ total: number;
+  /** capture to result over the last statsWindow frames */ latency: Percentiles;
+  dropped: number;
+}
+export interface LoopStats {
+  frames: number; dropped: number; drops: { landmarksBusy: number; superseded: number }; failed: number;
+  latency: Percentiles; stages: Record<'capture' | 'landmarks' | 'wait' | 'worker' | 'geometry' | 'eyePatch' | 'model', Percentiles>;
+}
+export declare class FrameLoop {
+  constructor(o: {
+    landmarks: LandmarkStage; process: (frame: any) => Promise<TrackerResult>;
+    deliver: (result: TrackerResult, timings: LoopTimings) => void; now?: () => number; window?: number; onError?: (err: unknown) => void;
+  });
+  readonly frames: number;
+  readonly dropped: number;
+  readonly lastTimings: LoopTimings | null;
+  offer(capture: () => ImageBitmap | Promise<ImageBitmap>, tMs: number, captureMs?: number): boolean;
+  step(capture: () => ImageBitmap | Promise<ImageBitmap>, tMs: number): Promise<TrackerResult>;
+  drain(): Promise<void>;
+  stats(): LoopStats;
 }
 export interface CalibrationResult { points: { target: [number, number]; samples: number }[]; adapt: AdaptResult }
 export declare class WebEyeTrack {
   static create(options?: TrackerOptions): Promise<WebEyeTrack>;
   readonly status: 'idle' | 'running' | 'paused' | 'stopped' | 'disposed';
-  readonly info: { backend: string; model: { name: string; testFixture: boolean; embeddingDim: number } | null };
+  readonly info: { backend: string; model: { name: string; testFixture: boolean; embeddingDim: number } | null; landmarks: { where: 'main' | 'worker'; backend: string } };
   readonly screen: Screen;
   readonly lastSample: GazeSample | null;
-  readonly lastTimings: { landmarks: number; geometry: number; eyePatch: number; model: number; worker: number; total: number } | null;
+  /** per-stage times of the last frame, its capture-to-sample latency, and latency p50 / p95 over the last statsWindow frames */
+  readonly lastTimings: LoopTimings | null;
+  readonly video: HTMLVideoElement | null;
+  stats(): LoopStats & { fps: number };
   readonly fps: number;
   readonly frames: number;
   readonly dropped: number;
@@ -374,9 +442,16 @@ export declare class WebEyeTrack {
   dispose(): Promise<void>;
   onGaze(cb: (sample: GazeSample) => void): () => void;
   onFixation(cb: (event: FixationEvent) => void): () => void;
+  /** every frame's TrackerResult (features only with the features option) */
+  onResult(cb: (result: TrackerResult, timings: LoopTimings) => void): () => void;
   calibrate(opts?: { points?: 5 | 9; dotMs?: number; settleMs?: number; margin?: number; container?: HTMLElement }): Promise<CalibrationResult>;
+  addCalibrationPoint(target: [number, number] | { x: number; y: number }, window: { fromMs: number; toMs: number; adapt?: boolean }):
+    Promise<{ samples: number; points: number; adapt: AdaptResult | null }>;
+  /** @deprecated the old name of addCalibrationPoint */
   addCalibrationSample(target: [number, number] | { x: number; y: number }, window: { fromMs: number; toMs: number }):
     Promise<{ samples: number; points: number; adapt: AdaptResult | null }>;
+  /** personalise on every calibration point now (after addCalibrationPoint with adapt: false) */
+  personalise(tMs?: number): Promise<AdaptResult | null>;
   addClick(clientX: number, clientY: number): Promise<{ samples: number; points: number; adapt: AdaptResult | null }>;
   resetCalibration(): Promise<void>;
   validate(opts?: { points?: 5 | 9; dotMs?: number; settleMs?: number; margin?: number; container?: HTMLElement }): Promise<ValidationReport>;

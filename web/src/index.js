@@ -20,10 +20,14 @@ export {
   DEFAULT_FACE_MESH_BASE,
   DEFAULT_TASKS_WASM_BASE,
 } from './landmarks.js';
-export { createGeometryWorker } from './geometry_client.js';
 
 // The tracker (issue 5): WebEyeTrack plus its pipeline pieces, usable on their own.
-export { WebEyeTrack } from './tracker/tracker.js';
+export { WebEyeTrack } from './tracker/web_eye_track.js';
+export { Tracker } from './tracker/tracker.js';
+export { createRpc, serveRpc, withTransfer } from './rpc.js';
+export { FrameLoop } from './tracker/frame_loop.js';
+export { createLandmarkStage, LANDMARK_CHOICES } from './tracker/landmark_stage.js';
+export { TRACKER_DEFAULTS } from './tracker/options.js';
 export { OneEuroFilter, ONE_EURO_DEFAULTS, smoothingAlpha } from './tracker/one_euro.js';
 export { FixationDetector, FIXATION_DEFAULTS, angularVelocityDegS } from './tracker/fixation.js';
 export { makeGazeSample, gazeConfidence, headPoseFrom, GAZE_STATES } from './tracker/sample.js';

@@ -63,7 +63,7 @@ export async function createGazeSource({ stream = null, modelUrl = undefined, tr
         await sleep(ui.pointMs);
         const toMs = performance.now() - offset;
         let r = { samples: 0 };
-        if (model && Number.isFinite(offset)) r = await tracker.addCalibrationSample([t.x, t.y], { fromMs, toMs });
+        if (model && Number.isFinite(offset)) r = await tracker.addCalibrationPoint([t.x, t.y], { fromMs, toMs });
         points.push({ target_x: t.x, target_y: t.y, n_samples: r.samples ?? 0 });
       }
       ui.hide();

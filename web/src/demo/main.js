@@ -3,9 +3,9 @@
 // 9-point calibration, validation report, live gaze dot and heatmap, with the calibration kept in
 // IndexedDB so that a reload restores it.
 //
-// One MediaPipe instance serves both views: the tracker's landmarker (tracker.landmarker) is
-// wrapped so that every result it computes for the tracker is also drawn here; the main-thread
-// geometry (FrameGeometry) re-runs on those landmarks for the drawings (a few ms per frame).
+// Everything drawn comes from the tracker's results (onResult with the `features` option: the
+// landmarks, pose, eye state and eye patch the tracker worker measured on that very frame), so the
+// page runs no geometry and loads no face model of its own.
 //
 // Query parameters (all optional):
 //   ?model=URL       BlazeGaze export directory [/models/blazegaze/]; its model_card.json is probed first
@@ -16,15 +16,12 @@
 //   ?headSpeed=CM_S, ?headRot=DEG_S   stillness limits for calibration samples [the tracker's defaults]
 //   ?user=ID         IndexedDB user key [default]
 
-import { WebEyeTrack } from '../tracker/tracker.js';
+import { WebEyeTrack } from '../tracker/web_eye_track.js';
 import { Intrinsics } from '../geometry/camera.js';
-import { FaceModel } from '../geometry/face_model.js';
-import { FrameGeometry } from '../geometry/frame.js';
-import { eulerAnglesDeg } from '../geometry/head_pose.js';
-import { eyePatchCornersCm, patchToRGBA } from '../geometry/eye_patch.js';
+import { patchToRGBA } from '../geometry/eye_patch.js';
 import { NUM_LANDMARKS } from '../landmark_ids.js';
 import { cameraErrorMessage, startCamera } from './camera.js';
-import { adviseFacePosition, GUIDE_DEFAULTS, landmarkBox, meanLuma } from './guide.js';
+import { adviseFacePosition, GUIDE_DEFAULTS, landmarkBox } from './guide.js';
 import { GazeHeatmap } from './heatmap.js';
 import { renderValidationReport } from './report.js';
 
@@ -55,6 +52,8 @@ const demo = {
   calibrationMessage: null,
   validation: null,
   heatmap: { visible: false, total: 0 },
+  /** the last frame's LoopTimings (per-stage ms, latency p50 / p95, dropped) */
+  timings: null,
 };
 /** @type {any} */ (window).webeyetrackDemo = demo;
 
@@ -105,7 +104,9 @@ function drawGuideOval(ctx, intr, good) {
   ctx.restore();
 }
 
-function drawOverlay(ctx, lm, features, intr, good) {
+/** @param {import('../tracker/result.js').ResultFeatures} features */
+function drawOverlay(ctx, features, intr, good) {
+  const lm = features.landmarksPx;
   const { width, height } = ctx.canvas;
   ctx.clearRect(0, 0, width, height);
   drawGuideOval(ctx, intr, good);
@@ -114,10 +115,9 @@ function drawOverlay(ctx, lm, features, intr, good) {
   for (let i = 0; i < 468; i++) ctx.fillRect(lm[3 * i] - 1, lm[3 * i + 1] - 1, 2, 2);
   ctx.fillStyle = 'rgba(255, 64, 64, 0.95)';
   for (let i = 468; i < NUM_LANDMARKS; i++) ctx.fillRect(lm[3 * i] - 1.5, lm[3 * i + 1] - 1.5, 3, 3);
-  if (features?.status !== 'ok') return;
-  const recon = features.recon;
-  // The eye-patch rectangle in the face plane, projected.
-  const corners = intr.project(eyePatchCornersCm(recon).flat());
+  if (features.status !== 'ok') return;
+  // The eye-patch rectangle in the face plane, projected (by the tracker).
+  const corners = features.eyePatchCornersPx;
   ctx.strokeStyle = 'rgba(255, 220, 0, 0.9)';
   ctx.lineWidth = 2;
   ctx.beginPath();
@@ -125,10 +125,10 @@ function drawOverlay(ctx, lm, features, intr, good) {
   ctx.closePath();
   ctx.stroke();
   // Head axes (x red, y green, z blue), 5 cm from the face origin.
-  const o = recon.faceOriginCm;
-  const R = recon.R;
+  const o = features.faceOriginCm;
+  const R = features.R; // row-major
   const pts = [o];
-  for (let a = 0; a < 3; a++) pts.push([0, 1, 2].map((k) => o[k] + 5 * R[k][a]));
+  for (let a = 0; a < 3; a++) pts.push([0, 1, 2].map((k) => o[k] + 5 * R[3 * k + a]));
   const p = intr.project(pts.flat());
   ['#f33', '#3f3', '#39f'].forEach((color, a) => {
     ctx.strokeStyle = color;
@@ -139,23 +139,25 @@ function drawOverlay(ctx, lm, features, intr, good) {
   });
 }
 
-function showReadouts(lm, features, ms) {
+/** @param {import('../tracker/result.js').ResultFeatures} features @param {import('../tracker/sample.js').GazeSample} sample */
+function showReadouts(features, sample, ms) {
+  const lm = features.landmarksPx;
   $('landmark-count').textContent = lm ? String(lm.length / 3) : '0';
-  $('face-count').textContent = String(features?.numFaces ?? 0);
+  $('face-count').textContent = String(features.numFaces ?? 0);
   $('timing').textContent = ms;
-  if (features?.ear) {
+  if (features.ear) {
     $('ear').textContent = `${fmt(features.ear[0], 3)} / ${fmt(features.ear[1], 3)}`;
     $('eye-state').textContent = features.eyeState;
   } else {
     $('ear').textContent = '–';
     $('eye-state').textContent = '–';
   }
-  if (features?.status === 'ok') {
-    const [yaw, pitch, roll] = eulerAnglesDeg(features.recon.R);
-    demo.lastPose = { yaw, pitch, roll, distanceCm: features.recon.distanceCm, faceWidthCm: features.recon.faceWidthCm };
+  if (features.status === 'ok' && sample.headPose) {
+    const { yawDeg: yaw, pitchDeg: pitch, rollDeg: roll } = sample.headPose;
+    demo.lastPose = { yaw, pitch, roll, distanceCm: features.distanceCm, faceWidthCm: features.faceWidthCm };
     $('pose').textContent = `${fmt(yaw)}° / ${fmt(pitch)}° / ${fmt(roll)}°`;
-    $('distance').textContent = `${fmt(features.recon.distanceCm)} cm`;
-    $('face-width').textContent = `${fmt(features.recon.faceWidthCm)} cm`;
+    $('distance').textContent = `${fmt(features.distanceCm)} cm`;
+    $('face-width').textContent = `${fmt(features.faceWidthCm)} cm`;
   } else {
     $('pose').textContent = '–';
     $('distance').textContent = '–';
@@ -210,8 +212,6 @@ async function main() {
   const width = video.videoWidth, height = video.videoHeight;
   overlay.width = width;
   overlay.height = height;
-  const frameCanvas = new OffscreenCanvas(width, height);
-  const frameCtx = /** @type {OffscreenCanvasRenderingContext2D} */ (frameCanvas.getContext('2d', { willReadFrequently: true }));
   const overlayCtx = overlay.getContext('2d');
 
   setStatus('loading', 'Loading the face model…');
@@ -225,6 +225,7 @@ async function main() {
     modelUrl: probe.available ? modelUrl : null,
     faceMeshBase: params.get('assets') || undefined,
     focalPx: focal ?? null,
+    features: true, // the results carry what the page draws
     userId: params.get('user') || undefined,
     screen: wCm > 0 && hCm > 0 ? { widthCm: wCm, heightCm: hCm } : undefined,
     calibration: {
@@ -234,10 +235,10 @@ async function main() {
   };
   const dots = { dotMs: numberParam(params, 'dotMs'), settleMs: numberParam(params, 'settleMs') };
 
-  let tracker, faceModel;
+  let tracker;
   let modelError = probe.available ? null : probe.reason;
   try {
-    [tracker, faceModel] = await Promise.all([WebEyeTrack.create(options), FaceModel.load()]);
+    tracker = await WebEyeTrack.create(options);
   } catch (err) {
     if (!probe.available) {
       setStatus('error', `Could not load the face model: ${err.message}`, 'assets');
@@ -246,7 +247,7 @@ async function main() {
     // The model card was there but the model did not load: keep the geometry view without it.
     modelError = `the model at ${modelUrl} did not load (${err.message})`;
     try {
-      [tracker, faceModel] = await Promise.all([WebEyeTrack.create({ ...options, modelUrl: null }), FaceModel.load()]);
+      tracker = await WebEyeTrack.create({ ...options, modelUrl: null });
     } catch (err2) {
       setStatus('error', `Could not load the face model: ${err2.message}`, 'assets');
       return;
@@ -265,61 +266,47 @@ async function main() {
   }
   /** @type {any} */ (window).webeyetrackDemoTracker = tracker;
 
-  const geometry = new FrameGeometry(intr, faceModel);
-  let lastLandmarkMs = 0;
-
-  // Every landmark result the tracker computes is also drawn here (one MediaPipe for both).
-  const inner = tracker.landmarker;
-  tracker.landmarker = {
-    backend: inner.backend,
-    close: () => inner.close(),
-    async detect(source) {
-      const t0 = performance.now();
-      const lm = await inner.detect(source);
-      lastLandmarkMs = performance.now() - t0;
-      try {
-        onLandmarks(source, lm);
-      } catch (err) {
-        console.error('demo drawing failed:', err);
-      }
-      return lm;
-    },
-  };
-
-  function onLandmarks(source, lm) {
-    const t0 = performance.now();
-    let features, luma = null, centre = null;
-    if (lm.facePresent) {
-      frameCtx.drawImage(source, 0, 0, width, height);
-      const image = frameCtx.getImageData(0, 0, width, height);
-      features = geometry.process(lm.landmarksPx, image, lm.numFaces);
-      const box = landmarkBox(lm.landmarksPx);
-      luma = meanLuma(image, box);
-      centre = [(box.u0 + box.u1) / 2 / width, (box.v0 + box.v1) / 2 / height];
-    } else {
-      features = geometry.process(null);
+  // Every result the tracker delivers is drawn here (no second MediaPipe, no second geometry).
+  tracker.onResult((result, timings) => {
+    try {
+      onResult(result, timings);
+    } catch (err) {
+      console.error('demo drawing failed:', err);
     }
-    const geometryMs = performance.now() - t0;
+  });
+
+  /** @param {import('../tracker/result.js').TrackerResult} result @param {import('../tracker/frame_loop.js').LoopTimings} timings */
+  function onResult(result, timings) {
+    const features = /** @type {import('../tracker/result.js').ResultFeatures} */ (result.features);
+    const lm = features.landmarksPx;
+    const facePresent = features.status !== 'no_face';
+    let centre = null;
+    if (lm) {
+      const box = landmarkBox(lm);
+      centre = [(box.u0 + box.u1) / 2 / width, (box.v0 + box.v1) / 2 / height];
+    }
     demo.frames += 1;
-    demo.landmarkCount = lm.facePresent ? lm.landmarksPx.length / 3 : 0;
-    demo.numFaces = lm.numFaces;
+    demo.landmarkCount = lm ? lm.length / 3 : 0;
+    demo.numFaces = features.numFaces;
     demo.geometryStatus = features.status;
-    demo.luma = luma;
+    demo.luma = features.faceLuma;
+    demo.timings = timings;
     const advice = adviseFacePosition({
-      facePresent: lm.facePresent,
+      facePresent,
       measured: features.status === 'ok',
-      distanceCm: features.status === 'ok' ? features.recon.distanceCm : null,
-      luma,
+      distanceCm: features.status === 'ok' ? features.distanceCm : null,
+      luma: features.faceLuma,
       centre,
     }, GUIDE_DEFAULTS);
     setGuide(advice);
-    drawOverlay(overlayCtx, lm.landmarksPx, features, intr, advice.code === 'good');
-    showReadouts(lm.landmarksPx, features, `landmarks ${fmt(lastLandmarkMs, 0)} ms, geometry ${fmt(geometryMs, 1)} ms, ${fmt(tracker.fps, 1)} fps`);
+    drawOverlay(overlayCtx, features, intr, advice.code === 'good');
+    const lat = timings.latency;
+    showReadouts(features, result.sample, `landmarks ${fmt(timings.landmarks, 0)} ms, tracker ${fmt(timings.worker, 1)} ms, latency ${fmt(lat.p50, 0)} / ${fmt(lat.p95, 0)} ms (p50 / p95), ${fmt(tracker.fps, 1)} fps, ${tracker.dropped} dropped`);
     if (features.eyePatch) patchCtx.putImageData(new ImageData(patchToRGBA(features.eyePatch), 512, 128), 0, 0);
-    if (!lm.facePresent) setStatus('no-face', 'No face found: face the camera in good light.');
+    if (!facePresent) setStatus('no-face', 'No face found: face the camera in good light.');
     else if (features.status === 'too_small') setStatus('too-small', `Face too small to measure, move closer (${features.message}).`);
     else {
-      const many = lm.numFaces > 1 ? ` (${lm.numFaces} faces, using the largest)` : '';
+      const many = features.numFaces > 1 ? ` (${features.numFaces} faces, using the largest)` : '';
       setStatus('tracking', `Tracking${many}.`);
     }
   }

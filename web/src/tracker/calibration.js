@@ -125,7 +125,7 @@ export class CalibrationCollector {
    * @param {[number, number]} target normalised @param {number} fromMs @param {number} toMs
    * @returns {CalibrationPoint}  (records may be empty: the caller reports it)
    */
-  addPoint(target, fromMs, toMs) {
+  addCalibrationPoint(target, fromMs, toMs) {
     const p = { target: /** @type {[number, number]} */ ([target[0], target[1]]), records: this.samplesIn(fromMs, toMs), source: /** @type {'window'} */ ('window'), t: toMs };
     if (p.records.length) this.points.push(p);
     return p;

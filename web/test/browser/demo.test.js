@@ -139,7 +139,7 @@ test('browser landmarks agree with Python MediaPipe on the same photo (same pixe
   await page.close();
 });
 
-test('the bundled library and its geometry Web Worker agree with the main thread', async () => {
+test('the bundled library and the tracker worker (one RPC, features in the result) agree with the main thread', async () => {
   const page = await browser.context.newPage();
   await page.goto(`${server.url}/api/health`);
   const out = await page.evaluate(async () => {
@@ -166,13 +166,25 @@ test('the bundled library and its geometry Web Worker agree with the main thread
       });
     }
     const main = new wet.FrameGeometry(intr, faceModel).process(lm);
-    const worker = await wet.createGeometryWorker({ workerUrl: '/static/geometry_worker.js', intrinsics: { ...intr } });
-    const viaWorker = await worker.process(lm);
-    worker.terminate();
-    return { main: { status: main.status, R: main.recon?.R, origin: main.recon?.faceOriginCm }, worker: { status: viaWorker.status, R: viaWorker.recon?.R, origin: viaWorker.recon?.faceOriginCm }, version: wet.VERSION };
+    const rpc = wet.createRpc(new Worker('/static/tracker_worker.js', { type: 'module' }), { name: 'tracker' });
+    await rpc.call('init', { modelUrl: null, backend: 'cpu', wasmBase: '/vendor/tfjs-backend-wasm/', faceGeometryUrl: new URL('/assets/face_geometry.json', location.href).href, screen: { widthCm: 34, heightCm: 19, widthPx: 1920, heightPx: 1080 } });
+    await rpc.call('configure', { intrinsics: { fx: intr.fx, fy: intr.fy, cx: intr.cx, cy: intr.cy, width: 640, height: 480 } });
+    const r = await rpc.call('process', { t: 0, landmarksPx: lm, numFaces: 1, features: true });
+    const unknown = await rpc.call('nope').then(() => 'answered', (e) => e.message);
+    rpc.close();
+    const f = r.features;
+    const R = [0, 1, 2].map((i) => f.R.slice(3 * i, 3 * i + 3));
+    return {
+      main: { status: main.status, R: main.recon?.R, origin: main.recon?.faceOriginCm },
+      worker: { status: f.status, R, origin: f.faceOriginCm },
+      state: r.sample.state, landmarks: f.landmarksPx.length, unknown, version: wet.VERSION,
+    };
   });
   assert.equal(out.main.status, 'ok');
   assert.deepEqual(out.worker, out.main);
+  assert.equal(out.state, 'uncalibrated', 'no model: a measured face is uncalibrated');
+  assert.equal(out.landmarks, 478 * 3);
+  assert.match(out.unknown, /unknown request 'nope'/);
   assert.ok(Math.abs(out.main.origin[2] - 60) < 6, `synthetic face at 60 cm measured at ${out.main.origin[2]} cm`);
   await page.close();
 });

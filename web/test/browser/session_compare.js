@@ -162,8 +162,8 @@ export async function trackBrowser(page, session, calib, modelDir) {
       await window.__seekFrame(v, k, fps);
       out.push(await tracker.processFrame(v, t));
       if (!calibrated && t >= lastCalib) {
-        for (let i = 0; i < calib.length; i++) await tracker._call('addPoint', { ...calib[i], adapt: false });
-        await tracker._call('personalise', { t });
+        for (let i = 0; i < calib.length; i++) await tracker.addCalibrationPoint(calib[i].target, { fromMs: calib[i].fromMs, toMs: calib[i].toMs, adapt: false });
+        await tracker.personalise(t);
         calibrated = true;
       }
     }

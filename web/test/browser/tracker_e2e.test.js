@@ -65,7 +65,7 @@ test(`tracker on the fake webcam: states, calibration, IndexedDB, ${FRAMES} fram
     const span = (tEnd - tStart) / targets.length;
     const added = [];
     for (let i = 0; i < targets.length; i++) {
-      added.push(await tracker.addCalibrationSample(targets[i], { fromMs: tStart + i * span, toMs: tStart + (i + 1) * span }));
+      added.push(await tracker.addCalibrationPoint(targets[i], { fromMs: tStart + i * span, toMs: tStart + (i + 1) * span }));
     }
     await waitFrames(5);
     const afterCal = samples[samples.length - 1];

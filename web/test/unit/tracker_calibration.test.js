@@ -27,10 +27,10 @@ test('window samples: usable, still, inside [from, to], at most maxSamplesPerPoi
   for (let t = 0; t <= 1000; t += 100) c2.addFrame(frame(t, { usable: t !== 500 }));
   assert.deepEqual(c2.samplesIn(0, 1000).map((f) => f.t), [100, 200, 300, 400, 700, 800, 900, 1000]);
   assert.deepEqual(c2.samplesIn(250, 450).map((f) => f.t), [300, 400]);
-  const p = c2.addPoint([0.1, -0.2], 250, 450);
+  const p = c2.addCalibrationPoint([0.1, -0.2], 250, 450);
   assert.deepEqual(p.target, [0.1, -0.2]);
   assert.equal(c2.activePoints(1000).length, 1);
-  assert.equal(c2.addPoint([0, 0], 2000, 3000).records.length, 0, 'an empty window adds no point');
+  assert.equal(c2.addCalibrationPoint([0, 0], 2000, 3000).records.length, 0, 'an empty window adds no point');
   assert.equal(c2.points.length, 1);
   assert.throws(() => c2.samplesIn(5, 1), /toMs >= fromMs/);
 });

@@ -1,4 +1,4 @@
-// TrackerCore end to end in Node on a real face (golden astronaut landmarks + image) with the test
+// Tracker end to end in Node on a real face (golden astronaut landmarks + image) with the test
 // fixture model (tests/tracker/fixtures/test_model: random weights, NOT a gaze model): states go
 // uncalibrated -> ok after calibration points, noFace without landmarks, no gaze without a model,
 // and the tensor count is stable over many frames and re-calibrations.
@@ -9,7 +9,7 @@ import path from 'node:path';
 import { createRequire } from 'node:module';
 import * as tf from '@tensorflow/tfjs';
 import { setWasmPaths } from '@tensorflow/tfjs-backend-wasm';
-import { TrackerCore } from '../../src/tracker/core.js';
+import { Tracker } from '../../src/tracker/tracker.js';
 import { GazeModel } from '../../src/tracker/gaze_model.js';
 import { Screen, screenTransform } from '../../src/geometry/screen.js';
 import { REPO_ROOT, diskModelHandler, loadFaceModel, loadGolden, readRGB } from './golden.js';
@@ -33,9 +33,9 @@ const c = golden.cases.find((x) => x.name === 'astronaut');
 const lm = Float64Array.from(c.landmarks_px.flat());
 const image = readRGB(c.image.file, c.image.width, c.image.height);
 
-test('states and calibration through TrackerCore; tensors stable', async (t) => {
+test('states and calibration through Tracker; tensors stable', async (t) => {
   const model = await loadTestModel();
-  const core = new TrackerCore(loadFaceModel(), new Screen(), model, { calibration: { maxSamplesPerPoint: 3 } });
+  const core = new Tracker(loadFaceModel(), new Screen(), model, { calibration: { maxSamplesPerPoint: 3 } });
   assert.throws(() => core.process(0, lm, image), /configure/);
   core.configure(c.intrinsics);
   let tMs = 0;
@@ -78,7 +78,7 @@ test('answers on the participant\'s screen: the card\'s output_screen is re-expr
   assert.notDeepEqual(tr.scale, [1, 1]);
   const out = [];
   for (const [screen, target] of [[new Screen(), [0.3, -0.2]], [user, tr.apply([0.3, -0.2])]]) {
-    const core = new TrackerCore(loadFaceModel(), screen, model, { calibration: { maxSamplesPerPoint: 3 } });
+    const core = new Tracker(loadFaceModel(), screen, model, { calibration: { maxSamplesPerPoint: 3 } });
     core.configure(c.intrinsics);
     for (let i = 0; i < 6; i++) core.process(i * 33, lm, image, 1);
     core.addCalibrationPoint(/** @type {[number, number]} */ (target), 1, 5 * 33);
@@ -92,7 +92,7 @@ test('answers on the participant\'s screen: the card\'s output_screen is re-expr
 });
 
 test('without a model: faces tracked, gaze uncalibrated, calibration refused', () => {
-  const core = new TrackerCore(loadFaceModel(), new Screen(), null);
+  const core = new Tracker(loadFaceModel(), new Screen(), null);
   core.configure(c.intrinsics);
   const r = core.process(0, lm, image);
   assert.equal(r.sample.state, 'uncalibrated');

@@ -1,0 +1,78 @@
+// The landmark stage of the frame loop: where the face landmarks of a frame are computed. The loop
+// (frame_loop.js) only sees this interface, so landmarks can run on the main thread or in a worker.
+//
+//   options.landmarks  'auto' | 'face_mesh' | 'cpu'
+//     face_mesh  @mediapipe/face_mesh (WebGL) on the main thread: it needs a DOM (it inserts
+//                <script> elements and a WebGL <canvas>), so it cannot run in a worker
+//     cpu        a CPU (wasm) landmark path in a worker (web/src/landmark_worker.js; not built yet)
+//     auto       the best of those for this machine; today always face_mesh
+// createLandmarkStage(options) is the one factory: a new implementation is added here.
+
+import { createFaceLandmarker } from '../landmarks.js';
+
+/**
+ * @typedef {Object} LandmarkOutput
+ * @property {import('../landmarks.js').LandmarkResult} result
+ * @property {ImageBitmap | null} bitmap  the same bitmap (a main-thread stage) for the tracker worker...
+ * @property {{data: Uint8ClampedArray, width: number, height: number} | null} pixels  ...or the frame's RGBA
+ *   pixels (a worker stage that already read them; the bitmap is then consumed)
+ * @property {number} ms  time in the stage
+ *
+ * @typedef {Object} LandmarkStage
+ * @property {'main' | 'worker'} where
+ * @property {string} backend  e.g. 'face_mesh' | 'cpu' | 'tasks-vision'
+ * @property {(bitmap: ImageBitmap, tMs: number) => Promise<LandmarkOutput>} detect
+ * @property {() => void} close
+ *
+ * @typedef {'auto' | 'face_mesh' | 'cpu'} LandmarkChoice
+ *
+ * @typedef {Object} LandmarkStageOptions
+ * @property {LandmarkChoice} [landmarks='auto']
+ * @property {string} [faceMeshBase]  @mediapipe/face_mesh files
+ * @property {string | null} [taskModelUrl]  a tasks-vision .task model: face_mesh is replaced by tasks-vision
+ * @property {number} [maxFaces=2]
+ */
+
+export const LANDMARK_CHOICES = Object.freeze(['auto', 'face_mesh', 'cpu']);
+
+/**
+ * Which implementation a choice means on this machine.
+ * @param {LandmarkChoice} choice
+ * @returns {'face_mesh' | 'cpu'}
+ */
+export function resolveLandmarkChoice(choice) {
+  if (!LANDMARK_CHOICES.includes(choice)) throw new RangeError(`landmarks must be one of ${LANDMARK_CHOICES.join(', ')}, got ${choice}`);
+  if (choice === 'auto') return 'face_mesh'; // until the CPU path exists
+  return choice;
+}
+
+/**
+ * The landmark stage for these options.
+ * @param {LandmarkStageOptions} opts
+ * @returns {Promise<LandmarkStage>}
+ */
+export async function createLandmarkStage(opts) {
+  const which = resolveLandmarkChoice(opts.landmarks ?? 'auto');
+  if (which === 'face_mesh') return createMainThreadLandmarkStage(opts);
+  throw new Error("landmarks: 'cpu' needs the landmark worker (web/src/landmark_worker.js), which this build does not have yet");
+}
+
+/**
+ * Landmarks on the main thread with createFaceLandmarker (face_mesh, or tasks-vision with a .task
+ * model); the bitmap goes on to the tracker worker untouched.
+ * @param {LandmarkStageOptions} opts
+ * @returns {Promise<LandmarkStage>}
+ */
+export async function createMainThreadLandmarkStage(opts) {
+  const landmarker = await createFaceLandmarker({ assetBase: opts.faceMeshBase, taskModelUrl: opts.taskModelUrl ?? null, maxFaces: opts.maxFaces ?? 2 });
+  return {
+    where: 'main',
+    backend: landmarker.backend,
+    async detect(bitmap) {
+      const t0 = performance.now();
+      const result = await landmarker.detect(bitmap);
+      return { result, bitmap, pixels: null, ms: performance.now() - t0 };
+    },
+    close: () => landmarker.close(),
+  };
+}

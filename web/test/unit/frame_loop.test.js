@@ -1,0 +1,204 @@
+// The pipelined frame loop (web/src/tracker/frame_loop.js) with fake stages on a simulated clock:
+// the stages overlap, throughput is the slowest stage's, every frame is delivered, dropped (and
+// counted, with its bitmap closed) or failed, and the latency window is bounded by count.
+import { test } from 'node:test';
+import assert from 'node:assert/strict';
+import { FrameLoop } from '../../src/tracker/frame_loop.js';
+import { SampleHistory } from '../../src/tracker/history.js';
+import { RateMeter, RollingWindow } from '../../src/tracker/stats.js';
+
+/** Discrete-event clock: sleep(ms) resolves when the simulation reaches that time. */
+class Sim {
+  constructor() { this.t = 0; this.events = []; this.seq = 0; }
+  now = () => this.t;
+  at(t, fn) { this.events.push({ t, fn, seq: this.seq++ }); }
+  sleep(ms) { return new Promise((resolve) => this.at(this.t + ms, resolve)); }
+  async run(until) {
+    for (;;) {
+      await new Promise((r) => setImmediate(r)); // let promise chains settle
+      this.events.sort((a, b) => a.t - b.t || a.seq - b.seq);
+      const e = this.events[0];
+      if (!e || e.t > until) break;
+      this.events.shift();
+      this.t = e.t;
+      e.fn();
+    }
+    this.t = until;
+  }
+}
+
+class FakeBitmap {
+  constructor(id) { this.id = id; this.closed = false; this.width = 640; this.height = 480; }
+  close() { this.closed = true; }
+}
+
+/** A loop whose landmark stage takes `lmMs` and tracker stage `trMs` (per frame, or functions of the frame number). */
+function rig({ lmMs, trMs, window = 120, failLandmarks = () => false, failTracker = () => false }) {
+  const sim = new Sim();
+  const bitmaps = [];
+  const delivered = [];
+  const errors = [];
+  let lmActive = 0, trActive = 0, overlap = 0;
+  const landmarks = {
+    where: 'main', backend: 'fake',
+    async detect(bitmap, tMs) {
+      lmActive++;
+      if (trActive) overlap++;
+      const ms = typeof lmMs === 'function' ? lmMs(tMs) : lmMs;
+      await sim.sleep(ms);
+      lmActive--;
+      if (failLandmarks(tMs)) throw new Error(`landmarks failed on ${tMs}`);
+      return { result: { facePresent: true, landmarksPx: new Float64Array(3), numFaces: 1, width: 640, height: 480 }, bitmap, pixels: null, ms };
+    },
+    close() {},
+  };
+  const loop = new FrameLoop({
+    landmarks,
+    now: sim.now,
+    window,
+    async process(frame) {
+      trActive++;
+      if (lmActive) overlap++;
+      const ms = typeof trMs === 'function' ? trMs(frame.tMs) : trMs;
+      await sim.sleep(ms);
+      trActive--;
+      if (failTracker(frame.tMs)) throw new Error(`tracker failed on ${frame.tMs}`);
+      frame.bitmap?.close(); // as the worker does
+      return { sample: { t: frame.tMs }, events: [], features: null, timings: { geometry: 1, eyePatch: 2, model: ms - 3 } };
+    },
+    deliver: (r, timings) => delivered.push({ t: r.sample.t, at: sim.t, timings }),
+    onError: (err) => errors.push(err.message),
+  });
+  let offered = 0;
+  /** Camera at `fps` for `seconds`, every frame offered at its capture time. */
+  const camera = (fps, seconds) => {
+    const period = 1000 / fps;
+    for (let k = 0; k * period < seconds * 1000; k++) {
+      sim.at(k * period, () => {
+        offered++;
+        loop.offer(() => { const b = new FakeBitmap(k); bitmaps.push(b); return b; }, k * period, sim.t);
+      });
+    }
+  };
+  return { sim, loop, delivered, errors, bitmaps, camera, get offered() { return offered; }, get overlap() { return overlap; } };
+}
+
+test('stages overlap: throughput is the slowest stage (landmarks 100 ms, tracker 60 ms), not their sum', async () => {
+  const r = rig({ lmMs: 100, trMs: 60 });
+  r.camera(30, 10);
+  await r.sim.run(20000);
+  await r.loop.drain();
+  const perS = r.delivered.length / 10;
+  assert.ok(perS > 9.8 && perS <= 10.1, `${perS} samples/s; sequential would be ${1000 / 160}`);
+  assert.ok(r.overlap > 50, 'the tracker stage ran while the landmark stage worked on the next frame');
+  const s = r.loop.stats();
+  assert.equal(r.offered, s.frames + s.dropped + s.failed, 'every frame delivered, dropped or failed');
+  assert.equal(s.drops.superseded, 0, 'the tracker is faster: nothing waits in the slot');
+  assert.equal(s.drops.landmarksBusy, s.dropped);
+  assert.ok(r.bitmaps.every((b) => b.closed), 'dropped frames\' bitmaps are closed');
+  // capture -> result: up to one landmark period in the input slot, then landmarks + tracker
+  assert.ok(s.latency.p50 >= 160 && s.latency.p95 <= 260 + 1e-9, `latency p50 ${s.latency.p50}, p95 ${s.latency.p95}`);
+  assert.equal(s.stages.landmarks.p50, 100);
+  assert.deepEqual(r.delivered.map((d) => d.t), [...r.delivered.map((d) => d.t)].sort((a, b) => a - b), 'in order');
+  assert.equal(r.loop.lastTimings.landmarks, 100);
+  assert.equal(r.loop.lastTimings.worker, 60);
+  assert.equal(r.loop.lastTimings.wait, 0);
+  assert.ok(r.loop.lastTimings.total >= 160);
+  assert.equal(r.loop.lastTimings.dropped, s.dropped);
+});
+
+test('a slow tracker stage: the freshest frame waits, an older waiting one is dropped as superseded', async () => {
+  const r = rig({ lmMs: 30, trMs: 100 });
+  r.camera(30, 10);
+  await r.sim.run(20000);
+  await r.loop.drain();
+  const s = r.loop.stats();
+  const perS = r.delivered.length / 10;
+  assert.ok(perS > 9.5 && perS <= 10.1, `${perS} samples/s, the tracker's rate`);
+  assert.ok(s.drops.superseded > 100, `superseded ${s.drops.superseded}`);
+  assert.equal(r.offered, s.frames + s.dropped + s.failed);
+  const superseded = r.bitmaps.filter((b) => !r.delivered.some((d) => d.t === b.id * (1000 / 30)));
+  assert.ok(superseded.length >= s.drops.superseded);
+  assert.ok(r.bitmaps.every((b) => b.closed), 'every bitmap is closed, dropped ones included');
+  assert.equal(r.bitmaps.length, r.offered, 'each frame is captured once, at its time');
+  assert.ok(s.latency.p95 <= 30 + 30 + 100 + 100 + 1e-9, `latency p95 ${s.latency.p95}: at most one frame of waiting per slot`);
+  assert.ok(s.stages.wait.p50 > 0);
+});
+
+test('latency percentiles over a window bounded by count', async () => {
+  // latency grows by 1 ms per frame: landmarks 10 + k ms, one frame at a time (camera slower than the stages)
+  const r = rig({ lmMs: (tMs) => 10 + tMs / 1000, trMs: 5, window: 10 });
+  r.camera(1, 50);
+  await r.sim.run(60000);
+  await r.loop.drain();
+  const s = r.loop.stats();
+  assert.equal(s.frames, 50);
+  assert.equal(s.dropped, 0);
+  assert.equal(s.latency.count, 10, 'only the last 10 frames');
+  // last 10 latencies: 15 + 40 ... 15 + 49 -> p50 59.5, p95 63.55 (linear between order statistics)
+  assert.ok(Math.abs(s.latency.p50 - 59.5) < 1e-9, `${s.latency.p50}`);
+  assert.ok(Math.abs(s.latency.p95 - 63.55) < 1e-9, `${s.latency.p95}`);
+  assert.equal(r.loop.latency.values.length, 10, 'storage is the window, not the session');
+});
+
+test('a failing stage is reported and counted, its bitmap closed, and the loop goes on', async () => {
+  const r = rig({ lmMs: 10, trMs: 10, failLandmarks: (t) => t === 3000, failTracker: (t) => t === 5000 });
+  r.camera(1, 10);
+  await r.sim.run(20000);
+  await r.loop.drain();
+  const s = r.loop.stats();
+  assert.equal(s.failed, 2);
+  assert.equal(s.frames, 8);
+  assert.deepEqual(r.errors, ['landmarks failed on 3000', 'tracker failed on 5000']);
+  assert.ok(r.bitmaps.every((b) => b.closed));
+});
+
+test('step(): one frame through both stages, nothing dropped; live frames meanwhile are dropped and counted', async () => {
+  const r = rig({ lmMs: 50, trMs: 50 });
+  const p = r.loop.step(() => new FakeBitmap('x'), 1);
+  await new Promise((res) => setImmediate(res));
+  assert.equal(r.loop.offer(() => new FakeBitmap('y'), 2), false, 'the landmark stage is busy');
+  const run = r.sim.run(1000);
+  const result = await p;
+  await run;
+  assert.equal(result.sample.t, 1);
+  assert.equal(r.loop.frames, 1);
+  assert.equal(r.loop.drops.landmarksBusy, 1);
+  const bad = rig({ lmMs: 1, trMs: 1, failLandmarks: () => true });
+  const failing = assert.rejects(bad.loop.step(() => new FakeBitmap(0), 0), /landmarks failed/);
+  await bad.sim.run(100);
+  await failing;
+  assert.equal(bad.loop.stats().failed, 1);
+  assert.ok(bad.loop.idle);
+});
+
+test('RollingWindow: numpy-style percentiles, bounded storage', () => {
+  const w = new RollingWindow(10);
+  assert.deepEqual(w.summary(), { p50: null, p95: null, count: 0 });
+  for (let v = 1; v <= 10; v++) w.push(v);
+  assert.equal(w.percentile(50), 5.5);
+  assert.ok(Math.abs(w.percentile(95) - 9.55) < 1e-12);
+  assert.equal(w.percentile(0), 1);
+  assert.equal(w.percentile(100), 10);
+  for (let v = 11; v <= 25; v++) w.push(v);
+  assert.equal(w.count, 10);
+  assert.equal(w.percentile(0), 16);
+  assert.throws(() => new RollingWindow(0), RangeError);
+});
+
+test('SampleHistory is bounded by age and by count', () => {
+  const h = new SampleHistory({ maxAgeMs: 1000, maxCount: 5 });
+  for (let t = 0; t < 20; t++) h.push({ t: 0 }); // a clock that does not advance
+  assert.equal(h.length, 5);
+  h.clear();
+  for (let t = 0; t <= 3000; t += 500) h.push({ t });
+  assert.deepEqual(h.samples.map((s) => s.t), [2000, 2500, 3000]);
+  assert.deepEqual(h.between(2400, 3000).map((s) => s.t), [2500, 3000]);
+});
+
+test('RateMeter: events per second over the last full second', () => {
+  let t = 0;
+  const m = new RateMeter(() => t);
+  for (; t <= 1000; t += 100) m.tick();
+  assert.equal(m.value, 11);
+});
