@@ -23,6 +23,13 @@ Format of ``geometry_vectors.json``:
   ``camera``, and ``other_norm``: the same point on ``other_screen`` (screen_transform).
 * ``sequence``: landmarks of several frames of one person (``frames``), ``intrinsics``, and the
   ``face_width_cm`` that FrameGeometry's running estimate gives after each frame.
+
+``landmark_vectors.json`` (``--landmarks-only`` writes just this one) pins the browser's CPU landmark
+path (web/src/landmarks/) to Python's FaceMesh in video mode: ``cases[]`` with ``name`` (a case of
+``geometry_vectors.json``, whose image and static-mode ``landmarks_px`` it reuses) and
+``tracked_px`` (478x3): the landmarks of the ``TRACKED_FRAMES``-th call of FaceMesh
+(``static_image_mode=False``) on that same image, i.e. after the region of interest has been
+tracked from the previous frame's landmarks instead of the detector.
 """
 
 from __future__ import annotations
@@ -196,11 +203,35 @@ def build(out: Path = DEFAULT_OUT) -> Path:
     return path
 
 
+TRACKED_FRAMES = 3
+
+
+def build_landmark_tracking(out: Path = DEFAULT_OUT) -> Path:
+    """Write ``landmark_vectors.json``: FaceMesh's landmarks after tracking on each golden image."""
+    from webeyetrack.landmarks import FaceLandmarker
+
+    cases = []
+    for name, img, _intr in variants():
+        with FaceLandmarker(static_image_mode=False, max_num_faces=1) as lmk:
+            for _ in range(TRACKED_FRAMES):
+                res = lmk.detect(img)
+        if not res.face_present:
+            raise RuntimeError(f"{name}: no face in video mode")
+        cases.append({"name": name, "tracked_px": res.landmarks_px.tolist()})
+    out.mkdir(parents=True, exist_ok=True)
+    path = out / "landmark_vectors.json"
+    path.write_text(json.dumps({"generator": "webeyetrack.geometry.golden", "tracked_frames": TRACKED_FRAMES, "cases": cases}))
+    return path
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", type=Path, default=DEFAULT_OUT)
+    ap.add_argument("--landmarks-only", action="store_true", help="write only landmark_vectors.json")
     args = ap.parse_args(argv)
-    print(f"wrote {build(args.out)}")
+    if not args.landmarks_only:
+        print(f"wrote {build(args.out)}")
+    print(f"wrote {build_landmark_tracking(args.out)}")
     return 0
 
 

@@ -1,0 +1,247 @@
+// The CPU landmark path: MediaPipe's face mesh pipeline (short-range detector -> region of
+// interest -> attention mesh with iris refinement -> region for the next frame) on TF.js, so that
+// it runs on the wasm backend (XNNPACK, SIMD) in a Web Worker without WebGL, with the same models
+// and the same pre- and post-processing as Python's mediapipe FaceMesh (webeyetrack/landmarks.py).
+//
+//   const lm = await createCpuFaceLandmarker({ tf, modelBase: '/assets/landmarks/' });
+//   const r = lm.detect({ data, width, height });   // RGBA or RGB bytes; LandmarkResult + timings
+//   lm.reset();                                     // forget the tracked face (next frame detects)
+//   lm.close();
+//
+// Tracking (FaceMesh with static_image_mode=False): the detector runs only while no face is
+// tracked; afterwards each frame's mesh looks where the previous frame's landmarks were, and the
+// face is lost when the mesh's face flag falls below 0.5. `staticImageMode` runs the detector on
+// every call (FaceMesh static_image_mode=True, as the training data and golden vectors use).
+
+import { projectDetection, decodeDetections, detectorInput, weightedNms, DETECTOR_INPUT, DETECTOR_SCORE_THRESHOLD } from './detector.js';
+import { meshInput, MESH_INPUT, MESH_PRESENCE_THRESHOLD, projectLandmarks, refineLandmarks } from './mesh.js';
+import { DETECTION_ROTATION_KEYPOINTS, roiFromBox, roiFromLandmarks, rotationFromKeypoints } from './roi.js';
+
+/** File names of the two models under `modelBase` (fetched by `webeyetrack build-assets`). */
+export const DETECTOR_MODEL_FILE = 'facemesh-detection-short.json';
+export const MESH_MODEL_FILE = 'facemesh-attention.json';
+export const DEFAULT_LANDMARK_MODEL_BASE = '/assets/landmarks/';
+
+/**
+ * Output node of the attention mesh graph model for each raw output (identified against
+ * Python's FaceMesh on the golden images; see web/test/unit/landmarks_cpu.test.js).
+ */
+export const MESH_OUTPUT_NODES = Object.freeze({
+  faceFlag: 'Identity',
+  mesh: 'Identity_4',
+  lips: 'Identity_3',
+  leftEye: 'Identity_1',
+  rightEye: 'Identity_5',
+  leftIris: 'Identity_2',
+  rightIris: 'Identity_6',
+});
+
+/**
+ * @typedef {import('../geometry/eye_patch.js').RGBImage} RGBImage
+ * @typedef {import('./roi.js').Roi} Roi
+ * @typedef {Object} CpuLandmarkResult  a LandmarkResult (../landmarks.js) plus what this path did
+ * @property {boolean} facePresent
+ * @property {Float64Array | null} landmarksPx  478 x (u, v, z * width) pixels
+ * @property {number} numFaces  faces the detector found when it ran; 1 while tracking; 0 without a face
+ * @property {number} width @property {number} height
+ * @property {boolean} detected  the detector ran for this frame
+ * @property {number} presence  the mesh's face-presence score (0 without a face)
+ * @property {Roi | null} roi  the region the mesh looked at
+ * @property {{detectorMs: number, meshMs: number, totalMs: number}} timings
+ *
+ * @typedef {Object} CpuLandmarkerOptions
+ * @property {any} tf  the caller's TF.js module (its backend is used as set, e.g. 'wasm')
+ * @property {string} [modelBase='/assets/landmarks/']  URL prefix of the two graph models
+ * @property {{detector: any, mesh: any}} [ioHandlers]  tf.io handlers instead of URLs (tests, Node)
+ * @property {boolean} [staticImageMode=false]  detect on every call instead of tracking
+ * @property {number} [minDetectionConfidence=0.5]
+ * @property {number} [minTrackingConfidence=0.5]  face-flag threshold while tracking
+ */
+
+/**
+ * TF.js's wasm backend has no int32 MatMul; the attention mesh uses three (an index "repeat"
+ * inside its bilinear-transform subgraph, with small integers). Rewrite each as
+ * Cast(float) -> MatMul(float) -> Cast(int32) under the original node name, which is exact for
+ * integers below 2^24.
+ * @param {any} topology  graph-model modelTopology (mutated)
+ * @returns {number}  nodes rewritten
+ */
+export function castIntMatMuls(topology) {
+  const extra = [];
+  let n = 0;
+  for (const node of topology.node) {
+    if (node.op !== 'MatMul' || node.attr?.T?.type !== 'DT_INT32') continue;
+    const name = node.name;
+    const casts = node.input.map((inp, i) => ({
+      name: `${name}/wet_float_${i}`, op: 'Cast', input: [inp],
+      attr: { Truncate: { b: false }, SrcT: { type: 'DT_INT32' }, DstT: { type: 'DT_FLOAT' } },
+    }));
+    extra.push(...casts, {
+      name: `${name}/wet_float_matmul`, op: 'MatMul', input: casts.map((c) => c.name),
+      attr: { ...node.attr, T: { type: 'DT_FLOAT' } },
+    });
+    node.op = 'Cast';
+    node.input = [`${name}/wet_float_matmul`];
+    node.attr = { Truncate: { b: false }, SrcT: { type: 'DT_FLOAT' }, DstT: { type: 'DT_INT32' } };
+    n++;
+  }
+  topology.node.push(...extra);
+  return n;
+}
+
+/** A tf.io handler that fetches a graph model and rewrites its int32 MatMuls on the way. */
+function patchedHandler(tf, handler) {
+  return {
+    load: async () => {
+      const artifacts = await handler.load();
+      castIntMatMuls(artifacts.modelTopology);
+      return artifacts;
+    },
+  };
+}
+
+function withSlash(base) {
+  return base.endsWith('/') ? base : `${base}/`;
+}
+
+/**
+ * Load the two models and return a landmarker.
+ * @param {CpuLandmarkerOptions} options
+ */
+export async function createCpuFaceLandmarker(options) {
+  const { tf } = options;
+  if (!tf) throw new TypeError('createCpuFaceLandmarker needs the TF.js module as options.tf');
+  const opts = {
+    modelBase: DEFAULT_LANDMARK_MODEL_BASE,
+    staticImageMode: false,
+    minDetectionConfidence: DETECTOR_SCORE_THRESHOLD,
+    minTrackingConfidence: MESH_PRESENCE_THRESHOLD,
+    ...options,
+  };
+  const base = withSlash(opts.modelBase);
+  const load = async (which, file) => {
+    const handler = opts.ioHandlers?.[which] ?? tf.io.http(base + file);
+    try {
+      return await tf.loadGraphModel(patchedHandler(tf, handler));
+    } catch (err) {
+      throw new Error(`could not load the ${which} model ${opts.ioHandlers ? '' : base + file}: ${err?.message ?? err} (run webeyetrack build-assets)`, { cause: err });
+    }
+  };
+  const [detector, mesh] = await Promise.all([load('detector', DETECTOR_MODEL_FILE), load('mesh', MESH_MODEL_FILE)]);
+  return new CpuFaceLandmarker(tf, detector, mesh, opts);
+}
+
+export class CpuFaceLandmarker {
+  constructor(tf, detector, mesh, opts) {
+    this.tf = tf;
+    this.detector = detector;
+    this.mesh = mesh;
+    this.opts = opts;
+    this.backend = 'cpu';
+    /** @type {Roi | null} region for the next frame, from this frame's landmarks */
+    this.tracked = null;
+    this.closed = false;
+    this._detIn = new Float32Array(DETECTOR_INPUT * DETECTOR_INPUT * 3);
+    this._meshIn = new Float32Array(MESH_INPUT * MESH_INPUT * 3);
+    this._meshNodes = Object.values(MESH_OUTPUT_NODES);
+    this._meshKeys = Object.keys(MESH_OUTPUT_NODES);
+  }
+
+  /** Forget the tracked face: the next frame runs the detector. */
+  reset() {
+    this.tracked = null;
+  }
+
+  /**
+   * Faces the detector finds in the frame, best first (normalised to the frame).
+   * @param {RGBImage} image
+   * @returns {import('./detector.js').Detection[]}
+   */
+  detectFaces(image) {
+    const tf = this.tf;
+    const { input, toImage } = detectorInput(image, this._detIn);
+    const raw = tf.tidy(() => this.detector.execute(tf.tensor4d(input, [1, DETECTOR_INPUT, DETECTOR_INPUT, 3])).dataSync());
+    return weightedNms(decodeDetections(raw, this.opts.minDetectionConfidence)).map((d) => projectDetection(d, toImage));
+  }
+
+  /**
+   * Run the mesh on one region.
+   * @param {RGBImage} image
+   * @param {Roi} roi
+   */
+  runMesh(image, roi) {
+    const tf = this.tf;
+    const input = meshInput(image, roi, this._meshIn);
+    const values = tf.tidy(() => {
+      const outs = this.mesh.execute(tf.tensor4d(input, [1, MESH_INPUT, MESH_INPUT, 3]), this._meshNodes);
+      return outs.map((t) => t.dataSync());
+    });
+    /** @type {any} */
+    const raw = {};
+    this._meshKeys.forEach((k, i) => {
+      raw[k] = values[i];
+    });
+    const presence = raw.faceFlag[0];
+    return { raw, presence };
+  }
+
+  /**
+   * Landmarks of the tracked (or newly detected) face.
+   * @param {RGBImage} image  RGBA (ImageData) or RGB bytes
+   * @returns {CpuLandmarkResult}
+   */
+  detect(image) {
+    if (this.closed) throw new Error('FaceLandmarker is closed');
+    const { width, height } = image;
+    if (!width || !height) throw new Error('image has no pixels');
+    const t0 = performance.now();
+    let detectorMs = 0;
+    let detected = false;
+    let numFaces = 1;
+    let roi = this.opts.staticImageMode ? null : this.tracked;
+    if (!roi) {
+      detected = true;
+      const faces = this.detectFaces(image);
+      detectorMs = performance.now() - t0;
+      numFaces = faces.length;
+      if (!faces.length) {
+        this.tracked = null;
+        return this._empty(width, height, detected, detectorMs, t0);
+      }
+      const d = faces[0];
+      const [a, b] = DETECTION_ROTATION_KEYPOINTS;
+      const rot = rotationFromKeypoints(d.keypoints[2 * a] * width, d.keypoints[2 * a + 1] * height, d.keypoints[2 * b] * width, d.keypoints[2 * b + 1] * height);
+      roi = roiFromBox(d.box, rot, width, height);
+    }
+    const t1 = performance.now();
+    const { raw, presence } = this.runMesh(image, roi);
+    const meshMs = performance.now() - t1;
+    if (presence < this.opts.minTrackingConfidence) {
+      this.tracked = null;
+      const r = this._empty(width, height, detected, detectorMs, t0);
+      r.presence = presence;
+      r.timings.meshMs = meshMs;
+      return r;
+    }
+    const { norm, px } = projectLandmarks(refineLandmarks(raw), roi, width, height);
+    this.tracked = this.opts.staticImageMode ? null : roiFromLandmarks(norm, width, height);
+    return {
+      facePresent: true, landmarksPx: px, numFaces: Math.max(numFaces, 1), width, height,
+      detected, presence, roi, timings: { detectorMs, meshMs, totalMs: performance.now() - t0 },
+    };
+  }
+
+  _empty(width, height, detected, detectorMs, t0) {
+    return {
+      facePresent: false, landmarksPx: null, numFaces: 0, width, height, detected, presence: 0, roi: null,
+      timings: { detectorMs, meshMs: 0, totalMs: performance.now() - t0 },
+    };
+  }
+
+  close() {
+    if (this.closed) return;
+    this.closed = true;
+    this.detector.dispose();
+    this.mesh.dispose();
+  }
+}

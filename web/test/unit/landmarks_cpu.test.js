@@ -1,0 +1,181 @@
+// The CPU landmark path (web/src/landmarks/) against Python's MediaPipe FaceMesh on the golden
+// images: static mode (detector -> region -> mesh) against geometry_vectors.json's landmarks, and
+// tracking (region from the previous frame's landmarks) against landmark_vectors.json, both
+// written by `python -m webeyetrack.geometry.golden`. Runs on TF.js's wasm backend in Node.
+
+import assert from 'node:assert/strict';
+import { existsSync, readFileSync } from 'node:fs';
+import path from 'node:path';
+import test from 'node:test';
+
+import * as tf from '@tensorflow/tfjs';
+import '@tensorflow/tfjs-backend-wasm';
+
+import { ssdAnchorCentres, SHORT_RANGE_ANCHORS } from '../../src/landmarks/anchors.js';
+import { castIntMatMuls, createCpuFaceLandmarker, DETECTOR_MODEL_FILE, MESH_MODEL_FILE } from '../../src/landmarks/cpu_landmarker.js';
+import { weightedNms } from '../../src/landmarks/detector.js';
+import { REFINEMENTS } from '../../src/landmarks/refinement.js';
+import { normalizeRadians, regionToImageAffine, roiFromBox } from '../../src/landmarks/roi.js';
+import { cropToTensor } from '../../src/landmarks/warp.js';
+import { GOLDEN_DIR, loadGolden, readRGB, REPO_ROOT } from './golden.js';
+
+const MODEL_DIR = path.join(REPO_ROOT, 'webeyetrack', 'assets', 'landmarks');
+/** Issue #12's parity bounds: median landmark distance and iris centres (468, 473), pixels. */
+const MEDIAN_PX = 1.0;
+const IRIS_PX = 0.5;
+
+function graphHandler(file) {
+  const p = path.join(MODEL_DIR, file);
+  if (!existsSync(p)) throw new Error(`${p} is missing: run .venv/bin/webeyetrack build-assets`);
+  const json = JSON.parse(readFileSync(p, 'utf8'));
+  const specs = [];
+  const bufs = [];
+  for (const g of json.weightsManifest) {
+    specs.push(...g.weights);
+    for (const f of g.paths) bufs.push(readFileSync(path.join(MODEL_DIR, f)));
+  }
+  const all = Buffer.concat(bufs);
+  return tf.io.fromMemory({
+    modelTopology: json.modelTopology,
+    weightSpecs: specs,
+    weightData: all.buffer.slice(all.byteOffset, all.byteOffset + all.byteLength),
+  });
+}
+
+async function landmarker(staticImageMode) {
+  return createCpuFaceLandmarker({
+    tf, staticImageMode,
+    ioHandlers: { detector: graphHandler(DETECTOR_MODEL_FILE), mesh: graphHandler(MESH_MODEL_FILE) },
+  });
+}
+
+function distances(px, golden) {
+  const d = [];
+  for (let i = 0; i < golden.length; i++) d.push(Math.hypot(px[3 * i] - golden[i][0], px[3 * i + 1] - golden[i][1]));
+  return d;
+}
+
+const median = (a) => {
+  const s = [...a].sort((x, y) => x - y);
+  return s[s.length >> 1];
+};
+
+test.before(async () => {
+  assert.ok(await tf.setBackend('wasm'), 'TF.js wasm backend starts');
+  await tf.ready();
+});
+
+test('anchors: 896 in the model order (16x16 grid x 2, then 8x8 x 6)', () => {
+  const a = ssdAnchorCentres(SHORT_RANGE_ANCHORS);
+  assert.equal(a.length, 896 * 2);
+  assert.deepEqual([a[0], a[1]], [0.5 / 16, 0.5 / 16]);
+  assert.deepEqual([a[2], a[3]], [0.5 / 16, 0.5 / 16]);
+  assert.deepEqual([a[2 * 512], a[2 * 512 + 1]], [0.5 / 8, 0.5 / 8]);
+  assert.deepEqual([a[2 * 895], a[2 * 895 + 1]], [7.5 / 8, 7.5 / 8]);
+});
+
+test('refinement tables cover 478 landmarks exactly once per group', () => {
+  const mesh = REFINEMENTS.find((r) => r.name === 'mesh');
+  assert.deepEqual(mesh.indexes, Array.from({ length: 468 }, (_, i) => i));
+  const iris = REFINEMENTS.filter((r) => r.z === 'average').flatMap((r) => r.indexes);
+  assert.deepEqual(iris.sort((x, y) => x - y), Array.from({ length: 10 }, (_, i) => 468 + i));
+});
+
+test('weighted NMS merges overlapping boxes by score and keeps separate faces', () => {
+  const kp = (x) => Float32Array.from({ length: 12 }, () => x);
+  const dets = [
+    { score: 0.9, box: { xmin: 0.1, ymin: 0.1, width: 0.2, height: 0.2 }, keypoints: kp(0.2) },
+    { score: 0.6, box: { xmin: 0.12, ymin: 0.1, width: 0.2, height: 0.2 }, keypoints: kp(0.3) },
+    { score: 0.8, box: { xmin: 0.6, ymin: 0.6, width: 0.2, height: 0.2 }, keypoints: kp(0.7) },
+  ];
+  const out = weightedNms(dets);
+  assert.equal(out.length, 2);
+  assert.equal(out[0].score, 0.9);
+  assert.ok(Math.abs(out[0].box.xmin - (0.1 * 0.9 + 0.12 * 0.6) / 1.5) < 1e-12);
+  assert.ok(Math.abs(out[0].keypoints[0] - (0.2 * 0.9 + 0.3 * 0.6) / 1.5) < 1e-6);
+  assert.equal(out[1].score, 0.8);
+  // a degenerate box (zero area) still leaves the loop
+  assert.equal(weightedNms([{ score: 0.7, box: { xmin: 0, ymin: 0, width: 0, height: 0 }, keypoints: kp(0) }]).length, 1);
+});
+
+test('region geometry: square on the long side x 1.5, affine corners, angle wrap', () => {
+  const roi = roiFromBox({ xmin: 0.25, ymin: 0.25, width: 0.5, height: 0.25 }, 0, 200, 100);
+  assert.deepEqual(roi, { xCenter: 0.5, yCenter: 0.375, width: 0.75, height: 1.5, rotation: 0 });
+  const A = regionToImageAffine({ cx: 50, cy: 40, width: 20, height: 10, rotation: Math.PI / 2 }, 4, 2);
+  const at = (x, y) => [A[0] * x + A[1] * y + A[2], A[3] * x + A[4] * y + A[5]];
+  // output (0, 0) is the rotated top-left corner, (4, 2) the bottom-right one
+  assert.deepEqual(at(0, 0).map((v) => Math.round(v * 1e9) / 1e9), [55, 30]);
+  assert.deepEqual(at(4, 2).map((v) => Math.round(v * 1e9) / 1e9), [45, 50]);
+  assert.ok(Math.abs(normalizeRadians(3 * Math.PI) + Math.PI) < 1e-12);
+});
+
+test('crop borders: zero reads black, replicate clamps to the edge', () => {
+  const img = { data: Uint8Array.from([10, 20, 30, 40, 50, 60]), width: 2, height: 1, channels: 3 };
+  const shift = [1, 0, -5, 0, 1, 0]; // output x samples image x - 5: all outside
+  const z = cropToTensor(img, shift, 1, 1, { border: 'zero', scale: 1, offset: 0 });
+  assert.deepEqual(Array.from(z), [0, 0, 0]);
+  const r = cropToTensor(img, shift, 1, 1, { border: 'replicate', scale: 1, offset: 0 });
+  assert.deepEqual(Array.from(r), [10, 20, 30]);
+  const mid = cropToTensor(img, [1, 0, 0.5, 0, 1, 0], 1, 1, { border: 'replicate', scale: 1, offset: 0 });
+  assert.deepEqual(Array.from(mid), [25, 35, 45]);
+});
+
+test('int32 MatMuls are rewritten through float (wasm has no int32 MatMul)', () => {
+  const topo = { node: [{ name: 'm', op: 'MatMul', input: ['a', 'b'], attr: { T: { type: 'DT_INT32' } } }, { name: 'f', op: 'MatMul', input: ['a', 'b'], attr: { T: { type: 'DT_FLOAT' } } }] };
+  assert.equal(castIntMatMuls(topo), 1);
+  const byName = Object.fromEntries(topo.node.map((n) => [n.name, n]));
+  assert.equal(byName.m.op, 'Cast');
+  assert.equal(byName.m.attr.DstT.type, 'DT_INT32');
+  assert.equal(byName['m/wet_float_matmul'].attr.T.type, 'DT_FLOAT');
+  assert.deepEqual(byName['m/wet_float_matmul'].input, ['m/wet_float_0', 'm/wet_float_1']);
+  assert.equal(byName.f.op, 'MatMul');
+});
+
+test('static mode: the same 478 landmarks as Python FaceMesh on every golden image', async () => {
+  const lm = await landmarker(true);
+  const golden = loadGolden();
+  for (const c of golden.cases) {
+    const img = readRGB(c.image.file, c.image.width, c.image.height);
+    const r = lm.detect(img);
+    assert.ok(r.facePresent, `${c.name}: face found`);
+    assert.ok(r.detected, `${c.name}: static mode runs the detector`);
+    const d = distances(r.landmarksPx, c.landmarks_px);
+    assert.ok(median(d) <= MEDIAN_PX, `${c.name}: median ${median(d).toFixed(3)} px`);
+    assert.ok(d[468] <= IRIS_PX && d[473] <= IRIS_PX, `${c.name}: iris centres ${d[468].toFixed(3)}, ${d[473].toFixed(3)} px`);
+    let dz = 0;
+    for (let i = 0; i < 478; i++) dz = Math.max(dz, Math.abs(r.landmarksPx[3 * i + 2] - c.landmarks_px[i][2]));
+    assert.ok(dz < 1.0, `${c.name}: depth within 1 px (max ${dz.toFixed(3)})`);
+  }
+  lm.close();
+});
+
+test('tracking: the region follows the landmarks as in FaceMesh video mode, and a lost face re-detects', async () => {
+  const golden = loadGolden();
+  const tracked = JSON.parse(readFileSync(path.join(GOLDEN_DIR, 'landmark_vectors.json'), 'utf8'));
+  const lm = await landmarker(false);
+  for (const t of tracked.cases) {
+    const c = golden.cases.find((g) => g.name === t.name);
+    const img = readRGB(c.image.file, c.image.width, c.image.height);
+    lm.reset();
+    let r;
+    for (let k = 0; k < tracked.tracked_frames; k++) {
+      r = lm.detect(img);
+      assert.equal(r.detected, k === 0, `${t.name}: the detector runs only on the first frame`);
+    }
+    const d = distances(r.landmarksPx, t.tracked_px);
+    assert.ok(median(d) <= MEDIAN_PX, `${t.name}: median ${median(d).toFixed(3)} px`);
+    assert.ok(d[468] <= IRIS_PX && d[473] <= IRIS_PX, `${t.name}: iris centres ${d[468].toFixed(3)}, ${d[473].toFixed(3)} px`);
+  }
+  // a frame without a face: no landmarks, tracking dropped, the next frame detects again
+  const c = golden.cases[0];
+  const blank = { data: new Uint8Array(c.image.width * c.image.height * 3).fill(128), width: c.image.width, height: c.image.height, channels: 3 };
+  const none = lm.detect(blank);
+  assert.equal(none.facePresent, false);
+  assert.equal(none.landmarksPx, null);
+  assert.equal(lm.tracked, null);
+  const again = lm.detect(readRGB(c.image.file, c.image.width, c.image.height));
+  assert.ok(again.facePresent && again.detected);
+  lm.close();
+  assert.throws(() => lm.detect(blank), /closed/);
+  assert.equal(tf.memory().numTensors >= 0, true);
+});
