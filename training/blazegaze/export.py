@@ -81,8 +81,9 @@ def adaptation_procedure(lr: float, steps: int, support_mode: str, face_origin_s
         ),
         "input_normalisation": {
             "patch": "RGB eye patch (128x512) from the geometry core, float32 = uint8 / 255",
-            "head_pose": f"[R row-major (9), face_origin_cm / {face_origin_scale_cm:g} (3)]; R maps head->camera, "
+            "head_pose": "[R row-major (9), face_origin_cm / face_origin_scale_cm (3)]; R maps head->camera, "
                          "face origin in the camera frame (cm)",
+            "face_origin_scale_cm": float(face_origin_scale_cm),
             "embedding": "output of encoder/model.json, no further normalisation",
             "pog": "normalised point of gaze in [-0.5,0.5]^2, (0,0) screen centre, +x right, +y down",
         },

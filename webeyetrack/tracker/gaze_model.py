@@ -9,8 +9,8 @@ Reads ``model_card.json`` and the tf_keras files it lists (``keras/encoder.h5``,
 from __future__ import annotations
 
 import json
+import math
 import os
-import re
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -28,11 +28,13 @@ class ModelError(Exception):
 
 
 def face_origin_scale(card: dict) -> float:
-    text = ((card.get("adaptation") or {}).get("input_normalisation") or {}).get("head_pose", "")
-    m = re.search(r"face_origin_cm\s*/\s*([0-9.eE+-]+)", text)
-    if not m or not float(m.group(1)) > 0:
-        raise ModelError(f"model card: cannot read the face-origin scale from adaptation.input_normalisation.head_pose ({text!r})")
-    return float(m.group(1))
+    """The card's ``adaptation.input_normalisation.face_origin_scale_cm``: the head-pose input's
+    face origin is ``face_origin_cm / face_origin_scale_cm`` (a positive, finite number of cm)."""
+    value = ((card.get("adaptation") or {}).get("input_normalisation") or {}).get("face_origin_scale_cm")
+    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value) or value <= 0:
+        raise ModelError("model card: the face-origin scale adaptation.input_normalisation.face_origin_scale_cm must be "
+                         f"a positive number of cm (got {value!r}; cards exported before it was a field need a re-export)")
+    return float(value)
 
 
 def check_card(card: dict) -> dict:

@@ -24,7 +24,7 @@ import { applyOutputCorrection, cardCorrectionOptions, checkCorrection, fitOutpu
  * @property {number} embedding_dim
  * @property {{width_cm: number, height_cm: number, camera_offset_cm: number}} [output_screen]  the screen the PoG is normalised on
  * @property {{adapt_layers: string[], optimizer: string, learning_rate: number, steps: number,
- *             input_normalisation: {head_pose: string}}} adaptation
+ *             input_normalisation: {head_pose: string, face_origin_scale_cm: number}}} adaptation
  *
  * @typedef {{embedding: Float32Array, pose: Float32Array, target: [number, number]}} AdaptSample
  * @typedef {{name: string, shape: number[], data: Float32Array}} NamedWeight
@@ -32,14 +32,14 @@ import { applyOutputCorrection, cardCorrectionOptions, checkCorrection, fitOutpu
  *            correction: import('./correction.js').OutputCorrection | null}} AdaptResult
  */
 
-/** Read the face-origin scale S (cm) from the card's head-pose normalisation text. */
+/** The face-origin scale S (cm): the card's adaptation.input_normalisation.face_origin_scale_cm. */
 export function faceOriginScale(card) {
-  const text = card?.adaptation?.input_normalisation?.head_pose ?? '';
-  const m = /face_origin_cm\s*\/\s*([0-9.eE+-]+)/.exec(text);
-  if (!m || !(Number(m[1]) > 0)) {
-    throw new Error(`model card: cannot read the face-origin scale from adaptation.input_normalisation.head_pose (${JSON.stringify(text)})`);
+  const value = card?.adaptation?.input_normalisation?.face_origin_scale_cm;
+  if (typeof value !== 'number' || !Number.isFinite(value) || !(value > 0)) {
+    throw new Error('model card: the face-origin scale adaptation.input_normalisation.face_origin_scale_cm must be a positive '
+      + `number of cm (got ${JSON.stringify(value)}; cards exported before it was a field need a re-export)`);
   }
-  return Number(m[1]);
+  return value;
 }
 
 /**

@@ -41,7 +41,12 @@ test('card checks and pose normalisation', () => {
   assert.deepEqual(Array.from(poseVector([[1, 0, 0], [0, 1, 0], [0, 0, 1]], [5, -10, 60], 50)), [1, 0, 0, 0, 1, 0, 0, 0, 1, 0.1, -0.2, 1.2].map(Math.fround));
   assert.throws(() => checkCard({ format: 'other' }), /not a BlazeGaze model card/);
   assert.throws(() => checkCard({ ...card, adaptation: { ...card.adaptation, optimizer: 'adam' } }), /only sgd/);
-  assert.throws(() => checkCard({ ...card, adaptation: { ...card.adaptation, input_normalisation: { head_pose: 'raw' } } }), /face-origin scale/);
+  const norm = card.adaptation.input_normalisation;
+  for (const bad of [undefined, '50', 0, -1, Infinity]) {
+    assert.throws(() => checkCard({ ...card, adaptation: { ...card.adaptation, input_normalisation: { ...norm, face_origin_scale_cm: bad } } }), /face-origin scale/);
+  }
+  // the prose sentence is documentation, not the contract: it alone gives no scale
+  assert.throws(() => faceOriginScale({ adaptation: { input_normalisation: { head_pose: '[R (9), face_origin_cm / 50 (3)]' } } }), /face-origin scale/);
 });
 
 test('adapt() runs the card procedure and ends at the Python weights', async (t) => {

@@ -1,0 +1,52 @@
+"""The face-origin scale is a field of the model card (``adaptation.input_normalisation.
+face_origin_scale_cm``), checked like the rest of the card, never parsed out of its prose."""
+
+from __future__ import annotations
+
+import copy
+import json
+from pathlib import Path
+
+import pytest
+
+from webeyetrack import paths
+from webeyetrack.tracker.gaze_model import ModelError, check_card, face_origin_scale
+
+SHIPPED = paths.MODELS_TFJS / "blazegaze" / "model_card.json"
+FIXTURE = Path(__file__).resolve().parent / "tracker" / "fixtures" / "test_model" / "model_card.json"
+
+
+@pytest.mark.parametrize("path", [SHIPPED, FIXTURE])
+def test_cards_carry_the_scale_as_a_number(path):
+    card = json.loads(path.read_text())
+    assert card["adaptation"]["input_normalisation"]["face_origin_scale_cm"] == 50.0
+    assert face_origin_scale(check_card(card)) == 50.0
+
+
+@pytest.mark.parametrize("bad", [None, "50", True, 0, -3.0, float("inf"), float("nan")])
+def test_a_missing_or_bad_scale_is_refused(bad):
+    card = json.loads(SHIPPED.read_text())
+    norm = card["adaptation"]["input_normalisation"]
+    if bad is None:
+        del norm["face_origin_scale_cm"]
+    else:
+        norm["face_origin_scale_cm"] = bad
+    with pytest.raises(ModelError, match="face-origin scale"):
+        check_card(card)
+
+
+def test_the_prose_is_not_the_contract():
+    card = json.loads(SHIPPED.read_text())
+    old = copy.deepcopy(card)
+    del old["adaptation"]["input_normalisation"]["face_origin_scale_cm"]
+    old["adaptation"]["input_normalisation"]["head_pose"] = "[R row-major (9), face_origin_cm / 50 (3)]"
+    with pytest.raises(ModelError, match="re-export"):
+        face_origin_scale(old)
+
+
+def test_export_writes_the_field():
+    from webeyetrack.training.blazegaze.export import adaptation_procedure
+
+    a = adaptation_procedure(0.01, 5, "random", 42.5)
+    assert a["input_normalisation"]["face_origin_scale_cm"] == 42.5
+    assert "42.5" not in a["input_normalisation"]["head_pose"]
