@@ -104,6 +104,8 @@ def test_export_writes_tfjs_models_and_card(run):
     assert card["evaluation"]["pose_group"]["mean"]["blazegaze"]["9"]["cm"] > 0
     assert card["training"]["data"]["frames"]["train"] > 0
     assert (out / "keras" / "blazegaze.h5").exists()
+    # the ONNX twin of the encoder (onnxruntime-web path), named in the card
+    assert card["files"]["encoder_onnx"] == "encoder/model.onnx" and (out / "encoder" / "model.onnx").stat().st_size > 0
 
 
 def test_adaptation_matches_hand_written_sgd(run):

@@ -4,6 +4,7 @@ Writes into ``export.out_dir`` (default ``models_tfjs/blazegaze/``)::
 
     model.json + group1-shard*.bin     full model: (patch, head_pose) -> pog
     encoder/model.json + shards        patch -> 512-d embedding
+    encoder/model.onnx                 the same encoder as ONNX (onnx_export.py; onnxruntime-web path)
     head/model.json + shards           (embedding, head_pose) -> pog   (what adapts on the device)
     keras/blazegaze.h5, encoder.h5, head.h5   the tf_keras models these came from
     model_card.json                    data, measured errors, inputs, and the adaptation procedure
@@ -24,6 +25,7 @@ from pathlib import Path
 from . import keras_modules
 from .config import Config
 from .model import HEAD_LAYER_NAMES, POSE_DIM, BlazeGazeModels
+from .onnx_export import ONNX_ENCODER, save_onnx
 
 
 def _import_tfjs_converter():
@@ -119,6 +121,7 @@ def export_run(cfg: Config, models: BlazeGazeModels | None = None, out_dir: str 
     models.head.save(str(kdir / "head.h5"), include_optimizer=False)
     save_tfjs(models.full, out)
     save_tfjs(models.encoder, out / "encoder")
+    save_onnx(models.encoder, out / ONNX_ENCODER)
     if cfg.export.export_head:
         save_tfjs(models.head, out / "head")
     s1 = json.loads((run / "stage1" / "summary.json").read_text())
@@ -135,7 +138,7 @@ def export_run(cfg: Config, models: BlazeGazeModels | None = None, out_dir: str 
         "notes": cfg.export.notes,
         "format": "webeyetrack-model-card/1",
         "exported_at": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
-        "files": {"full": "model.json", "encoder": "encoder/model.json",
+        "files": {"full": "model.json", "encoder": "encoder/model.json", "encoder_onnx": ONNX_ENCODER,
                   "head": "head/model.json" if cfg.export.export_head else None,
                   "keras": ["keras/blazegaze.h5", "keras/encoder.h5", "keras/head.h5"]},
         "inputs": {"patch": [cfg.model.patch_height, cfg.model.patch_width, 3], "head_pose": [POSE_DIM]},
