@@ -1,6 +1,6 @@
-# The BlazeGaze run behind the shipped model, sized for a shared 2-core CPU (about 2 h): stage 1 for
-# 5 epochs over every frame of the synthetic 50k set (about 20 min per epoch at batch 8; the shipped
-# run did epochs 1-2, then resumed for 3-5), then MAML. Paper-size training (20 epochs) is synth.yaml.
+# The shipped model's BlazeGaze config, sized for a shared 2-core CPU (about 2 h): stage 1 for 5 epochs
+# over every frame of the synthetic 50k set (about 20 min per epoch at batch 8), then MAML.
+# Paper-size training (20 epochs) is synth.yaml.
 out_dir: data/runs/synth_cpu  # data/ is git-ignored
 data:
   dirs: [data/synth/shards]

@@ -21,7 +21,7 @@ export {
   DEFAULT_TASKS_WASM_BASE,
 } from './landmarks.js';
 
-// The tracker (issue 5): WebEyeTrack plus its pipeline pieces, usable on their own.
+// The tracker: WebEyeTrack plus its pipeline pieces, usable on their own.
 export { WebEyeTrack } from './tracker/web_eye_track.js';
 export { Tracker } from './tracker/tracker.js';
 export { createRpc, serveRpc, withTransfer } from './rpc.js';
