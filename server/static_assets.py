@@ -9,6 +9,7 @@ URL layout (every browser asset comes from here; nothing is fetched from a CDN):
 ``/vendor/tasks-vision/...``          npm ``@mediapipe/tasks-vision/wasm`` (optional FaceLandmarker)
 ``/vendor/tfjs/...``                  npm ``@tensorflow/tfjs/dist``
 ``/vendor/tfjs-backend-wasm/...``     npm ``@tensorflow/tfjs-backend-wasm/dist`` (.wasm binaries)
+``/vendor/onnxruntime-web/...``       npm ``onnxruntime-web/dist`` (optional BlazeGaze encoder runtime)
 ``/models/...``                       ``models_tfjs/`` (BlazeGaze TF.js LayersModel + model card)
 ``/assets/...``                       ``webeyetrack/assets`` (canonical face, generated at build)
 ====================================  ==================================================
@@ -29,6 +30,7 @@ VENDOR_DIRS: dict[str, Path] = {
     "tasks-vision": paths.NODE_MODULES / "@mediapipe" / "tasks-vision" / "wasm",
     "tfjs": paths.NODE_MODULES / "@tensorflow" / "tfjs" / "dist",
     "tfjs-backend-wasm": paths.NODE_MODULES / "@tensorflow" / "tfjs-backend-wasm" / "dist",
+    "onnxruntime-web": paths.NODE_MODULES / "onnxruntime-web" / "dist",
 }
 
 

@@ -22,6 +22,9 @@ def test_vendor_assets_come_from_node_modules(client):
         "/vendor/face_mesh/face_mesh.js",
         "/vendor/face_mesh/face_mesh_solution_packed_assets.data",
         "/vendor/tfjs-backend-wasm/tfjs-backend-wasm-simd.wasm",
+        "/vendor/onnxruntime-web/ort.wasm.min.mjs",
+        "/vendor/onnxruntime-web/ort-wasm-simd-threaded.mjs",
+        "/vendor/onnxruntime-web/ort-wasm-simd-threaded.wasm",
         "/assets/face_geometry.json",
     ):
         assert c.get(url).status_code == 200, url

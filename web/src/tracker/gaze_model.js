@@ -13,13 +13,14 @@
 import { DEFAULT_CAMERA_OFFSET_CM, DEFAULT_SCREEN_HEIGHT_CM, DEFAULT_SCREEN_WIDTH_CM } from '../constants.js';
 import { Screen } from '../geometry/screen.js';
 import { applyOutputCorrection, cardCorrectionOptions, checkCorrection, fitOutputCorrection } from './correction.js';
+import { chooseEncoderRuntime, DEFAULT_ORT_BASE, importOrt, OnnxEncoder } from './onnx_encoder.js';
 
 /**
  * @typedef {Object} ModelCard  the parts of webeyetrack-model-card/1 the tracker uses
  * @property {string} name
  * @property {string} format
  * @property {boolean} [test_fixture]
- * @property {{encoder: string, head: string | null}} files
+ * @property {{encoder: string, head: string | null, encoder_onnx?: string}} files  encoder_onnx: the same encoder as ONNX (optional)
  * @property {{patch: number[], head_pose: number[]}} inputs
  * @property {number} embedding_dim
  * @property {{width_cm: number, height_cm: number, camera_offset_cm: number}} [output_screen]  the screen the PoG is normalised on
@@ -113,29 +114,72 @@ export class GazeModel {
     this.correction = null;
     /** true once adapt() or setHeadWeights() gave a personalised head */
     this.personalised = false;
+    /** @type {OnnxEncoder | null} the onnxruntime-web encoder embedAsync() uses (set by load) */
+    this.onnxEncoder = null;
+    /** @type {{runtime: 'tfjs' | 'onnx', threads: number, reason: string}} which encoder embedAsync() runs, and why */
+    this.encoderInfo = { runtime: 'tfjs', threads: 1, reason: 'TF.js encoder' };
   }
 
   /**
    * Load from a model directory URL (with model_card.json) or from explicit IO handlers.
+   *
+   * The encoder runtime of embedAsync() (the TF.js encoder is always loaded: embed() and the fallback):
+   * `encoderRuntime` 'tfjs'; 'onnx' (onnxruntime-web on the card's files.encoder_onnx; an error if it
+   * cannot start); or 'auto' (default): onnx with threads where they can help (cross-origin isolated
+   * and >= 4 logical cores, see onnx_encoder.js), else TF.js; if onnx fails to start, TF.js, and
+   * `encoderInfo.reason` says why.
    * @param {any} tf
-   * @param {{baseUrl?: string, card?: ModelCard, encoder?: any, head?: any, fetch?: typeof fetch}} src
-   *   baseUrl: directory URL ending in '/'; or card + encoder + head (URLs or tf.io.IOHandlers)
+   * @param {{baseUrl?: string, card?: ModelCard, encoder?: any, head?: any, fetch?: typeof fetch,
+   *          encoderRuntime?: 'auto' | 'tfjs' | 'onnx', onnxModel?: string | Uint8Array, ort?: any, ortBase?: string,
+   *          crossOriginIsolated?: boolean, hardwareConcurrency?: number}} src
+   *   baseUrl: directory URL ending in '/'; or card + encoder + head (URLs or tf.io.IOHandlers) and
+   *   onnxModel (URL or bytes); ort: the onnxruntime-web module (else imported from ortBase,
+   *   default /vendor/onnxruntime-web/); crossOriginIsolated / hardwareConcurrency: default this context's
    */
   static async load(tf, src) {
-    let { card, encoder, head } = src;
+    let { card, encoder, head, onnxModel } = src;
+    const f = src.fetch ?? globalThis.fetch;
     if (src.baseUrl) {
       const base = src.baseUrl.endsWith('/') ? src.baseUrl : `${src.baseUrl}/`;
-      const f = src.fetch ?? fetch;
       const res = await f(`${base}model_card.json`);
       if (!res.ok) throw new Error(`no BlazeGaze model at ${base}: model_card.json answered HTTP ${res.status}`);
       card = checkCard(await res.json());
       encoder = `${base}${card.files.encoder}`;
       head = `${base}${card.files.head}`;
+      if (card.files.encoder_onnx) onnxModel = `${base}${card.files.encoder_onnx}`;
     }
     checkCard(card);
+    const choice = chooseEncoderRuntime({
+      requested: src.encoderRuntime ?? 'auto',
+      hasOnnxModel: Boolean(onnxModel),
+      crossOriginIsolated: src.crossOriginIsolated ?? Boolean(globalThis.crossOriginIsolated),
+      hardwareConcurrency: src.hardwareConcurrency ?? globalThis.navigator?.hardwareConcurrency ?? 1,
+    });
     const enc = await tf.loadLayersModel(encoder);
     const hd = await tf.loadLayersModel(head);
-    return new GazeModel(tf, /** @type {ModelCard} */ (card), enc, hd);
+    const model = new GazeModel(tf, /** @type {ModelCard} */ (card), enc, hd);
+    if (choice.runtime === 'onnx') {
+      try {
+        const ort = src.ort ?? (await importOrt(src.ortBase ?? DEFAULT_ORT_BASE));
+        let bytes = onnxModel;
+        if (typeof bytes === 'string') {
+          const res = await f(bytes);
+          if (!res.ok) throw new Error(`${bytes} answered HTTP ${res.status}`);
+          bytes = new Uint8Array(await res.arrayBuffer());
+        }
+        model.onnxEncoder = await OnnxEncoder.create(ort, bytes, { patchShape: model.patchShape, threads: choice.threads });
+        model.encoderInfo = { runtime: 'onnx', threads: model.onnxEncoder.threads, reason: choice.reason };
+      } catch (e) {
+        if (src.encoderRuntime === 'onnx') {
+          model.dispose();
+          throw new Error(`ONNX encoder did not start: ${/** @type {Error} */ (e).message}`, { cause: e });
+        }
+        model.encoderInfo = { runtime: 'tfjs', threads: 1, reason: `auto: the ONNX encoder did not start (${/** @type {Error} */ (e).message}); TF.js` };
+      }
+    } else {
+      model.encoderInfo = choice;
+    }
+    return model;
   }
 
   /**
@@ -151,6 +195,16 @@ export class GazeModel {
       const x = tf.div(tf.tensor4d(Float32Array.from(patch), [1, h, w, c]), 255);
       return /** @type {Float32Array} */ (this.encoder.predict(x).dataSync().slice());
     });
+  }
+
+  /**
+   * Embedding of one eye patch on the encoder runtime chosen at load (`encoderInfo`): onnxruntime-web
+   * when it runs, else the TF.js encoder (same answer as embed() within float rounding).
+   * @param {Uint8Array | Uint8ClampedArray} patch  H x W x 3 RGB uint8
+   * @returns {Promise<Float32Array>}
+   */
+  async embedAsync(patch) {
+    return this.onnxEncoder ? this.onnxEncoder.embed(patch) : this.embed(patch);
   }
 
   /** Point of gaze from the current head. @param {Float32Array} embedding @param {Float32Array} pose @returns {[number, number]} */
@@ -245,5 +299,7 @@ export class GazeModel {
   dispose() {
     this.encoder.dispose();
     this.head.dispose();
+    this.onnxEncoder?.dispose().catch(() => {});
+    this.onnxEncoder = null;
   }
 }
