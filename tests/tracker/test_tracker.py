@@ -49,21 +49,21 @@ def test_adaptation_follows_the_card(model):
 def test_tracker_states_and_calibration(frames):
     tr = Tracker(model_dir=TEST_MODEL, calibration=None)
     assert tr.model.test_fixture
-    out = [tr.process(f, i * 66.7) for i, f in enumerate(frames[:8])]
+    out = [tr.process(f, i * 66.7).sample for i, f in enumerate(frames[:8])]
     assert {s.state for s in out} == {"uncalibrated"}
     assert all(s.x is None and s.head_pose is not None for s in out)
     assert 20 < out[-1].face_distance_cm < 200
     n = tr.add_calibration_point((0.2, -0.1), 0, 8 * 66.7)
     assert n > 0
     assert tr.last_adapt.final_loss < tr.last_adapt.start_loss
-    s = tr.process(frames[8], 8 * 66.7)
+    s = tr.process(frames[8], 8 * 66.7).sample
     assert s.state == "ok" and s.x is not None and s.x_px is not None
     blank = np.full_like(frames[0], 128)
-    assert tr.process(blank, 10 * 66.7).state == "noFace"
+    assert tr.process(blank, 10 * 66.7).sample.state == "noFace"
     with pytest.raises(ValueError, match="RGB uint8"):
         tr.process(frames[0].astype(np.float32), 0)
     tr.reset_calibration()
-    assert tr.process(frames[9], 11 * 66.7).state == "uncalibrated"
+    assert tr.process(frames[9], 11 * 66.7).sample.state == "uncalibrated"
     tr.close()
 
 
@@ -82,7 +82,7 @@ def test_tracker_answers_on_the_participants_screen(frames):
     b.add_calibration_point(tr.apply(target), 0, 6 * 66.7)
     for wa, wb in zip(a.model.head.get_weights(), b.model.head.get_weights(), strict=True):
         np.testing.assert_allclose(wa, wb, atol=1e-6)
-    sa, sb = a.process(frames[6], 6 * 66.7), b.process(frames[6], 6 * 66.7)
+    sa, sb = a.process(frames[6], 6 * 66.7).sample, b.process(frames[6], 6 * 66.7).sample
     np.testing.assert_allclose(tr.apply([sa.x, sa.y]), [sb.x, sb.y], atol=1e-5)
     a.close()
     b.close()
@@ -90,7 +90,7 @@ def test_tracker_answers_on_the_participants_screen(frames):
 
 def test_tracker_without_model_never_outputs_gaze(frames):
     tr = Tracker(model_dir=None)
-    assert tr.process(frames[0], 0).state == "uncalibrated"
+    assert tr.process(frames[0], 0).sample.state == "uncalibrated"
     with pytest.raises(ModelError, match="no gaze model"):
         tr.add_calibration_point((0, 0), 0, 10)
     tr.close()

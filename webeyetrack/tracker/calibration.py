@@ -113,7 +113,7 @@ class CalibrationCollector:
         inside = [f for f in self.frames if from_ms <= f.t <= to_ms and f.usable and f.still]
         return evenly_spaced(on_fixation(inside, self.options.max_iris_deviation), self.options.max_samples_per_point)
 
-    def add_point(self, target, from_ms: float, to_ms: float) -> CalibrationPoint:
+    def add_calibration_point(self, target, from_ms: float, to_ms: float) -> CalibrationPoint:
         p = CalibrationPoint((float(target[0]), float(target[1])), self.samples_in(from_ms, to_ms), "window", to_ms)
         if p.records:
             self.points.append(p)

@@ -2,9 +2,13 @@
 
     from webeyetrack.tracker import Tracker
     tr = Tracker(model_dir="models_tfjs/blazegaze", screen=Screen(34, 19))
-    sample = tr.process(frame_rgb, t_ms)           # GazeSample (state 'uncalibrated' at first)
+    r = tr.process(frame_rgb, t_ms)                # TrackerResult: r.sample.state 'uncalibrated' at first
     tr.add_calibration_point((x, y), from_ms, to_ms)
-    sample = tr.process(next_frame_rgb, t_ms + 33) # state 'ok' with x, y
+    r = tr.process(next_frame_rgb, t_ms + 33, features=True)   # r.sample.state 'ok'; r.features: landmarks, pose, eye patch
+
+``process`` returns the one result type shared with the browser (``result.py``, twin of
+``web/src/tracker/result.js``): the GazeSample, the fixation events, per-stage times and, on request,
+the frame's features.
 
 Stages (one object each): :class:`webeyetrack.landmarks.FaceLandmarker` (MediaPipe face mesh,
 video mode), :class:`webeyetrack.geometry.frame.FrameGeometry` (pose, eye state, eye-patch warp),
@@ -15,6 +19,7 @@ sample is ``uncalibrated`` and calibration raises :class:`ModelError`.
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -29,11 +34,11 @@ from webeyetrack.geometry.head_pose import euler_angles_deg
 from webeyetrack.geometry.screen import Screen, ScreenTransform, screen_transform
 
 from .calibration import CalibrationCollector, CalibrationOptions, FrameRecord, binocular_iris
-from .fixation import FixationEvent, FixationOptions
+from .fixation import FixationOptions
 from .gaze_model import AdaptResult, GazeModel, ModelError, pose_vector
 from .one_euro import OneEuroOptions
 from .pipeline import FrameSummary, GazePipeline
-from .sample import GazeSample
+from .result import FrameTimings, ResultFeatures, TrackerResult, result_features
 
 
 @dataclass
@@ -44,6 +49,8 @@ class Measurement:
     summary: FrameSummary
     embedding: np.ndarray | None
     pose: np.ndarray | None
+    features: ResultFeatures | None = None  #: only when measured with ``features=True``
+    timings: FrameTimings | None = None
 
 
 class Tracker:
@@ -92,19 +99,31 @@ class Tracker:
             self.geometry = FrameGeometry(intr, self.face_model, self.ear_threshold)
         return self.geometry
 
-    def measure(self, frame_rgb: np.ndarray, t_ms: float) -> Measurement:
-        """Landmarks, geometry, eye patch and embedding of one RGB uint8 frame (H, W, 3)."""
+    def measure(self, frame_rgb: np.ndarray, t_ms: float, features: bool = False) -> Measurement:
+        """Landmarks, geometry, eye patch and embedding of one RGB uint8 frame (H, W, 3);
+        ``features``: also keep the frame's features (copies) for the result."""
         if frame_rgb is None or frame_rgb.ndim != 3 or frame_rgb.shape[2] != 3 or frame_rgb.dtype != np.uint8:
             raise ValueError("expected an RGB uint8 frame of shape (H, W, 3)")
         geom = self._configure(frame_rgb.shape[1], frame_rgb.shape[0])
         lm = self.landmarker.detect(frame_rgb)
-        f = geom.process(lm.landmarks_px if lm.face_present else None, None, lm.num_faces)
-        emb = pose = None
-        if f.status == "ok" and f.eye_state == "open" and self.model is not None:
+        landmarks = lm.landmarks_px if lm.face_present else None
+        t0 = time.perf_counter()
+        f = geom.process(landmarks, None, lm.num_faces)
+        t1 = time.perf_counter()
+        emb = pose = patch = None
+        ok = f.status == "ok" and f.patch_homography is not None
+        if ok and (features or (f.eye_state == "open" and self.model is not None)):
             patch = warp_eye_patch(frame_rgb, f.patch_homography)
+        t2 = time.perf_counter()
+        if ok and f.eye_state == "open" and self.model is not None:
             emb = self.model.embed(patch)
             pose = pose_vector(f.recon.R, f.recon.face_origin_cm, self.model.pose_scale_cm)
-        m = Measurement(t_ms, FrameSummary.from_features(f), emb, pose)
+        t3 = time.perf_counter()
+        m = Measurement(
+            t_ms, FrameSummary.from_features(f), emb, pose,
+            features=result_features(f, landmarks, geom.intrinsics, frame_rgb, patch) if features else None,
+            timings=FrameTimings(geometry=1000 * (t1 - t0), eye_patch=1000 * (t2 - t1), model=1000 * (t3 - t2)),
+        )
         r = f.recon
         self.collector.add_frame(FrameRecord(
             t=t_ms, usable=emb is not None,
@@ -115,20 +134,19 @@ class Tracker:
         ))
         return m
 
-    def emit(self, m: Measurement) -> tuple[GazeSample, list[FixationEvent]]:
+    def emit(self, m: Measurement) -> TrackerResult:
         """Run the (personalised) head and the signal pipeline on a measurement."""
         raw = None
         if self.model is not None and self.model.personalised and m.embedding is not None:
             x, y = self.to_screen.apply(self.model.predict(m.embedding, m.pose))
             raw = (float(x), float(y))
-        return self.pipeline.step(m.t, m.summary, raw)
+        sample, events = self.pipeline.step(m.t, m.summary, raw)
+        return TrackerResult(sample, events, m.features, m.timings)
 
-    def process(self, frame_rgb: np.ndarray, t_ms: float) -> GazeSample:
-        """One frame -> GazeSample (fixation events: :meth:`process_with_events`)."""
-        return self.process_with_events(frame_rgb, t_ms)[0]
-
-    def process_with_events(self, frame_rgb: np.ndarray, t_ms: float) -> tuple[GazeSample, list[FixationEvent]]:
-        return self.emit(self.measure(frame_rgb, t_ms))
+    def process(self, frame_rgb: np.ndarray, t_ms: float, features: bool = False) -> TrackerResult:
+        """One frame -> TrackerResult (``.sample`` the GazeSample, ``.events`` fixation events,
+        ``.features`` the frame's features when ``features``, ``.timings``)."""
+        return self.emit(self.measure(frame_rgb, t_ms, features))
 
     def _require_model(self) -> GazeModel:
         if self.model is None:
@@ -139,7 +157,7 @@ class Tracker:
         """Frames of [from_ms, to_ms] (eyes open, head still) become samples for ``target``
         (normalised); re-personalises on all points when ``adapt``. Returns the samples added."""
         self._require_model()
-        p = self.collector.add_point(target, from_ms, to_ms)
+        p = self.collector.add_calibration_point(target, from_ms, to_ms)
         if adapt:
             self.personalise(to_ms)
         return len(p.records)
