@@ -4,6 +4,7 @@ the clients' retries every sample must be stored exactly once. Loopback only, bo
     .venv/bin/python benchmarks/fault_ingest.py                     # 50 participants x 30 s, kill at 10 s
     .venv/bin/python benchmarks/fault_ingest.py -n 100 -d 40 --kills 4   # several kills
     .venv/bin/python benchmarks/fault_ingest.py --postgres          # throwaway PostgreSQL cluster
+    .venv/bin/python benchmarks/fault_ingest.py --postgres --workers 4   # kill all 4 worker processes at once
     DATABASE_URL=postgresql://... .venv/bin/python benchmarks/fault_ingest.py
 """
 
@@ -29,6 +30,8 @@ def main() -> int:
     ap.add_argument("--down", type=float, default=3.0, help="seconds the server stays down")
     ap.add_argument("--kills", type=int, default=1, help="how many kill/restart cycles")
     ap.add_argument("--every", type=float, default=6.0, help="seconds from one kill to the next")
+    ap.add_argument("--workers", type=int, default=1,
+                    help="server worker processes (uvicorn --workers); more than 1 needs --postgres or DATABASE_URL")
     ap.add_argument("--postgres", action="store_true",
                     help="run against a throwaway PostgreSQL cluster (initdb/pg_ctl) instead of SQLite")
     ap.add_argument("--out", type=Path, default=None)
@@ -37,6 +40,8 @@ def main() -> int:
         ap.error("need 0 < --kill-at < --duration <= 600 and --kills >= 1")
     if args.kill_at + (args.kills - 1) * args.every >= args.duration:
         ap.error("the last kill must fall inside the recording (--kill-at + (kills-1)*--every < --duration)")
+    if args.workers < 1 or (args.workers > 1 and not (args.postgres or os.environ.get("DATABASE_URL"))):
+        ap.error("--workers must be >= 1, and more than 1 needs PostgreSQL (--postgres or DATABASE_URL)")
     out = args.out or Path(tempfile.mkdtemp(prefix="wet-fault-"))
     with contextlib.ExitStack() as stack:
         env = {"DATABASE_URL": os.environ["DATABASE_URL"]} if os.environ.get("DATABASE_URL") else {}
@@ -47,8 +52,10 @@ def main() -> int:
 
 def _run(args, out: Path, env: dict) -> int:
     result = run_fault_test(out / "data", args.participants, args.duration, args.kill_at, args.down, env=env,
-                            log=lambda m: print(m, file=sys.stderr), kills=args.kills, every_s=args.every)
-    result["participants"], result["duration_s"] = args.participants, args.duration
+                            log=lambda m: print(m, file=sys.stderr), kills=args.kills, every_s=args.every,
+                            workers=args.workers)
+    result["participants"], result["duration_s"], result["workers"] = args.participants, args.duration, args.workers
+    result["database"] = "postgresql" if env.get("DATABASE_URL") else "sqlite"
     print(json.dumps(result, indent=2))
     ok = result["stored"] == result["produced"] and not (result["missing"] or result["duplicated"] or result["unexpected"])
     print("EXACTLY ONCE AFTER KILL/RESTART: " + ("yes" if ok else "NO"), file=sys.stderr)

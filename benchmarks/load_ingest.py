@@ -9,6 +9,7 @@ checks that every produced sample is stored exactly once and reports the ingest 
     .venv/bin/python benchmarks/load_ingest.py                 # 200 participants x 60 s, SQLite
     .venv/bin/python benchmarks/load_ingest.py -n 20 -d 10     # quick look
     .venv/bin/python benchmarks/load_ingest.py --postgres      # throwaway PostgreSQL cluster
+    .venv/bin/python benchmarks/load_ingest.py --postgres --workers 4   # 4 server processes
     DATABASE_URL=postgresql://... .venv/bin/python benchmarks/load_ingest.py
 
 Writes ``result.json`` and ``latency.png`` to ``--out`` (default: a temp dir, printed).
@@ -42,12 +43,16 @@ def main() -> int:
     ap.add_argument("-d", "--duration", type=float, default=60.0, help="recording seconds per participant")
     ap.add_argument("--rate", type=float, default=30.0, help="gaze samples per second")
     ap.add_argument("--batch-interval", type=float, default=1.0, help="seconds per upload batch")
+    ap.add_argument("--workers", type=int, default=1,
+                    help="server worker processes (uvicorn --workers); more than 1 needs --postgres or DATABASE_URL")
     ap.add_argument("--postgres", action="store_true",
                     help="run against a throwaway PostgreSQL cluster (initdb/pg_ctl) instead of SQLite")
     ap.add_argument("--out", type=Path, default=None)
     args = ap.parse_args()
     if args.participants < 1 or args.duration <= 0 or args.duration > 600:
         ap.error("need >= 1 participant and 0 < duration <= 600 s")
+    if args.workers < 1 or (args.workers > 1 and not (args.postgres or os.environ.get("DATABASE_URL"))):
+        ap.error("--workers must be >= 1, and more than 1 needs PostgreSQL (--postgres or DATABASE_URL)")
     out = args.out or Path(tempfile.mkdtemp(prefix="wet-load-"))
     out.mkdir(parents=True, exist_ok=True)
     with contextlib.ExitStack() as stack:
@@ -58,9 +63,10 @@ def main() -> int:
 
 
 def _run(args, out: Path, env: dict) -> int:
-    server, token, url = prepare_server(out / "data", env)
+    server, token, url = prepare_server(out / "data", env, args.workers)
     server.start()
-    print(f"server {server.url}, database {url.split('@')[-1]}, output {out}", file=sys.stderr)
+    print(f"server {server.url} ({args.workers} worker(s)), database {url.split('@')[-1]}, output {out}",
+          file=sys.stderr)
     try:
         link = setup_study(server.url, token, args.participants)
 
@@ -85,6 +91,8 @@ def _run(args, out: Path, env: dict) -> int:
     client_ms = [v for p in parts for v in p.latencies_ms[1:]]
     result = {
         "participants": args.participants, "duration_s": args.duration, "rate_hz": args.rate,
+        "workers": args.workers, "database": "postgresql" if url.startswith("postgresql") else "sqlite",
+        "load_average_at_end": [round(x, 2) for x in os.getloadavg()], "cpus": os.cpu_count(),
         "batch_interval_s": args.batch_interval, "wall_s": round(wall, 1),
         "batches_acked": sum(p.acked for p in parts), "retries": sum(p.retries for p in parts),
         "ingest_rate_samples_per_s": round(check["stored"] / wall, 1),

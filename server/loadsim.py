@@ -33,11 +33,14 @@ def free_port() -> int:
 
 
 class ServerProcess:
-    """``uvicorn`` running ``create_app`` in a child process on 127.0.0.1 (killable, restartable)."""
+    """``uvicorn`` running ``create_app`` in a child process on 127.0.0.1 (killable, restartable).
+
+    With ``workers > 1``, uvicorn's supervisor and its worker processes; the whole process group is
+    killed and stopped together."""
 
     def __init__(self, data_dir: Path, port: int | None = None, env: dict[str, str] | None = None,
-                 log_path: Path | None = None):
-        self.data_dir, self.port = Path(data_dir), port or free_port()
+                 log_path: Path | None = None, workers: int = 1):
+        self.data_dir, self.port, self.workers = Path(data_dir), port or free_port(), workers
         self.env = {**os.environ, "WEBEYETRACK_DATA_DIR": str(self.data_dir), **(env or {})}
         self.log_path = log_path or self.data_dir / "server.log"
         self.proc: subprocess.Popen | None = None
@@ -51,8 +54,9 @@ class ServerProcess:
         log = open(self.log_path, "ab")  # noqa: SIM115 - closed with the process
         self.proc = subprocess.Popen(
             [sys.executable, "-m", "uvicorn", "--factory", "webeyetrack.server.app:create_app", "--host",
-             "127.0.0.1", "--port", str(self.port), "--log-level", "warning", "--no-access-log"],
-            env=self.env, stdout=log, stderr=subprocess.STDOUT,
+             "127.0.0.1", "--port", str(self.port), "--log-level", "warning", "--no-access-log",
+             "--no-proxy-headers", "--workers", str(self.workers)],
+            env=self.env, stdout=log, stderr=subprocess.STDOUT, start_new_session=True,
         )
         deadline = time.monotonic() + timeout_s
         while time.monotonic() < deadline:
@@ -66,19 +70,44 @@ class ServerProcess:
             time.sleep(0.1)
         raise RuntimeError(f"server did not start within {timeout_s} s; see {self.log_path}")
 
+    def _signal_group(self, sig: int) -> None:
+        try:
+            os.killpg(self.proc.pid, sig)  # start_new_session: the group id is the child's pid
+        except ProcessLookupError:
+            pass
+
     def kill(self) -> None:
-        """SIGKILL: no graceful shutdown, in-flight requests are cut off."""
+        """SIGKILL to every server process: no graceful shutdown, in-flight requests are cut off."""
         if self.proc and self.proc.poll() is None:
-            self.proc.send_signal(signal.SIGKILL)
+            self._signal_group(signal.SIGKILL)
             self.proc.wait(10)
 
     def stop(self) -> None:
         if self.proc and self.proc.poll() is None:
-            self.proc.terminate()
+            self._signal_group(signal.SIGTERM)
             try:
-                self.proc.wait(10)
+                self.proc.wait(20)
             except subprocess.TimeoutExpired:
                 self.kill()
+        if self.proc:
+            self._signal_group(signal.SIGKILL)  # workers left behind by a supervisor that died first
+            deadline = time.monotonic() + 10
+            while time.monotonic() < deadline and self.running_in_group():
+                time.sleep(0.05)
+
+    def running_in_group(self) -> list[int]:
+        """Pids of this server's processes still running (zombies excluded), Linux /proc."""
+        if not self.proc:
+            return []
+        pids = []
+        for stat in Path("/proc").glob("[0-9]*/stat"):
+            try:
+                fields = stat.read_text().rsplit(")", 1)[1].split()
+            except OSError:
+                continue
+            if int(fields[2]) == self.proc.pid and fields[0] != "Z":  # fields: state, ppid, pgrp, ...
+                pids.append(int(stat.parent.name))
+        return pids
 
 
 @dataclass
@@ -328,7 +357,8 @@ def latency_summary(values: list[float]) -> dict:
             "p99_ms": float(np.percentile(a, 99)), "max_ms": float(a.max())}
 
 
-def prepare_server(data_dir: Path, env: dict[str, str] | None = None) -> tuple[ServerProcess, str, str]:
+def prepare_server(data_dir: Path, env: dict[str, str] | None = None,
+                   workers: int = 1) -> tuple[ServerProcess, str, str]:
     """Migrate the database in ``data_dir`` (or ``DATABASE_URL`` in ``env``), create a researcher,
     and return (server, researcher token, SQLAlchemy URL) with the server not yet started."""
     from webeyetrack.server import migrate
@@ -345,7 +375,7 @@ def prepare_server(data_dir: Path, env: dict[str, str] | None = None) -> tuple[S
     migrate.upgrade(db.engine)
     token = create_researcher(db, f"loadsim-{random.randrange(1 << 30)}")
     db.dispose()
-    return ServerProcess(data_dir, env=env), token, settings.sqlalchemy_url
+    return ServerProcess(data_dir, env=env, workers=workers), token, settings.sqlalchemy_url
 
 
 async def kill_and_restart(server: ServerProcess, kill_at_s: float, down_s: float, log=print, kills: int = 1,
@@ -368,9 +398,9 @@ async def kill_and_restart(server: ServerProcess, kill_at_s: float, down_s: floa
 
 def run_fault_test(data_dir: Path, n: int, duration_s: float, kill_at_s: float, down_s: float,
                    rate_hz: float = 30.0, batch_interval_s: float = 0.5, env: dict[str, str] | None = None,
-                   log=print, kills: int = 1, every_s: float = 5.0) -> dict:
+                   log=print, kills: int = 1, every_s: float = 5.0, workers: int = 1) -> dict:
     """Participants stream while the server is killed and restarted; returns the verification."""
-    server, token, url = prepare_server(data_dir, env)
+    server, token, url = prepare_server(data_dir, env, workers)
     server.start()
     try:
         link = setup_study(server.url, token, n)

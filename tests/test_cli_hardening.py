@@ -124,3 +124,26 @@ def test_synth_frames_focal_flag(tmp_path):
     a = [json.loads(x) for x in (outs["--focal-px"] / "labels.jsonl").read_text().splitlines()]
     b = [json.loads(x) for x in (outs["--focal"] / "labels.jsonl").read_text().splitlines()]
     assert a == b
+
+
+def test_serve_workers_need_postgresql(no_uvicorn, capsys):
+    assert main(["serve", "--workers", "4"]) == 2
+    assert "PostgreSQL" in capsys.readouterr().err and no_uvicorn == []
+
+
+def test_serve_workers_on_postgresql_start_the_factory(no_uvicorn, monkeypatch, pg_url):
+    monkeypatch.setenv("DATABASE_URL", pg_url)
+    assert main(["serve", "--workers", "4", "--port", "8124"]) == 0
+    ((args, kw),) = no_uvicorn
+    assert args == ("webeyetrack.server.app:create_app",)
+    assert kw["factory"] is True and kw["workers"] == 4 and kw["proxy_headers"] is False
+
+
+@pytest.fixture
+def pg_url(tmp_path):
+    from webeyetrack.server.pgtemp import create_database, pg_bindir, throwaway_postgres
+
+    if pg_bindir() is None:
+        pytest.skip("PostgreSQL binaries (initdb, pg_ctl) not installed")
+    with throwaway_postgres() as base:
+        yield create_database(base, "wet_cli")
