@@ -63,6 +63,7 @@ def main() -> int:
 
 
 def _run(args, out: Path, env: dict) -> int:
+    load_at_start = [round(x, 2) for x in os.getloadavg()]
     server, token, url = prepare_server(out / "data", env, args.workers)
     server.start()
     print(f"server {server.url} ({args.workers} worker(s)), database {url.split('@')[-1]}, output {out}",
@@ -92,7 +93,8 @@ def _run(args, out: Path, env: dict) -> int:
     result = {
         "participants": args.participants, "duration_s": args.duration, "rate_hz": args.rate,
         "workers": args.workers, "database": "postgresql" if url.startswith("postgresql") else "sqlite",
-        "load_average_at_end": [round(x, 2) for x in os.getloadavg()], "cpus": os.cpu_count(),
+        "cpus": os.cpu_count(), "load_average_at_start": load_at_start,
+        "load_average_at_end": [round(x, 2) for x in os.getloadavg()],
         "batch_interval_s": args.batch_interval, "wall_s": round(wall, 1),
         "batches_acked": sum(p.acked for p in parts), "retries": sum(p.retries for p in parts),
         "ingest_rate_samples_per_s": round(check["stored"] / wall, 1),
