@@ -13,6 +13,7 @@
 import { DEFAULT_CAMERA_OFFSET_CM, DEFAULT_SCREEN_HEIGHT_CM, DEFAULT_SCREEN_WIDTH_CM } from '../constants.js';
 import { Screen } from '../geometry/screen.js';
 import { applyOutputCorrection, cardCorrectionOptions, checkCorrection, fitOutputCorrection } from './correction.js';
+import { fusedEncoder } from './fused_encoder.js';
 import { chooseEncoderRuntime, DEFAULT_ORT_BASE, importOrt, OnnxEncoder } from './onnx_encoder.js';
 
 /**
@@ -92,12 +93,19 @@ export class GazeModel {
    * @param {ModelCard} card
    * @param {any} encoder  tf.LayersModel
    * @param {any} head  tf.LayersModel
+   * @param {{fuseEncoder?: boolean}} [opts]  fuseEncoder (default true): run the TF.js encoder as
+   *   fused ops (fused_encoder.js; same answers, about 20 % faster on wasm) when its layers allow
    */
-  constructor(tf, card, encoder, head) {
+  constructor(tf, card, encoder, head, { fuseEncoder = true } = {}) {
     this.tf = tf;
     this.card = checkCard(card);
     this.encoder = encoder;
     this.head = head;
+    const plan = fuseEncoder ? fusedEncoder(tf, encoder) : { predict: null, reason: 'fuseEncoder: false' };
+    /** how embed() runs the TF.js encoder: 'fused' ops or the LayersModel's 'layers' predict */
+    this.encoderGraph = plan.predict ? 'fused' : 'layers';
+    /** @type {(x: any) => any} patch batch -> embedding tensor */
+    this.encoderPredict = plan.predict ?? ((x) => encoder.predict(x));
     this.poseScaleCm = faceOriginScale(card);
     /** the screen predict() answers on and adapt() targets are on */
     this.screen = outputScreen(card);
@@ -116,8 +124,8 @@ export class GazeModel {
     this.personalised = false;
     /** @type {OnnxEncoder | null} the onnxruntime-web encoder embedAsync() uses (set by load) */
     this.onnxEncoder = null;
-    /** @type {{runtime: 'tfjs' | 'onnx', threads: number, reason: string}} which encoder embedAsync() runs, and why */
-    this.encoderInfo = { runtime: 'tfjs', threads: 1, reason: 'TF.js encoder' };
+    /** @type {{runtime: 'tfjs' | 'onnx', threads: number, reason: string, tfjsGraph: string}} which encoder embedAsync() runs, and why (tfjsGraph: how embed() runs TF.js) */
+    this.encoderInfo = { runtime: 'tfjs', threads: 1, reason: 'TF.js encoder', tfjsGraph: this.encoderGraph };
   }
 
   /**
@@ -131,10 +139,11 @@ export class GazeModel {
    * @param {any} tf
    * @param {{baseUrl?: string, card?: ModelCard, encoder?: any, head?: any, fetch?: typeof fetch,
    *          encoderRuntime?: 'auto' | 'tfjs' | 'onnx', onnxModel?: string | Uint8Array, ort?: any, ortBase?: string,
-   *          crossOriginIsolated?: boolean, hardwareConcurrency?: number}} src
+   *          crossOriginIsolated?: boolean, hardwareConcurrency?: number, fuseEncoder?: boolean}} src
    *   baseUrl: directory URL ending in '/'; or card + encoder + head (URLs or tf.io.IOHandlers) and
    *   onnxModel (URL or bytes); ort: the onnxruntime-web module (else imported from ortBase,
-   *   default /vendor/onnxruntime-web/); crossOriginIsolated / hardwareConcurrency: default this context's
+   *   default /vendor/onnxruntime-web/); crossOriginIsolated / hardwareConcurrency: default this context's;
+   *   fuseEncoder: see the constructor
    */
   static async load(tf, src) {
     let { card, encoder, head, onnxModel } = src;
@@ -157,7 +166,7 @@ export class GazeModel {
     });
     const enc = await tf.loadLayersModel(encoder);
     const hd = await tf.loadLayersModel(head);
-    const model = new GazeModel(tf, /** @type {ModelCard} */ (card), enc, hd);
+    const model = new GazeModel(tf, /** @type {ModelCard} */ (card), enc, hd, { fuseEncoder: src.fuseEncoder ?? true });
     if (choice.runtime === 'onnx') {
       try {
         const ort = src.ort ?? (await importOrt(src.ortBase ?? DEFAULT_ORT_BASE));
@@ -168,16 +177,16 @@ export class GazeModel {
           bytes = new Uint8Array(await res.arrayBuffer());
         }
         model.onnxEncoder = await OnnxEncoder.create(ort, bytes, { patchShape: model.patchShape, threads: choice.threads });
-        model.encoderInfo = { runtime: 'onnx', threads: model.onnxEncoder.threads, reason: choice.reason };
+        model.encoderInfo = { runtime: 'onnx', threads: model.onnxEncoder.threads, reason: choice.reason, tfjsGraph: model.encoderGraph };
       } catch (e) {
         if (src.encoderRuntime === 'onnx') {
           model.dispose();
           throw new Error(`ONNX encoder did not start: ${/** @type {Error} */ (e).message}`, { cause: e });
         }
-        model.encoderInfo = { runtime: 'tfjs', threads: 1, reason: `auto: the ONNX encoder did not start (${/** @type {Error} */ (e).message}); TF.js` };
+        model.encoderInfo = { runtime: 'tfjs', threads: 1, reason: `auto: the ONNX encoder did not start (${/** @type {Error} */ (e).message}); TF.js`, tfjsGraph: model.encoderGraph };
       }
     } else {
-      model.encoderInfo = choice;
+      model.encoderInfo = { ...choice, tfjsGraph: model.encoderGraph };
     }
     return model;
   }
@@ -193,7 +202,7 @@ export class GazeModel {
     if (patch.length !== h * w * c) throw new RangeError(`eye patch has ${patch.length} values, expected ${h * w * c}`);
     return tf.tidy(() => {
       const x = tf.div(tf.tensor4d(Float32Array.from(patch), [1, h, w, c]), 255);
-      return /** @type {Float32Array} */ (this.encoder.predict(x).dataSync().slice());
+      return /** @type {Float32Array} */ (this.encoderPredict(x).dataSync().slice());
     });
   }
 
