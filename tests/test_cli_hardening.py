@@ -147,3 +147,37 @@ def pg_url(tmp_path):
         pytest.skip("PostgreSQL binaries (initdb, pg_ctl) not installed")
     with throwaway_postgres() as base:
         yield create_database(base, "wet_cli")
+
+
+def test_spoofed_forwarded_for_through_uvicorn_as_serve_configures_it(no_uvicorn, monkeypatch, tmp_path):
+    """End to end through uvicorn's app wrapping: with serve's settings, X-Forwarded-For sent from
+    127.0.0.1 does not give a client a fresh rate-limit budget (uvicorn's default would)."""
+    import uvicorn
+    from fastapi.testclient import TestClient
+
+    monkeypatch.setenv("WEBEYETRACK_SESSION_CREATE_BURST", "3")
+    monkeypatch.setenv("WEBEYETRACK_SESSION_CREATE_PER_MIN", "0.001")
+    assert main(["serve"]) == 0
+    ((args, kw),) = no_uvicorn
+    app = args[0]
+    from webeyetrack.server.cli import create_researcher
+
+    auth = {"Authorization": f"Bearer {create_researcher(app.state.db, 'r')}"}
+
+    def codes(loaded) -> list[int]:
+        with TestClient(loaded, client=("127.0.0.1", 5000)) as c:
+            study = c.post("/api/studies", json={"name": "s"}, headers=auth).json()
+            link = c.post(f"/api/studies/{study['id']}/links", json={"max_sessions": 50}, headers=auth).json()[0]
+            return [c.post("/api/participant/sessions", headers={"X-Forwarded-For": f"198.51.100.{i}"}, json={
+                "link_token": link["token"], "consent": True, "screen": {"width_px": 800, "height_px": 600}}).status_code
+                for i in range(5)]
+
+    def loaded(**config):
+        cfg = uvicorn.Config(app, **config)
+        cfg.load()
+        return cfg.loaded_app
+
+    assert codes(loaded(proxy_headers=True)) == [201] * 5  # uvicorn's default believes 127.0.0.1's header
+    app.state.link_limiter = type(app.state.link_limiter)(0.001 / 60, 3)  # a fresh budget
+    assert codes(loaded(**{k: v for k, v in kw.items() if k in ("proxy_headers",)})) == [201, 201, 201, 429, 429]
+    app.state.db.dispose()
