@@ -4,7 +4,7 @@
 // (worker tensor count, page JS heap). Offline: every request outside 127.0.0.1 is blocked.
 //
 //   node benchmarks/tracker_bench_browser.mjs [--seconds 60] [--video clip.y4m] [--model DIR]
-//        [--backend wasm|webgl|cpu] [--out build/bench/tracker_bench.json]
+//        [--backend wasm|webgl|cpu] [--landmarks auto|cpu|face_mesh] [--out build/bench/tracker_bench.json]
 //
 // --model: a BlazeGaze export directory (default models_tfjs/blazegaze/ when it has a model card,
 // otherwise the TEST FIXTURE tests/tracker/fixtures/test_model, random weights: timings are
@@ -25,6 +25,7 @@ const { values: args } = parseArgs({
     video: { type: 'string' },
     model: { type: 'string' },
     backend: { type: 'string', default: 'wasm' },
+    landmarks: { type: 'string', default: 'auto' },
     out: { type: 'string', default: path.join(REPO_ROOT, 'build', 'bench', 'tracker_bench.json') },
   },
 });
@@ -51,10 +52,10 @@ try {
     return route.fulfill({ body: readFileSync(file) });
   });
   await page.goto(`${server.url}/api/health`);
-  report = await page.evaluate(async ({ seconds, backend }) => {
+  report = await page.evaluate(async ({ seconds, backend, landmarks }) => {
     const { WebEyeTrack, targetGrid } = await import('/static/webeyetrack.js');
     const t0 = performance.now();
-    const tracker = await WebEyeTrack.create({ modelUrl: '/__bench_model__/', backend, calibration: { maxHeadSpeedCmS: 20, maxHeadRotDegS: 40 } });
+    const tracker = await WebEyeTrack.create({ modelUrl: '/__bench_model__/', backend, landmarks, calibration: { maxHeadSpeedCmS: 20, maxHeadRotDegS: 40 } });
     const createMs = performance.now() - t0;
     const timings = [];
     tracker.onGaze(() => timings.push({ ...tracker.lastTimings }));
@@ -93,7 +94,7 @@ try {
       stats[k] = { median: v[Math.floor(v.length / 2)], p90: v[Math.floor(v.length * 0.9)], mean: v.reduce((s, x) => s + x, 0) / v.length };
     }
     return { info, createMs, fps, framesProcessed: tracker.frames - f0, framesSkipped: tracker.dropped - d0, stats, adapt, calibrationMs, memory, states };
-  }, { seconds, backend: args.backend });
+  }, { seconds, backend: args.backend, landmarks: args.landmarks });
 } finally {
   await browser.close();
   await server.stop();

@@ -6,6 +6,7 @@
 // Outputs (ES modules, each with a source map, minified and not):
 //   web/dist/webeyetrack.js / .min.js        the library developers embed (web/src/index.js)
 //   web/dist/tracker_worker.js / .min.js     Web Worker running the tracker (web/src/tracker_worker.js)
+//   web/dist/landmark_worker.js / .min.js    Web Worker running the CPU landmark path (web/src/landmark_worker.js)
 //   web/dist/demo.js / .min.js               the demo page's script (web/public/index.html)
 //   web/dist/chunks/*                        lazily loaded code (the optional tasks-vision backend)
 //   web/dist/webeyetrack.d.ts                type declarations (web/src/index.d.ts + generated namespaces)
@@ -25,6 +26,7 @@ const dist = path.join(here, 'dist');
 export const ENTRIES = {
   webeyetrack: path.join(src, 'index.js'),
   tracker_worker: path.join(src, 'tracker_worker.js'),
+  landmark_worker: path.join(src, 'landmark_worker.js'),
   demo: path.join(src, 'demo', 'main.js'),
 };
 

@@ -4,11 +4,15 @@
 //   options.landmarks  'auto' | 'face_mesh' | 'cpu'
 //     face_mesh  @mediapipe/face_mesh (WebGL) on the main thread: it needs a DOM (it inserts
 //                <script> elements and a WebGL <canvas>), so it cannot run in a worker
-//     cpu        a CPU (wasm) landmark path in a worker (web/src/landmark_worker.js; not built yet)
-//     auto       the best of those for this machine; today always face_mesh
+//     cpu        MediaPipe's face mesh pipeline on TF.js wasm in a worker (landmark_worker.js,
+//                landmarks/cpu_landmarker.js): the same landmarks as Python's FaceMesh, no WebGL
+//     auto       cpu where WebGL is missing or software-rendered (SwiftShader, llvmpipe: the
+//                face_mesh build then runs its models on the CPU through WebGL, ~10x slower than
+//                the wasm path), face_mesh on a hardware GPU
 // createLandmarkStage(options) is the one factory: a new implementation is added here.
 
 import { createFaceLandmarker } from '../landmarks.js';
+import { createWorkerLandmarkStage } from '../landmarks/worker_stage.js';
 
 /**
  * @typedef {Object} LandmarkOutput
@@ -31,7 +35,39 @@ import { createFaceLandmarker } from '../landmarks.js';
  * @property {string} [faceMeshBase]  @mediapipe/face_mesh files
  * @property {string | null} [taskModelUrl]  a tasks-vision .task model: face_mesh is replaced by tasks-vision
  * @property {number} [maxFaces=2]
+ * @property {string} [landmarkWorkerUrl]  the bundled landmark worker ('cpu')
+ * @property {string} [landmarkModelBase]  URL prefix of the CPU path's graph models ('cpu')
+ * @property {string} [tfjsWasmBase]  TF.js wasm binaries ('cpu')
  */
+
+/** Renderer strings of software WebGL implementations. */
+const SOFTWARE_GL = /swiftshader|llvmpipe|softpipe|software|basic render|mesa offscreen/i;
+
+/**
+ * The WebGL renderer of this browser, or null without WebGL.
+ * @returns {string | null}
+ */
+export function webglRenderer() {
+  try {
+    const canvas = typeof OffscreenCanvas === 'function' ? new OffscreenCanvas(1, 1) : globalThis.document?.createElement('canvas');
+    const gl = /** @type {any} */ (canvas?.getContext('webgl2') ?? canvas?.getContext('webgl'));
+    if (!gl) return null;
+    const ext = gl.getExtension('WEBGL_debug_renderer_info');
+    const renderer = String(gl.getParameter(ext ? ext.UNMASKED_RENDERER_WEBGL : gl.RENDERER) ?? '');
+    gl.getExtension('WEBGL_lose_context')?.loseContext();
+    return renderer;
+  } catch {
+    return null;
+  }
+}
+
+/**
+ * Whether WebGL here is missing or runs on the CPU.
+ * @param {string | null} renderer  from webglRenderer()
+ */
+export function isSoftwareGL(renderer) {
+  return renderer === null || renderer === '' || SOFTWARE_GL.test(renderer);
+}
 
 export const LANDMARK_CHOICES = Object.freeze(['auto', 'face_mesh', 'cpu']);
 
@@ -42,7 +78,7 @@ export const LANDMARK_CHOICES = Object.freeze(['auto', 'face_mesh', 'cpu']);
  */
 export function resolveLandmarkChoice(choice) {
   if (!LANDMARK_CHOICES.includes(choice)) throw new RangeError(`landmarks must be one of ${LANDMARK_CHOICES.join(', ')}, got ${choice}`);
-  if (choice === 'auto') return 'face_mesh'; // until the CPU path exists
+  if (choice === 'auto') return isSoftwareGL(webglRenderer()) ? 'cpu' : 'face_mesh';
   return choice;
 }
 
@@ -54,7 +90,11 @@ export function resolveLandmarkChoice(choice) {
 export async function createLandmarkStage(opts) {
   const which = resolveLandmarkChoice(opts.landmarks ?? 'auto');
   if (which === 'face_mesh') return createMainThreadLandmarkStage(opts);
-  throw new Error("landmarks: 'cpu' needs the landmark worker (web/src/landmark_worker.js), which this build does not have yet");
+  return createWorkerLandmarkStage({
+    landmarkWorkerUrl: opts.landmarkWorkerUrl ?? '/static/landmark_worker.js',
+    landmarkModelBase: opts.landmarkModelBase ?? '/assets/landmarks/',
+    tfjsWasmBase: opts.tfjsWasmBase ?? '/vendor/tfjs-backend-wasm/',
+  });
 }
 
 /**

@@ -5,7 +5,7 @@ import { DEFAULT_CAMERA_OFFSET_CM, DEFAULT_HFOV_DEG, DEFAULT_SCREEN_HEIGHT_CM, D
 import { DEFAULT_FACE_GEOMETRY_URL } from '../geometry/face_model.js';
 import { Screen } from '../geometry/screen.js';
 import { DEFAULT_FACE_MESH_BASE } from '../landmarks.js';
-import { resolveLandmarkChoice } from './landmark_stage.js';
+import { LANDMARK_CHOICES } from './landmark_stage.js';
 
 /**
  * @typedef {Object} TrackerOptions  every field optional; defaults in brackets
@@ -14,7 +14,9 @@ import { resolveLandmarkChoice } from './landmark_stage.js';
  * @property {string} [workerUrl='/static/tracker_worker.js']  the bundled tracker worker
  * @property {import('./landmark_stage.js').LandmarkChoice} [landmarks='auto']  where and how face landmarks run
  *   ('face_mesh': @mediapipe/face_mesh on the main thread; 'cpu': the CPU landmark worker; 'auto': the best here)
- * @property {string} [faceMeshBase='/vendor/face_mesh/']  @mediapipe/face_mesh files
+ * @property {string} [faceMeshBase='/vendor/face_mesh/']  @mediapipe/face_mesh files ('face_mesh')
+ * @property {string} [landmarkWorkerUrl='/static/landmark_worker.js']  the bundled CPU landmark worker ('cpu')
+ * @property {string} [landmarkModelBase='/assets/landmarks/']  the CPU path's detector and mesh models ('cpu')
  * @property {string} [faceGeometryUrl='/assets/face_geometry.json']  canonical face
  * @property {string} [tfjsWasmBase='/vendor/tfjs-backend-wasm/']  TF.js wasm binaries
  * @property {'wasm' | 'webgl' | 'cpu'} [backend='wasm']  TF.js backend in the worker (wasm is fastest headless)
@@ -43,6 +45,8 @@ export const TRACKER_DEFAULTS = Object.freeze({
   workerUrl: '/static/tracker_worker.js',
   landmarks: 'auto',
   faceMeshBase: DEFAULT_FACE_MESH_BASE,
+  landmarkWorkerUrl: '/static/landmark_worker.js',
+  landmarkModelBase: '/assets/landmarks/',
   faceGeometryUrl: DEFAULT_FACE_GEOMETRY_URL,
   tfjsWasmBase: '/vendor/tfjs-backend-wasm/',
   backend: 'wasm',
@@ -75,7 +79,7 @@ export function resolveOptions(options = {}, display = globalThis.screen) {
   const opts = /** @type {any} */ ({ ...TRACKER_DEFAULTS });
   for (const [k, v] of Object.entries(options)) if (v !== undefined) opts[k] = v;
   if (!['wasm', 'webgl', 'cpu'].includes(opts.backend)) throw new RangeError(`backend must be wasm, webgl or cpu, got ${opts.backend}`);
-  resolveLandmarkChoice(opts.landmarks);
+  if (!LANDMARK_CHOICES.includes(opts.landmarks)) throw new RangeError(`landmarks must be one of ${LANDMARK_CHOICES.join(', ')}, got ${opts.landmarks}`);
   for (const k of ['historyMax', 'statsWindow']) if (!(Number.isInteger(opts[k]) && opts[k] >= 1)) throw new RangeError(`${k} must be an integer >= 1, got ${opts[k]}`);
   opts.screen = {
     widthCm: DEFAULT_SCREEN_WIDTH_CM, heightCm: DEFAULT_SCREEN_HEIGHT_CM, cameraOffsetCm: DEFAULT_CAMERA_OFFSET_CM,
