@@ -410,6 +410,7 @@ export declare class FrameLoop {
   constructor(o: {
     landmarks: LandmarkStage; process: (frame: any) => Promise<TrackerResult>;
     deliver: (result: TrackerResult, timings: LoopTimings) => void; now?: () => number; window?: number; onError?: (err: unknown) => void;
+    /** hold the newest frame offered while the landmark stage is busy (default: true for a worker stage, false on the main thread) */ holdInput?: boolean;
   });
   readonly frames: number;
   readonly dropped: number;

@@ -9,7 +9,13 @@
 // ('landmarksBusy'); the landmark stage takes the waiting frame the moment it is free, so it never
 // idles until the next camera frame. Likewise a frame whose landmarks are done while the tracker
 // slot still holds an older one replaces it, and the older is dropped ('superseded'): the tracker
-// always gets the freshest frame. Every drop is counted and its bitmap closed. For each delivered frame the
+// always gets the freshest frame. Every drop is counted and its bitmap closed.
+//
+// The input slot only helps when the page's thread is free while landmarks run (a worker stage).
+// A main-thread stage (face_mesh on WebGL) blocks the page: no video frame callback runs meanwhile,
+// so a held frame would be as old as the whole landmark run when it starts. Then (holdInput false,
+// the default for where === 'main') a frame offered while the stage is busy is dropped at once and
+// the next camera frame after the stage frees goes in: fresher frames, at most one frame of idling. For each delivered frame the
 // loop measures the capture-to-result latency and the per-stage times, and keeps the last
 // `window` of each (by count) for p50 / p95.
 //
@@ -50,6 +56,8 @@ import { RollingWindow } from './stats.js';
  * @property {(result: import('./result.js').TrackerResult, timings: LoopTimings) => void} deliver
  * @property {() => number} [now]  ms clock [performance.now]
  * @property {number} [window=120]  frames kept for the latency and stage percentiles
+ * @property {boolean} [holdInput]  keep the newest frame offered while the landmark stage is busy
+ *   [true for a worker stage, false for a main-thread one]
  * @property {(err: unknown) => void} [onError]  a frame failed in a stage [console.error]
  */
 
@@ -65,6 +73,8 @@ export class FrameLoop {
   /** @param {LoopOptions} o */
   constructor(o) {
     this.landmarks = o.landmarks;
+    /** hold a frame offered while the landmark stage is busy (see the top of this file) */
+    this.holdInput = o.holdInput ?? o.landmarks.where !== 'main';
     this.process = o.process;
     this.deliver = o.deliver;
     this.now = o.now ?? (() => performance.now());
@@ -106,10 +116,10 @@ export class FrameLoop {
    * @param {() => ImageBitmap | Promise<ImageBitmap>} capture  called at once (the frame is grabbed at its time)
    * @param {number} tMs  the frame's time
    * @param {number} [captureMs]  when it was captured, on the loop's clock [now]
-   * @returns {boolean}  false when the frame could not even be captured (the loop is stepping)
+   * @returns {boolean}  false when the frame was dropped without being captured
    */
   offer(capture, tMs, captureMs = this.now()) {
-    if (this.stepping) {
+    if (this.stepping || (this.landmarkBusy && !this.holdInput)) {
       this.drops.landmarksBusy++;
       return false;
     }

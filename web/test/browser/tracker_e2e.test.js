@@ -83,18 +83,20 @@ test(`tracker on the fake webcam: states, calibration, IndexedDB, ${FRAMES} fram
     const fps = ((tracker.frames - f0) * 1000) / (performance.now() - w0);
     const mem1 = await tracker.memory();
     const timings = tracker.lastTimings;
+    const stats = tracker.stats();
     const report = tracker.validationReport([{ target: [0, 0], fromMs: samples[samples.length - 30].t, toMs: samples[samples.length - 1].t }]);
     await tracker.dispose();
     let afterDispose = null;
     try { await tracker.memory(); } catch (err) { afterDispose = String(err.message); }
     return {
       before, states, first, added: added.map((a) => ({ samples: a.samples, points: a.points, adapt: a.adapt })), afterCal,
-      key, afterReset, restored, afterRestore, mem0, mem1, fps, timings, report, afterDispose,
+      key, afterReset, restored, afterRestore, mem0, mem1, fps, timings, stats, report, afterDispose,
       info: tracker.info, frames: tracker.frames, dropped: tracker.dropped,
     };
   }, FRAMES);
-  t.diagnostic(`model: ${r.info.model.name}; backend ${r.info.backend}; frames ${r.frames}, skipped ${r.dropped}; ${r.fps.toFixed(1)} fps`);
-  t.diagnostic(`last frame ms: ${JSON.stringify(Object.fromEntries(Object.entries(r.timings).map(([k, v]) => [k, +v.toFixed(1)])))}`);
+  t.diagnostic(`model: ${r.info.model.name}; backend ${r.info.backend}; landmarks ${r.info.landmarks.backend} (${r.info.landmarks.where}); frames ${r.frames}, dropped ${r.dropped}; ${r.fps.toFixed(1)} fps`);
+  t.diagnostic(`last frame ms: ${JSON.stringify(Object.fromEntries(Object.entries(r.timings).filter(([, v]) => typeof v === 'number').map(([k, v]) => [k, +v.toFixed(1)])))}`);
+  t.diagnostic(`capture-to-sample latency p50 ${r.stats.latency.p50?.toFixed(0)} ms, p95 ${r.stats.latency.p95?.toFixed(0)} ms over ${r.stats.latency.count} frames; drops ${JSON.stringify(r.stats.drops)}, failed ${r.stats.failed}`);
   t.diagnostic(`tensors ${r.mem0.numTensors} -> ${r.mem1.numTensors}; JS heap ${r.mem0.jsHeapBytes} -> ${r.mem1.jsHeapBytes}`);
   t.diagnostic(`states ${JSON.stringify(r.states)}; calibration samples per point ${r.added.map((a) => a.samples).join(',')}`);
   assert.equal(r.info.model.testFixture, true);
@@ -115,12 +117,48 @@ test(`tracker on the fake webcam: states, calibration, IndexedDB, ${FRAMES} fram
   assert.equal(r.afterReset, 'uncalibrated');
   assert.equal(r.restored, true);
   assert.equal(r.afterRestore, 'ok');
+  // The loop's figures: latency over a bounded window, per-stage times, every drop counted.
+  assert.ok(r.stats.latency.count > 0 && r.stats.latency.count <= 120, JSON.stringify(r.stats.latency));
+  assert.ok(r.stats.latency.p50 > 0 && r.stats.latency.p95 >= r.stats.latency.p50);
+  assert.ok(r.timings.total >= r.timings.landmarks + r.timings.worker - 1e-6, JSON.stringify(r.timings));
+  assert.ok(r.timings.latency.p50 > 0 && r.timings.dropped === r.dropped);
+  assert.equal(r.stats.dropped, r.stats.drops.landmarksBusy + r.stats.drops.superseded);
+  assert.equal(r.stats.failed, 0);
+  // 'auto' landmarks: the CPU worker stage here (software WebGL), face_mesh on a hardware GPU
+  assert.ok(['main', 'worker'].includes(r.info.landmarks.where) && r.info.landmarks.backend, JSON.stringify(r.info.landmarks));
   // Memory: the tensor count is the same after FRAMES more frames.
   assert.equal(r.mem1.numTensors, r.mem0.numTensors);
   assert.ok(r.report.overall.valid > 0);
   assert.match(r.afterDispose, /disposed/);
   assert.deepEqual(pageErrors, []);
   assert.deepEqual(browser.blocked, [], `requests outside 127.0.0.1: ${browser.blocked.join(', ')}`);
+  await page.close();
+});
+
+test('the main-thread face_mesh landmark stage feeds the same loop (bitmaps to the worker)', { timeout: 120000 }, async (t) => {
+  const page = await browser.context.newPage();
+  const pageErrors = [];
+  page.on('pageerror', (err) => pageErrors.push(String(err)));
+  page.on('console', (msg) => { if (msg.type() === 'error') pageErrors.push(msg.text()); });
+  await page.goto(`${server.url}/api/health`);
+  const r = await page.evaluate(async () => {
+    const { WebEyeTrack } = await import('/static/webeyetrack.js');
+    const tracker = await WebEyeTrack.create({ modelUrl: null, landmarks: 'face_mesh', features: true });
+    const results = [];
+    tracker.onResult((res) => results.push({ state: res.sample.state, status: res.features.status, n: res.features.landmarksPx?.length ?? 0, patch: res.features.eyePatch?.length ?? 0 }));
+    await tracker.start();
+    await new Promise((resolve) => { const off = tracker.onGaze(() => { if (tracker.frames >= 8) { off(); resolve(); } }); });
+    const stats = tracker.stats();
+    const info = tracker.info;
+    await tracker.dispose();
+    return { info, stats, results };
+  });
+  t.diagnostic(`face_mesh stage: landmarks p50 ${r.stats.stages.landmarks.p50?.toFixed(0)} ms, latency p50 ${r.stats.latency.p50?.toFixed(0)} ms, drops ${JSON.stringify(r.stats.drops)}`);
+  assert.deepEqual(r.info.landmarks, { where: 'main', backend: 'face_mesh' });
+  assert.equal(r.stats.failed, 0);
+  assert.ok(r.results.length >= 8);
+  assert.ok(r.results.every((x) => x.state === 'uncalibrated' && x.status === 'ok' && x.n === 478 * 3 && x.patch === 128 * 512 * 3), JSON.stringify(r.results.slice(0, 3)));
+  assert.deepEqual(pageErrors, []);
   await page.close();
 });
 

@@ -33,14 +33,14 @@ class FakeBitmap {
 }
 
 /** A loop whose landmark stage takes `lmMs` and tracker stage `trMs` (per frame, or functions of the frame number). */
-function rig({ lmMs, trMs, window = 120, failLandmarks = () => false, failTracker = () => false }) {
+function rig({ lmMs, trMs, window = 120, where = 'worker', failLandmarks = () => false, failTracker = () => false }) {
   const sim = new Sim();
   const bitmaps = [];
   const delivered = [];
   const errors = [];
   let lmActive = 0, trActive = 0, overlap = 0;
   const landmarks = {
-    where: 'main', backend: 'fake',
+    where, backend: 'fake',
     async detect(bitmap, tMs) {
       lmActive++;
       if (trActive) overlap++;
@@ -105,6 +105,22 @@ test('stages overlap: throughput is the slowest stage (landmarks 100 ms, tracker
   assert.equal(r.loop.lastTimings.wait, 0);
   assert.ok(r.loop.lastTimings.total >= 160);
   assert.equal(r.loop.lastTimings.dropped, s.dropped);
+});
+
+test('a main-thread landmark stage: no frame is held (it would be stale), the next camera frame goes in', async () => {
+  const r = rig({ lmMs: 100, trMs: 60, where: 'main' });
+  r.camera(30, 10);
+  await r.sim.run(20000);
+  await r.loop.drain();
+  const s = r.loop.stats();
+  const perS = r.delivered.length / 10;
+  // a landmark run of 100 ms, then up to one camera frame (33 ms) until the next frame arrives
+  assert.ok(perS > 7 && perS < 8, `${perS} samples/s`);
+  assert.equal(r.offered, s.frames + s.dropped + s.failed);
+  assert.equal(r.bitmaps.length, s.frames, 'a frame dropped while the stage is busy is never captured');
+  assert.equal(s.latency.p50, 160, 'capture to result: landmarks + tracker, no frame waits');
+  assert.equal(s.latency.p95, 160);
+  assert.ok(r.overlap > 50, 'the stages still overlap');
 });
 
 test('a slow tracker stage: the freshest frame waits, an older waiting one is dropped as superseded', async () => {
