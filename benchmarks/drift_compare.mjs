@@ -231,7 +231,7 @@ async function runOurs(context, serverUrl, s) {
   const t0 = Date.now();
   const samples = await page.evaluate(async ({ times, fps, calib, focal, screen, name }) => {
     const { WebEyeTrack } = await import('/static/webeyetrack.js');
-    const tracker = await WebEyeTrack.create({ modelUrl: '/__cmp__/model/', focalPx: focal, screen, calibration: { bufferMs: 1e9 }, historyMs: 1e9 });
+    const tracker = await WebEyeTrack.create({ modelUrl: '/__cmp__/model/', focalPx: focal, screen, calibration: { bufferMs: 1e9, maxBufferFrames: 1e9 }, historyMs: 1e9, historyMax: 1e9 });
     const v = document.createElement('video');
     v.muted = true;
     // a Blob URL: route.fulfill answers without Range support, and Chromium then cannot seek

@@ -83,6 +83,15 @@ def test_calibration_collection():
             k.add_click((t / 10000, 0), t)
     assert [p.t for p in k.clicks] == [1500, 2000]
     assert [p.t for p in k.active_points(2600)] == [2000]
+    # the frame buffer is bounded by count too (a huge buffer_ms, or a clock that does not advance)
+    b = CalibrationCollector(CalibrationOptions(buffer_ms=1e9, max_buffer_frames=5))
+    for t in range(0, 1001, 100):
+        b.add_frame(FrameRecord(t, True, (0.0, 0.0, 60.0), (0.0, 0.0, 0.0)))
+    assert [f.t for f in b.frames] == [600, 700, 800, 900, 1000]
+    d = CalibrationCollector()
+    for _ in range(3100):
+        d.add_frame(FrameRecord(0, True, (0.0, 0.0, 60.0), (0.0, 0.0, 0.0)))
+    assert len(d.frames) == 3000
 
 
 def test_shared_vectors_match_python():

@@ -265,7 +265,7 @@ export declare function validationMetrics(
 export declare function targetGrid(n: 5 | 9, margin?: number): [number, number][];
 
 export interface CalibrationOptions {
-  bufferMs?: number; maxHeadSpeedCmS?: number; maxHeadRotDegS?: number; maxSamplesPerPoint?: number;
+  bufferMs?: number; /** and at most this many frames (3000) */ maxBufferFrames?: number; maxHeadSpeedCmS?: number; maxHeadRotDegS?: number; maxSamplesPerPoint?: number;
   clickWindowMs?: number; clickTtlMs?: number; clickCap?: number;
   /** fixation check: largest |binocular iris offset - window median|, eye widths (0.06) */
   maxIrisDeviation?: number;

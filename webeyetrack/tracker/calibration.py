@@ -16,6 +16,7 @@ from typing import Any
 @dataclass(frozen=True)
 class CalibrationOptions:
     buffer_ms: float = 10000.0
+    max_buffer_frames: int = 3000  #: at most this many frames (100 s at 30 fps), whatever the clock does
     max_head_speed_cm_s: float = 6.0
     max_head_rot_deg_s: float = 25.0
     max_samples_per_point: int = 10
@@ -100,7 +101,7 @@ class CalibrationCollector:
         self.frames.append(rec)
         if not self.keep_all:
             cutoff = rec.t - self.options.buffer_ms
-            drop = 0
+            drop = max(0, len(self.frames) - self.options.max_buffer_frames)
             while drop < len(self.frames) and self.frames[drop].t < cutoff:
                 drop += 1
             if drop:

@@ -15,7 +15,8 @@
 
 /**
  * @typedef {Object} CalibrationOptions
- * @property {number} [bufferMs=10000]  how much frame history is kept, ms
+ * @property {number} [bufferMs=10000]  how much frame history is kept, ms...
+ * @property {number} [maxBufferFrames=3000]  ...and at most this many frames (100 s at 30 fps), whatever the clock does
  * @property {number} [maxHeadSpeedCmS=6]  stillness: face-origin speed limit, cm/s
  * @property {number} [maxHeadRotDegS=25]  stillness: head rotation speed limit, deg/s
  * @property {number} [maxSamplesPerPoint=10]
@@ -38,7 +39,7 @@
 
 /** @type {Required<CalibrationOptions>} */
 export const CALIBRATION_DEFAULTS = Object.freeze({
-  bufferMs: 10000, maxHeadSpeedCmS: 6, maxHeadRotDegS: 25, maxSamplesPerPoint: 10,
+  bufferMs: 10000, maxBufferFrames: 3000, maxHeadSpeedCmS: 6, maxHeadRotDegS: 25, maxSamplesPerPoint: 10,
   clickWindowMs: 500, clickTtlMs: 60000, clickCap: 20, maxIrisDeviation: 0.06,
 });
 
@@ -107,7 +108,7 @@ export class CalibrationCollector {
     const r = { ...rec, still };
     this.frames.push(r);
     const cutoff = rec.t - this.options.bufferMs;
-    let drop = 0;
+    let drop = Math.max(0, this.frames.length - this.options.maxBufferFrames);
     while (drop < this.frames.length && this.frames[drop].t < cutoff) drop++;
     if (drop) this.frames.splice(0, drop);
     return r;

@@ -145,7 +145,7 @@ export async function trackBrowser(page, session, calib, modelDir) {
   const t0 = Date.now();
   const samples = await page.evaluate(async ({ n, fps, calib, focal, screen }) => {
     const { WebEyeTrack } = await import('/static/webeyetrack.js');
-    const tracker = await WebEyeTrack.create({ modelUrl: '/__session__/model/', focalPx: focal, screen, calibration: { bufferMs: 1e9 }, historyMs: 1e9 });
+    const tracker = await WebEyeTrack.create({ modelUrl: '/__session__/model/', focalPx: focal, screen, calibration: { bufferMs: 1e9, maxBufferFrames: 1e9 }, historyMs: 1e9, historyMax: 1e9 });
     const v = document.createElement('video');
     v.muted = true;
     // A Blob URL, not the routed URL: a response without Range support is not seekable, and

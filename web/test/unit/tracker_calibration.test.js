@@ -41,6 +41,15 @@ test('frame buffer keeps bufferMs of history', () => {
   assert.deepEqual(c.frames.map((f) => f.t), [700, 800, 900, 1000]);
 });
 
+test('frame buffer is bounded by count too (a clock that does not advance, or a huge bufferMs)', () => {
+  const c = new CalibrationCollector({ bufferMs: 1e9, maxBufferFrames: 5 });
+  for (let t = 0; t <= 1000; t += 100) c.addFrame(frame(t));
+  assert.deepEqual(c.frames.map((f) => f.t), [600, 700, 800, 900, 1000]);
+  const d = new CalibrationCollector();
+  for (let i = 0; i < 3100; i++) d.addFrame(frame(0));
+  assert.equal(d.frames.length, 3000);
+});
+
 test('clickstream: time-to-live and cap', () => {
   const c = new CalibrationCollector({ clickWindowMs: 250, clickTtlMs: 1000, clickCap: 2 });
   for (let t = 0; t <= 3000; t += 100) {
