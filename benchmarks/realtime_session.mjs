@@ -1,0 +1,394 @@
+// Real time as participants meet it: a synthetic session played as the webcam in headless
+// Chromium (--disable-gpu, fake capture device at the session's own frame rate), WebEyeTrack and
+// WebGazer 3.5.3 each tracking it live, in the same run, on the same clip.
+//
+//   node benchmarks/realtime_session.mjs [--sessions 2] [--subjects astronaut-v161,grace_hopper-v173]
+//        [--model models_tfjs/blazegaze] [--landmarks auto|cpu|face_mesh] [--fps 30] [--no-webgazer]
+//        [--no-python] [--out build/bench/realtime_session.json]
+//
+// Printed per session and pooled: per-stage medians (capture, landmarks, tracker worker: geometry,
+// eye patch, BlazeGaze), end-to-end gaze samples per wall-clock second, capture-to-sample latency
+// (p50, p95), frames dropped (by reason), 9-point personalisation time, accuracy on the validation
+// dots (head still, right after calibration; and after the head moved), the same session through
+// `webeyetrack track` (every frame, offline; --no-python skips it), and WebGazer's samples per
+// second and accuracy on the same clip. AIMS of issue #12 are printed with PASS/FAIL.
+//
+// SESSION (`webeyetrack synth session`, cached in build/bench/realtime/<name>/): --fps (30), 640x480,
+// hfov 60 deg, a 34 x 19 cm screen of 1280 x 720 px with the camera 1 cm above it; phases:
+// 0 calibration, 3x3 grid, 1500 ms a dot; 1 validation, 5 dots, head at rest; 2 free looking
+// (12 s) while the head glides to an offset (3-5 cm sideways, 5-8 cm nearer or farther, 6-10 deg
+// turned) and stays there; 3 validation, the same 5 dots with the head moved. Faces whose
+// variations no training set renders (the synthetic set uses v000-v119 of each photo).
+//
+// FRAME IDENTITY. In real time frames are dropped, so every frame carries its index: a 16-bit
+// code (8 x 8 px blocks, bottom-right corner, far from the face) stamped into the Y4M that the
+// fake camera plays. Each page reads the code of every frame its tracker used: ours from the
+// <video> in a requestVideoFrameCallback keyed by the frame's media time (the GazeSample's t is
+// that media time), WebGazer's from its own canvas right after its loop painted and analysed the
+// frame. A sample is scored against the truth of its frame.
+//
+// CALIBRATION, live. Ours: once the last calibration frame has gone by, every calibration window
+// (frames with the eyes on the dot, truth `saccade == 0`) becomes addCalibrationPoint(target,
+// {fromMs, toMs}) in the tracker's own clock (the media times of the window's first and last
+// frames seen), then one personalise(); the tracker keeps running meanwhile. WebGazer:
+// recordScreenPosition(x_px, y_px, 'click') on 5 frames spread over each window (WebGazer's own
+// calibration page takes 5 clicks a dot; it keeps its last 50), at the loop iteration that saw
+// the frame. Both are scored with validationMetrics on the same dots.
+
+import { execFileSync } from 'node:child_process';
+import { existsSync, mkdirSync, readFileSync, writeFileSync } from 'node:fs';
+import os from 'node:os';
+import path from 'node:path';
+import { parseArgs } from 'node:util';
+
+import { build } from '../web/build.mjs';
+import { REPO_ROOT, launchBrowser, startServer } from '../web/test/browser/harness.js';
+import { dotWindows, readSession, renderSession, scoreWindows, trackPython } from '../web/test/browser/session_compare.js';
+
+process.env.TQDM_DISABLE = '1'; // the renderer's and track's progress bars would flood the report
+
+const { values: args } = parseArgs({
+  options: {
+    sessions: { type: 'string', default: '2' },
+    subjects: { type: 'string' },
+    model: { type: 'string', default: path.join(REPO_ROOT, 'models_tfjs', 'blazegaze') },
+    landmarks: { type: 'string', default: 'auto' },
+    fps: { type: 'string', default: '30' },
+    'free-ms': { type: 'string', default: '12000' },
+    'no-webgazer': { type: 'boolean', default: false },
+    'no-python': { type: 'boolean', default: false },
+    out: { type: 'string', default: path.join(REPO_ROOT, 'build', 'bench', 'realtime_session.json') },
+  },
+});
+const nSessions = Number(args.sessions);
+const FPS = Number(args.fps);
+const FREE_MS = Number(args['free-ms']);
+if (!(nSessions >= 1 && FPS > 0 && FREE_MS > 0)) throw new Error('--sessions, --fps and --free-ms must be positive');
+const VIEW = { width: 1280, height: 720 };
+const SCREEN = { widthCm: 34, heightCm: 19, widthPx: VIEW.width, heightPx: VIEW.height, cameraOffsetCm: 1 };
+const SUBJECTS = args.subjects ? args.subjects.split(',').map((s) => s.trim()).filter(Boolean) : ['astronaut-v161', 'grace_hopper-v173', 'astronaut-v187', 'grace_hopper-v149'];
+const OFFSETS = [
+  { x_cm: 4, distance_cm: -7, yaw_deg: 8 },
+  { x_cm: -5, y_cm: 1, distance_cm: 6, yaw_deg: -9 },
+  { x_cm: 3, y_cm: -2, distance_cm: -5, yaw_deg: -6, pitch_deg: 5 },
+  { x_cm: -3, distance_cm: 8, yaw_deg: 10 },
+];
+const VALIDATION_TARGETS = [[0, 0], [-0.25, -0.25], [0.25, -0.25], [-0.25, 0.25], [0.25, 0.25]];
+const CLICKS_PER_DOT = 5;
+const WG_DIR = path.join(REPO_ROOT, 'node_modules', 'webgazer');
+const CODE = { bits: 16, block: 8 }; // frame code: 16 blocks of 8 x 8 px, bottom-right
+const modelDir = path.resolve(args.model);
+
+function sessionScript(i) {
+  const dots = (ph) => ({ dot_ms: 1500, margin: 0.1, ...ph });
+  const offset = OFFSETS[i % OFFSETS.length];
+  return {
+    seed: 301 + i, subject: SUBJECTS[i % SUBJECTS.length], fps: FPS, width: 640, height: 480, hfov_deg: 60,
+    screen: { width_cm: SCREEN.widthCm, height_cm: SCREEN.heightCm, camera_offset_cm: SCREEN.cameraOffsetCm },
+    phases: [
+      dots({ type: 'calibration', grid: 3 }),
+      dots({ type: 'validation', targets: VALIDATION_TARGETS }),
+      { type: 'free', duration_ms: FREE_MS, fixation_ms: [250, 900], drift_cm: 2, lean_cm: 6, yaw_deg: 10, pitch_deg: 6, head_offset: offset },
+      dots({ type: 'validation', targets: VALIDATION_TARGETS, head_offset: offset }),
+    ],
+  };
+}
+
+/** Render (cached) and stamp each frame's index into a copy of the Y4M for the fake camera. */
+function prepareSession(i) {
+  const script = sessionScript(i);
+  const name = `${i}-${script.subject}-${FPS}fps-free${FREE_MS}`;
+  const dir = path.join(REPO_ROOT, 'build', 'bench', 'realtime', name);
+  const want = JSON.stringify(script);
+  if (existsSync(path.join(dir, 'script.json')) && readFileSync(path.join(dir, 'script.json'), 'utf8') !== want) {
+    execFileSync('rm', ['-rf', dir]);
+  }
+  mkdirSync(dir, { recursive: true });
+  console.log(`session ${name}: rendering (cached after the first run) ...`);
+  renderSession(script, dir);
+  writeFileSync(path.join(dir, 'script.json'), want);
+  const coded = path.join(dir, 'coded.y4m');
+  if (!existsSync(coded)) {
+    const py = `
+import sys, numpy as np
+src, dst, bits, block = sys.argv[1], sys.argv[2], int(sys.argv[3]), int(sys.argv[4])
+data = open(src, "rb").read()
+head_end = data.index(b"\\n") + 1
+header = data[:head_end].decode()
+w = int([t[1:] for t in header.split() if t.startswith("W")][0]); h = int([t[1:] for t in header.split() if t.startswith("H")][0])
+frame_len = w * h * 3 // 2
+out = bytearray(data[:head_end]); pos = head_end; k = 0
+while pos < len(data):
+    fh_end = data.index(b"\\n", pos) + 1
+    out += data[pos:fh_end]
+    f = np.frombuffer(data[fh_end:fh_end + frame_len], np.uint8).copy()
+    y = f[: w * h].reshape(h, w); u = f[w * h: w * h + w * h // 4].reshape(h // 2, w // 2); v = f[w * h + w * h // 4:].reshape(h // 2, w // 2)
+    x0, y0 = w - bits * block, h - block
+    for b in range(bits):
+        y[y0:h, x0 + b * block: x0 + (b + 1) * block] = 235 if (k >> b) & 1 else 16
+    u[y0 // 2:, x0 // 2:] = 128; v[y0 // 2:, x0 // 2:] = 128
+    out += f.tobytes(); pos = fh_end + frame_len; k += 1
+open(dst, "wb").write(out)
+print(k)
+`;
+    const n = execFileSync(path.join(REPO_ROOT, '.venv', 'bin', 'python'), ['-c', py, path.join(dir, 'session.y4m'), coded, String(CODE.bits), String(CODE.block)]).toString().trim();
+    console.log(`  stamped ${n} frames`);
+  }
+  const s = readSession(dir);
+  s.name = name;
+  s.coded = coded;
+  s.calib = dotWindows(s.truth, 'calibration');
+  const val = dotWindows(s.truth, 'validation');
+  const phases = [...new Set(val.map((w) => w.phaseIndex))].sort((a, b) => a - b);
+  s.initial = val.filter((w) => w.phaseIndex === phases[0]);
+  s.final = val.filter((w) => w.phaseIndex === phases[1]);
+  if (s.calib.length !== 9 || s.initial.length !== 5 || s.final.length !== 5) throw new Error(`${name}: expected 9 + 5 + 5 dots`);
+  return s;
+}
+
+/** Page-side: read the frame code from a canvas region (the caller draws the frame's corner into it). */
+function codeReaderSource() {
+  return `
+    window.__readCode = (ctx, w, h, bits, block) => {
+      const d = ctx.getImageData(w - bits * block, h - block, bits * block, block).data;
+      let k = 0;
+      for (let b = 0; b < bits; b++) {
+        let sum = 0;
+        for (let yy = 2; yy < block - 2; yy++) for (let xx = 2; xx < block - 2; xx++) sum += d[4 * (yy * bits * block + b * block + xx)];
+        if (sum / ((block - 4) * (block - 4)) > 128) k |= 1 << b;
+      }
+      return k;
+    };`;
+}
+
+/** Frame windows of a session in frame indices. */
+const frameWindows = (wins, fps) => wins.map((w) => ({ ...w, fromFrame: Math.round((w.fromMs * fps) / 1000), toFrame: Math.round((w.toMs * fps) / 1000) }));
+
+async function runOurs(browser, serverUrl, s) {
+  const page = await browser.context.newPage();
+  await page.setViewportSize(VIEW);
+  page.on('pageerror', (e) => console.error(`[ours] page error: ${e.message}`));
+  page.on('console', (m) => { if (m.type() === 'error') console.error(`[ours] ${m.text().slice(0, 300)}`); });
+  await page.route((u) => u.pathname.startsWith('/__rt_model__/'), (route) => {
+    const rel = decodeURIComponent(new URL(route.request().url()).pathname.replace(/^\/__rt_model__\//, ''));
+    const file = path.join(modelDir, rel);
+    if (!file.startsWith(modelDir) || !existsSync(file)) return route.fulfill({ status: 404, body: 'not found' });
+    return route.fulfill({ body: readFileSync(file) });
+  });
+  await page.goto(`${serverUrl}/api/health`);
+  await page.addScriptTag({ content: codeReaderSource() });
+  const n = s.truth.length;
+  const res = await page.evaluate(async ({ n, calib, focal, screen, code, landmarks }) => {
+    const { WebEyeTrack } = await import('/static/webeyetrack.js');
+    const tracker = await WebEyeTrack.create({ modelUrl: '/__rt_model__/', focalPx: focal, screen, landmarks, calibration: { bufferMs: 1e9 }, historyMs: 1e9, historyMax: 100000 });
+    const samples = [];
+    tracker.onGaze((smp) => samples.push({ t: smp.t, x: smp.x, y: smp.y, state: smp.state }));
+    await tracker.start();
+    const v = tracker.source.video;
+    const probe = new OffscreenCanvas(v.videoWidth, v.videoHeight);
+    const pctx = probe.getContext('2d', { willReadFrequently: true });
+    const frameOfT = new Map();
+    const tOfFrame = new Map();
+    let passStart = null, passEnd = null, lastK = -1;
+    const lastCalibFrame = Math.max(...calib.map((w) => w.toFrame));
+    let calibrated = null;
+    const done = new Promise((resolve) => {
+      const onFrame = (now, md) => {
+        pctx.drawImage(v, 0, 0);
+        const k = window.__readCode(pctx, v.videoWidth, v.videoHeight, code.bits, code.block);
+        const t = md.mediaTime * 1000;
+        const prevK = lastK;
+        lastK = k;
+        // one whole pass: from the first frame near 0 to the last frame (or the wrap back to 0)
+        if (passStart === null && k < 5) passStart = { now: performance.now(), t, k };
+        if (passStart !== null && passEnd === null) {
+          frameOfT.set(Math.round(t * 1000), k);
+          if (!tOfFrame.has(k)) tOfFrame.set(k, t);
+          if (k >= lastCalibFrame && !calibrated) {
+            calibrated = (async () => {
+              const c0 = performance.now();
+              for (const w of calib) {
+                const ts = [];
+                for (let f = w.fromFrame; f <= w.toFrame; f++) if (tOfFrame.has(f)) ts.push(tOfFrame.get(f));
+                if (ts.length) await tracker.addCalibrationPoint(w.target, { fromMs: Math.min(...ts), toMs: Math.max(...ts), adapt: false });
+              }
+              const r = await tracker.personalise();
+              return { ...r, wallMs: performance.now() - c0 };
+            })();
+          }
+          if (k >= n - 1 || k < prevK - 5) passEnd = { now: performance.now(), t, k };
+        }
+        if (passEnd) resolve();
+        else v.requestVideoFrameCallback(onFrame);
+      };
+      v.requestVideoFrameCallback(onFrame);
+    });
+    await done;
+    const adapt = await calibrated;
+    await tracker.loop.drain?.();
+    const stats = tracker.loop.stats();
+    const info = tracker.info;
+    await tracker.dispose();
+    const inPass = samples.filter((x) => x.t >= passStart.t && x.t <= passEnd.t);
+    const scored = inPass.map((x) => ({ ...x, frame: frameOfT.get(Math.round(x.t * 1000)) ?? null }));
+    return { info, stats, adapt, wallMs: passEnd.now - passStart.now, samples: scored, framesSeen: tOfFrame.size };
+  }, { n, fps: s.fps, calib: frameWindows(s.calib, s.fps), focal: s.script.focal_px ?? (320 / Math.tan(Math.PI / 6)), screen: SCREEN, code: CODE, landmarks: args.landmarks });
+  await page.close();
+  return res;
+}
+
+async function runWebGazer(browser, serverUrl, s) {
+  const page = await browser.context.newPage();
+  await page.setViewportSize(VIEW);
+  const dialogs = [];
+  page.on('dialog', (d) => { dialogs.push(d.message()); d.dismiss().catch(() => {}); });
+  page.on('pageerror', (e) => console.error(`[webgazer] page error: ${e.message}`));
+  const dist = path.join(WG_DIR, 'dist');
+  const types = { '.js': 'text/javascript', '.wasm': 'application/wasm', '.data': 'application/octet-stream', '.binarypb': 'application/octet-stream' };
+  await page.route((u) => u.hostname === '127.0.0.1' && u.pathname.startsWith('/__wg__/'), (route) => {
+    const rel = decodeURIComponent(new URL(route.request().url()).pathname.replace(/^\/__wg__\//, ''));
+    if (rel === 'index.html') return route.fulfill({ contentType: 'text/html', body: '<!doctype html><html><head><meta charset="utf-8"><title>WebGazer real time</title></head><body></body></html>' });
+    const file = path.join(dist, rel);
+    if (!file.startsWith(dist + path.sep) || !existsSync(file)) return route.fulfill({ status: 404, body: 'not found' });
+    return route.fulfill({ body: readFileSync(file), contentType: types[path.extname(file)] });
+  });
+  await page.goto(`${serverUrl}/__wg__/index.html`);
+  await page.addScriptTag({ content: codeReaderSource() });
+  await page.addScriptTag({ url: '/__wg__/webgazer.js' });
+  const clicks = frameWindows(s.calib, s.fps).map((w) => ({
+    target: w.target,
+    frames: Array.from({ length: CLICKS_PER_DOT }, (_, i) => Math.round(w.fromFrame + ((i + 0.5) * (w.toFrame - w.fromFrame)) / CLICKS_PER_DOT)),
+  }));
+  const res = await page.evaluate(async ({ n, clicks, view, code }) => {
+    const wg = window.webgazer;
+    wg.params.faceMeshSolutionPath = '/__wg__/mediapipe/face_mesh';
+    wg.saveDataAcrossSessions(false);
+    const out = [];
+    const pending = clicks.map((c) => ({ target: c.target, frames: [...c.frames] }));
+    let recorded = 0, lastK = -1, passStart = null, passEnd = null;
+    let resolveDone;
+    const done = new Promise((r) => { resolveDone = r; });
+    const canvasCtx = () => wg.getVideoElementCanvas().getContext('2d', { willReadFrequently: true });
+    wg.setGazeListener((data) => {
+      if (passEnd) return;
+      const c = wg.getVideoElementCanvas();
+      if (!c || !c.width) return;
+      const k = window.__readCode(canvasCtx(), c.width, c.height, code.bits, code.block);
+      const prevK = lastK;
+      lastK = k;
+      if (passStart === null && k < 10) passStart = { now: performance.now(), k };
+      if (passStart === null) return;
+      if (k < prevK - 5) { passEnd = { now: performance.now(), k }; resolveDone(); return; }
+      out.push(data && Number.isFinite(data.x) ? { frame: k, x: data.x / view.width - 0.5, y: data.y / view.height - 0.5, state: 'ok' } : { frame: k, x: null, y: null, state: 'noFace' });
+      for (const p of pending) {
+        while (p.frames.length && k >= p.frames[0]) {
+          p.frames.shift();
+          if (k - 3 <= (p.frames.length ? p.frames[0] : k)) {
+            wg.recordScreenPosition((p.target[0] + 0.5) * view.width, (p.target[1] + 0.5) * view.height, 'click');
+            recorded++;
+          }
+        }
+      }
+      if (k >= n - 3) { passEnd = { now: performance.now(), k }; resolveDone(); }
+    });
+    await wg.begin();
+    await done;
+    const held = wg.getRegression()[0].getData().length;
+    wg.end();
+    return { out, recorded, held, wallMs: passEnd.now - passStart.now };
+  }, { n: s.truth.length, clicks, view: VIEW, code: CODE });
+  await page.close();
+  return { ...res, dialogs };
+}
+
+/** Samples with a frame index -> samples on the truth clock (t = the frame's truth time). */
+const onTruthClock = (samples, s) => samples.filter((x) => x.frame !== null && x.frame !== undefined && x.frame < s.truth.length)
+  .map((x) => ({ ...x, t: Number(s.truth[x.frame].t_ms) }));
+
+const median = (a) => { const v = a.filter(Number.isFinite).sort((x, y) => x - y); return v.length ? v[v.length >> 1] : null; };
+
+await build();
+const sessions = Array.from({ length: nSessions }, (_, i) => prepareSession(i));
+const server = await startServer();
+const results = [];
+try {
+  for (const s of sessions) {
+    const browser = await launchBrowser({ fakeVideo: s.coded });
+    try {
+      console.log(`${s.name}: WebEyeTrack live ...`);
+      const ours = await runOurs(browser, server.url, s);
+      let wg = null;
+      if (!args['no-webgazer']) {
+        console.log(`${s.name}: WebGazer live ...`);
+        wg = await runWebGazer(browser, server.url, s);
+      }
+      const oursT = onTruthClock(ours.samples, s);
+      const r = {
+        name: s.name, frames: s.truth.length, fps: s.fps, landmarks: ours.info.landmarks, backend: ours.info.backend,
+        ours: {
+          samplesPerSecond: (ours.samples.length * 1000) / ours.wallMs, samples: ours.samples.length, framesSeen: ours.framesSeen,
+          latency: ours.stats.latency, drops: ours.stats.drops, dropped: ours.stats.dropped, failed: ours.stats.failed,
+          stages: Object.fromEntries(Object.entries(ours.stats.stages).map(([k, v]) => [k, v.p50])),
+          personalise: ours.adapt,
+          initial: scoreWindows(oursT, s.initial, s.script), final: scoreWindows(oursT, s.final, s.script),
+        },
+        blocked: browser.blocked.length,
+      };
+      if (wg) {
+        const wgT = onTruthClock(wg.out, s);
+        r.webgazer = { samplesPerSecond: (wg.out.length * 1000) / wg.wallMs, samples: wg.out.length, clicks: wg.recorded, held: wg.held,
+          initial: scoreWindows(wgT, s.initial, s.script), final: scoreWindows(wgT, s.final, s.script), dialogs: wg.dialogs };
+      }
+      if (!args['no-python']) {
+        console.log(`${s.name}: webeyetrack track (offline, every frame) ...`);
+        const py = trackPython(s, s.calib, modelDir, { screen: SCREEN });
+        r.python = { initial: scoreWindows(py.samples, s.initial, s.script), final: scoreWindows(py.samples, s.final, s.script), ms: py.ms };
+      }
+      results.push(r);
+    } finally {
+      await browser.close();
+    }
+  }
+} finally {
+  await server.stop();
+}
+
+const f = (x, d = 2) => (x === null || x === undefined || !Number.isFinite(x) ? '-' : x.toFixed(d));
+const acc = (rep) => rep?.overall?.accuracy?.cm ?? null;
+console.log(`\nmachine: ${os.cpus().length} cores, load ${os.loadavg().map((x) => x.toFixed(2)).join(' ')}; model ${path.relative(REPO_ROOT, modelDir)}`);
+for (const r of results) {
+  console.log(`\n${r.name} (${r.frames} frames at ${r.fps} fps; landmarks ${r.landmarks.backend} in ${r.landmarks.where}, TF.js ${r.backend})`);
+  const o = r.ours;
+  console.log(`  WebEyeTrack: ${f(o.samplesPerSecond, 1)} samples/s; latency p50 ${f(o.latency.p50, 0)} ms, p95 ${f(o.latency.p95, 0)} ms; dropped ${o.dropped} (${JSON.stringify(o.drops)}), failed ${o.failed}`);
+  console.log(`  stage medians (ms): ${Object.entries(o.stages).map(([k, v]) => `${k} ${f(v, 1)}`).join(', ')}`);
+  console.log(`  personalisation: ${o.personalise?.ms ?? '-'} ms in the worker, ${f(o.personalise?.wallMs, 0)} ms with collection and messaging (${o.personalise?.samples ?? '-'} samples)`);
+  console.log(`  accuracy cm  head still / moved: WebEyeTrack ${f(acc(o.initial))} / ${f(acc(o.final))}` +
+    (r.python ? `; webeyetrack track ${f(acc(r.python.initial))} / ${f(acc(r.python.final))}` : '') +
+    (r.webgazer ? `; WebGazer ${f(acc(r.webgazer.initial))} / ${f(acc(r.webgazer.final))}` : ''));
+  if (r.webgazer) console.log(`  WebGazer: ${f(r.webgazer.samplesPerSecond, 1)} samples/s, ${r.webgazer.clicks} clicks (${r.webgazer.held} held)`);
+}
+const pool = (sel) => { const v = results.map(sel).filter(Number.isFinite); return v.length ? v.reduce((a, b) => a + b, 0) / v.length : null; };
+const sps = pool((r) => r.ours.samplesPerSecond), wgSps = pool((r) => r.webgazer?.samplesPerSecond);
+const ourFinal = pool((r) => acc(r.ours.final)), wgFinal = pool((r) => acc(r.webgazer?.final));
+const ourInit = pool((r) => acc(r.ours.initial)), pyInit = pool((r) => acc(r.python?.initial)), pyFinal = pool((r) => acc(r.python?.final));
+const stage = (k) => median(results.map((r) => r.ours.stages[k]));
+const verdict = (ok) => (ok === null ? 'n/a' : ok ? 'PASS' : 'FAIL');
+const aims = [
+  ['>= 25 samples/s end to end', sps, sps === null ? null : sps >= 25],
+  ['>= 3x WebGazer samples/s', wgSps ? sps / wgSps : null, wgSps ? sps / wgSps >= 3 : null],
+  ['landmarks <= 20 ms', stage('landmarks'), stage('landmarks') <= 20],
+  ['geometry + eye patch <= 3 ms', stage('geometry') + stage('eyePatch'), stage('geometry') + stage('eyePatch') <= 3],
+  ['BlazeGaze <= 5 ms', stage('model'), stage('model') <= 5],
+  ['9-point personalisation <= 0.5 s (wall)', pool((r) => r.ours.personalise?.wallMs) / 1000, pool((r) => r.ours.personalise?.wallMs) <= 500],
+  ['browser within 10 % of webeyetrack track (head still)', pyInit ? ourInit / pyInit : null, pyInit ? ourInit / pyInit <= 1.1 : null],
+  ['browser within 10 % of webeyetrack track (head moved)', pyFinal ? ourFinal / pyFinal : null, pyFinal ? ourFinal / pyFinal <= 1.1 : null],
+  ['final dots <= 0.6 x WebGazer', wgFinal ? ourFinal / wgFinal : null, wgFinal ? ourFinal / wgFinal <= 0.6 : null],
+];
+console.log(`\npooled over ${results.length} sessions: WebEyeTrack ${f(sps, 1)} samples/s, WebGazer ${f(wgSps, 1)}; accuracy head still / moved ${f(ourInit)} / ${f(ourFinal)} cm (track ${f(pyInit)} / ${f(pyFinal)}, WebGazer - / ${f(wgFinal)})`);
+for (const [what, value, ok] of aims) console.log(`  ${verdict(ok)}  ${what}: ${f(value)}`);
+const blocked = results.reduce((a, r) => a + r.blocked, 0);
+console.log(`requests outside 127.0.0.1: ${blocked}`);
+mkdirSync(path.dirname(args.out), { recursive: true });
+writeFileSync(args.out, JSON.stringify({ args, results, aims: aims.map(([what, value, ok]) => ({ what, value, ok })) }, null, 2));
+console.log(`report: ${path.relative(REPO_ROOT, args.out)}`);
+if (blocked) process.exitCode = 1;
