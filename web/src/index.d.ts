@@ -341,7 +341,9 @@ export interface TrackerOptions {
   /** default null: camera label and resolution */ deviceId?: string | null;
   /** GazeSamples kept for validationReport(), ms (default 120000) */ historyMs?: number;
   /** ...and at most this many (default 10000) */ historyMax?: number;
-  /** where face landmarks run (default 'auto': face_mesh today) */ landmarks?: LandmarkChoice;
+  /** where face landmarks run (default 'auto': cpu where WebGL is missing or software, else face_mesh) */ landmarks?: LandmarkChoice;
+  /** the bundled CPU landmark worker (default '/static/landmark_worker.js') */ landmarkWorkerUrl?: string;
+  /** the CPU path's detector and mesh models (default '/assets/landmarks/') */ landmarkModelBase?: string;
   /** every result carries the frame's features (onResult; default false) */ features?: boolean;
   /** frames over which lastTimings' latency p50 / p95 are taken (default 120) */ statsWindow?: number;
 }
