@@ -175,6 +175,12 @@ test('create() without a reachable model fails with a clear message', { timeout:
     }
   });
   assert.match(msg, /no BlazeGaze model at .*no-such-model.*HTTP 404/);
+  // a worker script that does not load fails create() through the RPC's worker-failure path
+  const noWorker = await page.evaluate(async () => {
+    const { WebEyeTrack } = await import('/static/webeyetrack.js');
+    return WebEyeTrack.create({ modelUrl: null, workerUrl: '/static/no_such_worker.js' }).then(() => 'resolved', (err) => String(err.message));
+  });
+  assert.match(noWorker, /WebEyeTrack.create failed: tracker worker failed/);
   await page.close();
 });
 
