@@ -66,7 +66,7 @@ serveRpc(self, {
     return withTransfer({ result, pixels: { data: image.data, width: image.width, height: image.height } }, transfer);
   },
   reset: () => need().reset(),
-  memory: () => ({ ...tf.memory() }),
+  memory: () => ({ ...tf.memory(), jsHeapBytes: /** @type {any} */ (performance).memory?.usedJSHeapSize ?? null }),
   dispose() {
     landmarker?.close();
     landmarker = null;

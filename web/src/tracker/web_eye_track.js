@@ -260,7 +260,9 @@ export class WebEyeTrack {
   async memory() {
     const tfMem = await this._alive().memory();
     const heap = /** @type {any} */ (performance).memory?.usedJSHeapSize ?? null;
-    return { ...tfMem, jsHeapBytes: heap };
+    // a worker landmark stage (the CPU path) has TF.js tensors of its own
+    const landmarks = typeof this.landmarkStage.memory === 'function' ? await this.landmarkStage.memory() : null;
+    return { ...tfMem, jsHeapBytes: heap, landmarks };
   }
 
   /**
