@@ -15,6 +15,7 @@
 
 import { projectDetection, decodeDetections, detectorInput, weightedNms, DETECTOR_INPUT, DETECTOR_SCORE_THRESHOLD } from './detector.js';
 import { meshInput, MESH_INPUT, MESH_PRESENCE_THRESHOLD, projectLandmarks, refineLandmarks } from './mesh.js';
+import { loadFolded } from './graph_fold.js';
 import { DETECTION_ROTATION_KEYPOINTS, roiFromBox, roiFromLandmarks, rotationFromKeypoints } from './roi.js';
 
 /** File names of the two models under `modelBase` (fetched by `webeyetrack build-assets`). */
@@ -89,16 +90,6 @@ export function castIntMatMuls(topology) {
   return n;
 }
 
-/** A tf.io handler that fetches a graph model and rewrites its int32 MatMuls on the way. */
-function patchedHandler(tf, handler) {
-  return {
-    load: async () => {
-      const artifacts = await handler.load();
-      castIntMatMuls(artifacts.modelTopology);
-      return artifacts;
-    },
-  };
-}
 
 function withSlash(base) {
   return base.endsWith('/') ? base : `${base}/`;
@@ -119,15 +110,22 @@ export async function createCpuFaceLandmarker(options) {
     ...options,
   };
   const base = withSlash(opts.modelBase);
-  const load = async (which, file) => {
+  // Both models take a fixed input (batch 1): int32 MatMuls go through float (castIntMatMuls) and
+  // shape-only subgraphs are folded into constants (graph_fold.js), before the model is built.
+  const load = async (which, file, inputShape) => {
     const handler = opts.ioHandlers?.[which] ?? tf.io.http(base + file);
     try {
-      return await tf.loadGraphModel(patchedHandler(tf, handler));
+      const artifacts = await handler.load();
+      castIntMatMuls(artifacts.modelTopology);
+      return (await loadFolded(tf, artifacts, inputShape)).model;
     } catch (err) {
       throw new Error(`could not load the ${which} model ${opts.ioHandlers ? '' : base + file}: ${err?.message ?? err} (run webeyetrack build-assets)`, { cause: err });
     }
   };
-  const [detector, mesh] = await Promise.all([load('detector', DETECTOR_MODEL_FILE), load('mesh', MESH_MODEL_FILE)]);
+  const [detector, mesh] = await Promise.all([
+    load('detector', DETECTOR_MODEL_FILE, [1, DETECTOR_INPUT, DETECTOR_INPUT, 3]),
+    load('mesh', MESH_MODEL_FILE, [1, MESH_INPUT, MESH_INPUT, 3]),
+  ]);
   return new CpuFaceLandmarker(tf, detector, mesh, opts);
 }
 
