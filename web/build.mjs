@@ -10,10 +10,13 @@
 //   web/dist/demo.js / .min.js               the demo page's script (web/public/index.html)
 //   web/dist/chunks/*                        lazily loaded code (the optional tasks-vision backend)
 //   web/dist/webeyetrack.d.ts                type declarations (web/src/index.d.ts + generated namespaces)
+//   web/dist/face_geometry.json, landmarks/, models/blazegaze/, tfjs-backend-wasm/
+//                                            the asset kit: with the workers, everything `assetBase` points at
+//                                            (web/src/assets.js; web/README.md "Self-hosting")
 // MediaPipe's wasm/model files are NOT bundled: they are fetched at run time from a configurable
 // base URL (default /vendor/face_mesh/ and /vendor/tasks-vision/), served from node_modules.
 
-import { mkdir, readdir, readFile, rm, writeFile } from 'node:fs/promises';
+import { cp, mkdir, readdir, readFile, rm, stat, writeFile } from 'node:fs/promises';
 import path from 'node:path';
 import { fileURLToPath, pathToFileURL } from 'node:url';
 import * as esbuild from 'esbuild';
@@ -21,6 +24,7 @@ import * as esbuild from 'esbuild';
 const here = path.dirname(fileURLToPath(import.meta.url));
 const src = path.join(here, 'src');
 const dist = path.join(here, 'dist');
+const repo = path.dirname(here);
 
 /** Entry points: output name -> source file. */
 export const ENTRIES = {
@@ -74,12 +78,42 @@ async function declarations() {
   return text;
 }
 
+/**
+ * The asset kit: destination under web/dist -> source (a file or a folder), with a filter.
+ * face_geometry.json is the prebuilt copy tracked in web/assets/ (the package needs no Python);
+ * the landmark models are fetched by `webeyetrack build-assets` (webeyetrack/landmark_models.py).
+ */
+export const KIT = [
+  { to: 'face_geometry.json', from: path.join(here, 'assets', 'face_geometry.json') },
+  { to: 'landmarks', from: path.join(repo, 'webeyetrack', 'assets', 'landmarks') },
+  { to: 'tfjs-backend-wasm', from: path.join(repo, 'node_modules', '@tensorflow', 'tfjs-backend-wasm', 'dist'), filter: (f) => f.endsWith('.wasm') },
+  ...['model_card.json', 'encoder/model.json', 'encoder/group1-shard1of1.bin', 'head/model.json', 'head/group1-shard1of1.bin']
+    .map((f) => ({ to: `models/blazegaze/${f}`, from: path.join(repo, 'models_tfjs', 'blazegaze', f) })),
+];
+
+/** Copy the asset kit into web/dist; returns the entries that are missing (a warning, not an error). */
+export async function copyKit() {
+  const missing = [];
+  for (const { to, from, filter } of KIT) {
+    const info = await stat(from).catch(() => null);
+    if (!info) {
+      missing.push(path.relative(repo, from));
+      continue;
+    }
+    const dest = path.join(dist, to);
+    await mkdir(path.dirname(dest), { recursive: true });
+    await cp(from, dest, { recursive: true, filter: (f) => !filter || f === from || filter(f) });
+  }
+  return missing;
+}
+
 export async function build() {
   // Files are overwritten in place (never a moment without a bundle, should a server be serving
   // web/dist meanwhile); chunks left over from earlier builds are removed afterwards.
   await mkdir(dist, { recursive: true });
   const results = await Promise.all([esbuild.build(options(false)), esbuild.build(options(true))]);
   await writeFile(path.join(dist, 'webeyetrack.d.ts'), await declarations());
+  for (const m of await copyKit()) console.warn(`asset kit: ${m} is missing (run \`webeyetrack build-assets\`)`);
   const outputs = results.flatMap((r) => Object.entries(r.metafile.outputs));
   const current = new Set(outputs.map(([file]) => path.resolve(file)));
   const chunkDir = path.join(dist, 'chunks');

@@ -320,6 +320,10 @@ export declare class GazeModel {
 }
 
 export interface TrackerOptions {
+  /** one URL prefix for every asset (the package's web/dist/ layout: tracker_worker.js, landmark_worker.js,
+   * face_geometry.json, landmarks/, models/blazegaze/, tfjs-backend-wasm/, face_mesh/); explicit asset options win.
+   * Workers on another origin are started through a same-origin blob (the host must send CORS headers). Default null */
+  assetBase?: string | URL | null;
   /** BlazeGaze export directory (default '/models/blazegaze/'); null: no model, gaze stays 'uncalibrated' */
   modelUrl?: string | null;
   /** default '/static/tracker_worker.js' */ workerUrl?: string;
@@ -466,3 +470,14 @@ export declare class WebEyeTrack {
 }
 
 // The `constants` and `landmarkIds` namespaces are appended by web/build.mjs.
+
+// ---- asset location (web/src/assets.js) ----
+/** option name -> path under assetBase */
+export declare const ASSET_LAYOUT: Readonly<{
+  workerUrl: string; landmarkWorkerUrl: string; faceGeometryUrl: string; landmarkModelBase: string;
+  modelUrl: string; tfjsWasmBase: string; faceMeshBase: string;
+}>;
+/** absolute URL of every asset under base (relative bases against pageUrl, default location.href) */
+export declare function assetUrls(base: string | URL, pageUrl?: string): Record<keyof typeof ASSET_LAYOUT, string>;
+/** a module Worker for a script on any origin (cross-origin through a same-origin blob that imports it) */
+export declare function openModuleWorker(url: string | URL, name?: string): Worker;

@@ -35,5 +35,6 @@ export { validationMetrics, targetGrid } from './tracker/metrics.js';
 export { CalibrationCollector, CALIBRATION_DEFAULTS } from './tracker/calibration.js';
 export { GazePipeline } from './tracker/pipeline.js';
 export { GazeModel, poseVector, checkCard } from './tracker/gaze_model.js';
+export { ASSET_LAYOUT, assetUrls, openModuleWorker } from './assets.js';
 
 export const VERSION = '0.1.0';

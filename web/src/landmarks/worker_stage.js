@@ -4,6 +4,7 @@
 // to the worker, which reads its pixels once and sends them back with the landmarks, for the
 // tracker worker.
 
+import { openModuleWorker } from '../assets.js';
 import { createRpc } from '../rpc.js';
 
 /**
@@ -19,7 +20,7 @@ import { createRpc } from '../rpc.js';
  * @returns {Promise<import('../tracker/landmark_stage.js').LandmarkStage>}
  */
 export async function createWorkerLandmarkStage(opts) {
-  const worker = new Worker(opts.landmarkWorkerUrl, { type: 'module' });
+  const worker = openModuleWorker(opts.landmarkWorkerUrl, 'webeyetrack-landmarks');
   const rpc = createRpc(worker, { name: 'landmark' });
   let info;
   try {

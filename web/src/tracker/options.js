@@ -4,11 +4,15 @@
 import { DEFAULT_CAMERA_OFFSET_CM, DEFAULT_HFOV_DEG, DEFAULT_SCREEN_HEIGHT_CM, DEFAULT_SCREEN_WIDTH_CM } from '../constants.js';
 import { DEFAULT_FACE_GEOMETRY_URL } from '../geometry/face_model.js';
 import { Screen } from '../geometry/screen.js';
+import { ASSET_LAYOUT, assetUrls } from '../assets.js';
 import { DEFAULT_FACE_MESH_BASE } from '../landmarks.js';
 import { LANDMARK_CHOICES } from './landmark_stage.js';
 
 /**
  * @typedef {Object} TrackerOptions  every field optional; defaults in brackets
+ * @property {string | URL | null} [assetBase=null]  one URL prefix for every asset below (the package's
+ *   web/dist/ layout, assets.js ASSET_LAYOUT); an asset option given explicitly still wins. null: the
+ *   routes of `webeyetrack serve` below
  * @property {string | null} [modelUrl='/models/blazegaze/']  BlazeGaze export directory (model_card.json,
  *   encoder/, head/); null runs without a model: faces are tracked, gaze stays 'uncalibrated'
  * @property {string} [workerUrl='/static/tracker_worker.js']  the bundled tracker worker
@@ -41,6 +45,7 @@ import { LANDMARK_CHOICES } from './landmark_stage.js';
  */
 
 export const TRACKER_DEFAULTS = Object.freeze({
+  assetBase: null,
   modelUrl: '/models/blazegaze/',
   workerUrl: '/static/tracker_worker.js',
   landmarks: 'auto',
@@ -78,6 +83,11 @@ export function resolveOptions(options = {}, display = globalThis.screen) {
   for (const k of Object.keys(options)) if (!known.has(k)) throw new RangeError(`unknown option ${k} (known: ${[...known].join(', ')})`);
   const opts = /** @type {any} */ ({ ...TRACKER_DEFAULTS });
   for (const [k, v] of Object.entries(options)) if (v !== undefined) opts[k] = v;
+  if (opts.assetBase !== null) {
+    const urls = assetUrls(opts.assetBase);
+    for (const k of Object.keys(ASSET_LAYOUT)) if (options[k] === undefined) opts[k] = urls[k];
+    opts.assetBase = urls.workerUrl.slice(0, -ASSET_LAYOUT.workerUrl.length);
+  }
   if (!['wasm', 'webgl', 'cpu'].includes(opts.backend)) throw new RangeError(`backend must be wasm, webgl or cpu, got ${opts.backend}`);
   if (!LANDMARK_CHOICES.includes(opts.landmarks)) throw new RangeError(`landmarks must be one of ${LANDMARK_CHOICES.join(', ')}, got ${opts.landmarks}`);
   for (const k of ['historyMax', 'statsWindow']) if (!(Number.isInteger(opts[k]) && opts[k] >= 1)) throw new RangeError(`${k} must be an integer >= 1, got ${opts[k]}`);

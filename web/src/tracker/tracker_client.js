@@ -1,6 +1,7 @@
 // The page's handle on the tracker worker (tracker_worker.js): the Tracker's methods, one request
 // each, on the one worker protocol (rpc.js). Request types are the Tracker's method names.
 
+import { openModuleWorker } from '../assets.js';
 import { createRpc } from '../rpc.js';
 
 export class TrackerClient {
@@ -10,9 +11,9 @@ export class TrackerClient {
     this.rpc = createRpc(worker, { name: 'tracker' });
   }
 
-  /** @param {string} url  the bundled tracker worker */
+  /** @param {string} url  the bundled tracker worker (any origin: see assets.js openModuleWorker) */
   static open(url) {
-    return new TrackerClient(new Worker(url, { type: 'module' }));
+    return new TrackerClient(openModuleWorker(url, 'webeyetrack-tracker'));
   }
 
   /** @returns {Promise<{backend: string, model: {name: string, testFixture: boolean, embeddingDim: number} | null}>} */
