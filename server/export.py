@@ -18,6 +18,9 @@ from webeyetrack.server.quality import ScreenGeometry, stream_quality
 
 from webeyetrack import __version__
 
+#: The one sample-state vocabulary (schemas.SampleState), as exported.
+STATE_LEVELS = {"ok": "gaze valid", "blink": "eyes closed", "noFace": "no measurable face",
+                "uncalibrated": "face measured, no personalised gaze yet"}
 SAMPLE_COLUMN_DOCS = {
     "session_id": {"Description": "session id on this server"},
     "t_ms": {"Description": "time since the session started (participant clock, performance.now())", "Units": "ms"},
@@ -27,11 +30,27 @@ SAMPLE_COLUMN_DOCS = {
           "Units": "normalised screen height"},
     "x_px": {"Description": "horizontal point of gaze from the stimulus area's left edge", "Units": "pixel"},
     "y_px": {"Description": "vertical point of gaze from the stimulus area's top edge", "Units": "pixel"},
-    "state": {"Description": "eye state", "Levels": {"open": "eyes open, gaze valid", "closed": "eyes closed (blink)",
-                                                      "lost": "no face / no estimate"}},
+    "state": {"Description": "sample state (the tracker's GazeSample.state)", "Levels": STATE_LEVELS},
     "fixation_id": {"Description": "fixation counter from the gaze source; n/a during saccades"},
     "confidence": {"Description": "gaze source confidence", "Units": "arbitrary, 0..1"},
     "distance_cm": {"Description": "eye-to-screen distance estimated by the gaze source", "Units": "cm"},
+    "head_yaw_deg": {"Description": "head yaw (R = Ry(yaw) Rx(pitch) Rz(roll), head -> camera)", "Units": "deg"},
+    "head_pitch_deg": {"Description": "head pitch", "Units": "deg"},
+    "head_roll_deg": {"Description": "head roll", "Units": "deg"},
+    "head_x_cm": {"Description": "face origin (midpoint of the eyes), camera frame, +x right", "Units": "cm"},
+    "head_y_cm": {"Description": "face origin, camera frame, +y down", "Units": "cm"},
+    "head_z_cm": {"Description": "face origin, camera frame, +z forward (away from the camera)", "Units": "cm"},
+    "seq": {"Description": "upload batch sequence number"},
+    "idx": {"Description": "position within the upload batch"},
+}
+FIXATION_COLUMN_DOCS = {
+    "session_id": {"Description": "session id on this server"},
+    "fixation_id": {"Description": "fixation id from the gaze source (the samples' fixation_id)"},
+    "onset_ms": {"Description": "fixation start, time since the session started", "Units": "ms"},
+    "duration_ms": {"Description": "fixation duration", "Units": "ms"},
+    "x": {"Description": "fixation centroid, normalised (0 = screen centre, +0.5 = right edge)"},
+    "y": {"Description": "fixation centroid, normalised (0 = screen centre, +0.5 = bottom edge)"},
+    "n_samples": {"Description": "samples in the fixation"},
     "seq": {"Description": "upload batch sequence number"},
     "idx": {"Description": "position within the upload batch"},
 }
@@ -120,7 +139,7 @@ def bids_zip(study: dict, sessions: list[dict], samples: pd.DataFrame, markers: 
             stem = f"{sub}/beh/{sub}_task-{task}"
             smp = samples[samples["session_id"] == sess["id"]].drop(columns=["session_id"])
             mk = markers[markers["session_id"] == sess["id"]]
-            valid = smp["x"].notna() & smp["y"].notna() & (smp["state"] == "open")
+            valid = smp["x"].notna() & smp["y"].notna() & (smp["state"] == "ok")
             q = stream_quality(smp["t_ms"].to_numpy(), valid.to_numpy())
             geo = ScreenGeometry.from_session(sess["screen"], study["screen"].get("viewing_distance_cm", 60.0))
             zf.writestr(f"{stem}_eyetrack.tsv", _tsv(smp))

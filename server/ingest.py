@@ -1,6 +1,6 @@
 """Exactly-once storage of upload batches.
 
-A batch is identified by (session, seq). The first time it arrives, its samples and markers and an
+A batch is identified by (session, seq). The first time it arrives, its samples, markers, fixations and an
 ``ingest_batches`` row are written in ONE transaction, so either all of it is stored or none. A
 retry of the same batch (same seq, same content) hits the unique constraint and is acknowledged
 as a duplicate without storing anything; the same seq with different content is a client bug and
@@ -51,12 +51,33 @@ def payload_hash(batch: BatchIn) -> str:
     return hashlib.sha256(batch.model_dump_json().encode("utf-8")).hexdigest()
 
 
-_SAMPLE_COLS = ("session_id", "seq", "idx", "t_ms", "x", "y", "state", "fixation_id", "confidence", "distance_cm")
+_SAMPLE_COLS = ("session_id", "seq", "idx", "t_ms", "x", "y", "state", "fixation_id", "confidence", "distance_cm",
+                "head_yaw_deg", "head_pitch_deg", "head_roll_deg", "head_x_cm", "head_y_cm", "head_z_cm")
 _MARKER_COLS = ("session_id", "seq", "idx", "t_ms", "kind", "stimulus_id", "label")
+_FIXATION_COLS = ("session_id", "seq", "idx", "fixation_id", "onset_ms", "duration_ms", "x", "y", "n_samples")
+
+
+def _rows(session_id: int, batch: BatchIn) -> tuple[list[tuple], list[tuple], list[tuple]]:
+    """(samples, markers, fixations) of one batch as DBAPI row tuples in the column orders above."""
+    seq = batch.seq
+    samples = [(session_id, seq, i, s.t_ms, s.x, s.y, s.state, s.fixation_id, s.confidence, s.distance_cm,
+                s.head_yaw_deg, s.head_pitch_deg, s.head_roll_deg, s.head_x_cm, s.head_y_cm, s.head_z_cm)
+               for i, s in enumerate(batch.samples)]
+    markers = [(session_id, seq, i, m.t_ms, m.kind, m.stimulus_id, m.label) for i, m in enumerate(batch.markers)]
+    fixations = [(session_id, seq, i, f.fixation_id, f.onset_ms, f.duration_ms, f.x, f.y, f.n_samples)
+                 for i, f in enumerate(batch.fixations)]
+    return samples, markers, fixations
 
 
 def _insert_sql(db: Database, table: str, cols: tuple[str, ...]) -> str:
     return f"INSERT INTO {table} ({', '.join(cols)}) VALUES ({', '.join([db.placeholder] * len(cols))})"
+
+
+def _insert_rows(db: Database, conn, samples: list[tuple], markers: list[tuple], fixations: list[tuple]) -> None:
+    for table, cols, rows in (("gaze_samples", _SAMPLE_COLS, samples), ("markers", _MARKER_COLS, markers),
+                              ("fixations", _FIXATION_COLS, fixations)):
+        if rows:
+            conn.exec_driver_sql(_insert_sql(db, table, cols), rows)
 
 
 def store_batch(db: Database, session_id: int, batch: BatchIn) -> BatchAck:
@@ -66,9 +87,7 @@ def store_batch(db: Database, session_id: int, batch: BatchIn) -> BatchAck:
     batch and hundreds of batches per second the ORM's per-row bookkeeping would dominate."""
     digest = payload_hash(batch)
     seq = batch.seq
-    sample_rows = [(session_id, seq, i, s.t_ms, s.x, s.y, s.state, s.fixation_id, s.confidence, s.distance_cm)
-                   for i, s in enumerate(batch.samples)]
-    marker_rows = [(session_id, seq, i, m.t_ms, m.kind, m.stimulus_id, m.label) for i, m in enumerate(batch.markers)]
+    sample_rows, marker_rows, fixation_rows = _rows(session_id, batch)
     try:
         with db.write_connection() as conn:
             state = _session_status(conn, [session_id]).get(session_id)
@@ -85,13 +104,10 @@ def store_batch(db: Database, session_id: int, batch: BatchIn) -> BatchAck:
             conn.execute(
                 insert(models.IngestBatch).values(
                     session_id=session_id, seq=seq, payload_sha256=digest, n_samples=len(sample_rows),
-                    n_markers=len(marker_rows), received_at=models.utcnow(),
+                    n_markers=len(marker_rows), n_fixations=len(fixation_rows), received_at=models.utcnow(),
                 )
             )
-            if sample_rows:
-                conn.exec_driver_sql(_insert_sql(db, "gaze_samples", _SAMPLE_COLS), sample_rows)
-            if marker_rows:
-                conn.exec_driver_sql(_insert_sql(db, "markers", _MARKER_COLS), marker_rows)
+            _insert_rows(db, conn, sample_rows, marker_rows, fixation_rows)
     except IntegrityError:
         with db.read() as s:
             stored = s.execute(
@@ -214,17 +230,12 @@ class GroupWriter:
                 now = models.utcnow()
                 conn.execute(insert(models.IngestBatch), [
                     {"session_id": group[i][0], "seq": group[i][1].seq, "payload_sha256": group[i][2],
-                     "n_samples": len(group[i][1].samples), "n_markers": len(group[i][1].markers), "received_at": now}
+                     "n_samples": len(group[i][1].samples), "n_markers": len(group[i][1].markers),
+                     "n_fixations": len(group[i][1].fixations), "received_at": now}
                     for i in new
                 ])
-                samples = [(group[i][0], group[i][1].seq, j, s.t_ms, s.x, s.y, s.state, s.fixation_id, s.confidence,
-                            s.distance_cm) for i in new for j, s in enumerate(group[i][1].samples)]
-                markers = [(group[i][0], group[i][1].seq, j, m.t_ms, m.kind, m.stimulus_id, m.label)
-                           for i in new for j, m in enumerate(group[i][1].markers)]
-                if samples:
-                    conn.exec_driver_sql(_insert_sql(self.db, "gaze_samples", _SAMPLE_COLS), samples)
-                if markers:
-                    conn.exec_driver_sql(_insert_sql(self.db, "markers", _MARKER_COLS), markers)
+                rows = [_rows(group[i][0], group[i][1]) for i in new]
+                _insert_rows(self.db, conn, *([r for part in rows for r in part[k]] for k in range(3)))
         for i in new:
             b = group[i][1]
             results[i] = BatchAck(seq=b.seq, duplicate=False, stored_samples=len(b.samples),

@@ -262,7 +262,7 @@ async def run_participant(base_url: str, link_token: str, p: Participant,
                 y = float(np.clip(y + rng.normal(0, 0.02), -0.5, 0.5))
                 lost = rng.random() < 0.02
                 samples.append({"t_ms": t_ms, "x": None if lost else round(x, 5), "y": None if lost else round(y, 5),
-                                "state": "lost" if lost else "open", "confidence": round(float(rng.random()), 3)})
+                                "state": "noFace" if lost else "ok", "confidence": round(float(rng.random()), 3)})
                 p.produced_t_ms.append(t_ms)
             markers = []
             if p.next_seq % 5 == 0:

@@ -123,6 +123,7 @@ class IngestBatch(Base):
     payload_sha256: Mapped[str] = mapped_column(String(64))
     n_samples: Mapped[int] = mapped_column(Integer)
     n_markers: Mapped[int] = mapped_column(Integer)
+    n_fixations: Mapped[int] = mapped_column(Integer, default=0, server_default="0")
     received_at: Mapped[dt.datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
 
 
@@ -139,10 +140,37 @@ class GazeSample(Base):
     t_ms: Mapped[float] = mapped_column(Float)
     x: Mapped[float | None] = mapped_column(Float, nullable=True)  # normalised, +x right
     y: Mapped[float | None] = mapped_column(Float, nullable=True)  # normalised, +y down
-    state: Mapped[str] = mapped_column(String(10))  # open|closed|lost
+    state: Mapped[str] = mapped_column(String(16))  # ok|blink|noFace|uncalibrated (schemas.SampleState)
     fixation_id: Mapped[int | None] = mapped_column(Integer, nullable=True)
     confidence: Mapped[float | None] = mapped_column(Float, nullable=True)
     distance_cm: Mapped[float | None] = mapped_column(Float, nullable=True)  # eye-screen, cm
+    #: head pose from the tracker: Euler angles (deg) and face origin (camera frame, cm)
+    head_yaw_deg: Mapped[float | None] = mapped_column(Float, nullable=True)
+    head_pitch_deg: Mapped[float | None] = mapped_column(Float, nullable=True)
+    head_roll_deg: Mapped[float | None] = mapped_column(Float, nullable=True)
+    head_x_cm: Mapped[float | None] = mapped_column(Float, nullable=True)
+    head_y_cm: Mapped[float | None] = mapped_column(Float, nullable=True)
+    head_z_cm: Mapped[float | None] = mapped_column(Float, nullable=True)
+
+
+class Fixation(Base):
+    """A fixation detected by the gaze source (uploaded in the batches with the samples)."""
+
+    __tablename__ = "fixations"
+    __table_args__ = (
+        UniqueConstraint("session_id", "seq", "idx", name="uq_fixation_session_seq_idx"),
+        Index("ix_fixations_session_t", "session_id", "onset_ms"),
+    )
+    id: Mapped[int] = mapped_column(BigIntPK, primary_key=True)
+    session_id: Mapped[int] = mapped_column(ForeignKey("sessions.id", ondelete="CASCADE"))
+    seq: Mapped[int] = mapped_column(Integer)
+    idx: Mapped[int] = mapped_column(Integer)
+    fixation_id: Mapped[int] = mapped_column(Integer)
+    onset_ms: Mapped[float] = mapped_column(Float)
+    duration_ms: Mapped[float] = mapped_column(Float)
+    x: Mapped[float] = mapped_column(Float)  # centroid, normalised
+    y: Mapped[float] = mapped_column(Float)
+    n_samples: Mapped[int] = mapped_column(Integer, default=0)
 
 
 class Marker(Base):

@@ -3,10 +3,12 @@ and effective sampling rate.
 
 Geometry (stated in every report): the screen is ``W x H`` cm; a normalised offset ``dx`` is
 ``dx * W`` cm (``dy * H``). For degrees the eye is assumed on the normal through the screen centre
-at the viewing distance ``D`` (measured by the gaze source when it reports one, else the study's
-setting); the angle between two screen points p, q (cm from the centre) is the angle between the
-rays (p, D) and (q, D). Accuracy = angle between the mean gaze and the target; precision =
-RMS of sample-to-sample angles (RMS-S2S) and the RMS angular deviation from the mean (SD).
+at the viewing distance ``D`` (each sample's own eye-screen distance when it has one, else the
+validation's measured distance, else the study's setting); the angle between two screen points p,
+q (cm from the centre) is the angle between the rays (p, D) and (q, D). The figures themselves are
+the tracker's: :func:`webeyetrack.tracker.metrics.validation_metrics` (accuracy = mean offset of
+each sample from the target; precision = RMS sample to sample and SD around the centroid), so a
+session's report and the tracker's ``validate()`` agree on the same samples.
 When the participant's physical screen size is unknown it is derived from CSS pixels at 96 px per
 inch (the CSS reference), and the report says so (``screen_size_assumed``).
 """
@@ -14,9 +16,12 @@ inch (the CSS reference), and the report says so (``screen_size_assumed``).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from types import SimpleNamespace
 
 import numpy as np
 from webeyetrack.server.schemas import PointError, ValidationSummary
+
+from webeyetrack.tracker.metrics import validation_metrics
 
 CSS_PX_PER_CM = 96.0 / 2.54
 
@@ -42,64 +47,39 @@ class ScreenGeometry:
         """(N,2) normalised -> (N,2) cm from the screen centre (+x right, +y down)."""
         return np.asarray(xy_norm, dtype=float) * np.array([self.width_cm, self.height_cm])
 
-    def rays(self, xy_norm: np.ndarray) -> np.ndarray:
-        cm = self.to_cm(np.atleast_2d(xy_norm))
-        return np.column_stack([cm, np.full(len(cm), self.distance_cm)])
-
-
-def angle_deg(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Angles (deg) between rows of two (N,3) ray arrays."""
-    cross = np.linalg.norm(np.cross(a, b), axis=1)
-    dot = np.einsum("ij,ij->i", a, b)
-    return np.degrees(np.arctan2(cross, dot))
-
-
-def point_error(geo: ScreenGeometry, target: tuple[float, float], xy: np.ndarray) -> PointError:
-    tx, ty = float(target[0]), float(target[1])
-    xy = np.asarray(xy, dtype=float).reshape(-1, 2)
-    if len(xy) == 0:
-        return PointError(target_x=tx, target_y=ty, mean_x=None, mean_y=None, n_samples=0, accuracy_cm=None,
-                          accuracy_deg=None, precision_rms_s2s_deg=None, precision_sd_deg=None)
-    mean = xy.mean(axis=0)
-    acc_cm = float(np.linalg.norm(geo.to_cm(mean - np.array([tx, ty]))))
-    acc_deg = float(angle_deg(geo.rays(mean), geo.rays(np.array([tx, ty])))[0])
-    rays = geo.rays(xy)
-    s2s = float(np.sqrt(np.mean(angle_deg(rays[:-1], rays[1:]) ** 2))) if len(xy) > 1 else None
-    sd = float(np.sqrt(np.mean(angle_deg(rays, np.repeat(geo.rays(mean), len(rays), axis=0)) ** 2)))
-    return PointError(target_x=tx, target_y=ty, mean_x=float(mean[0]), mean_y=float(mean[1]), n_samples=len(xy),
-                      accuracy_cm=acc_cm, accuracy_deg=acc_deg, precision_rms_s2s_deg=s2s, precision_sd_deg=sd)
-
-
-def _mean(values) -> float | None:
-    vals = [v for v in values if v is not None]
-    return float(np.mean(vals)) if vals else None
-
 
 def validation_summary(validation: dict, screen: dict, default_distance_cm: float) -> ValidationSummary:
-    """Summarise a stored :class:`schemas.ValidationResult` (as a dict)."""
+    """Summarise a stored :class:`schemas.ValidationResult` (as a dict) with the tracker's metric."""
     geo = ScreenGeometry.from_session(screen, default_distance_cm, validation.get("viewing_distance_cm"))
-    points = [
-        point_error(geo, (p["target_x"], p["target_y"]), np.array([[s["x"], s["y"]] for s in p["samples"]]))
-        for p in validation["points"]
-    ]
-    deg_per_cm = float(np.degrees(np.arctan2(1.0, geo.distance_cm)))  # near the screen centre
-
-    def cm(v):
-        return None if v is None else v / deg_per_cm
-
-    s2s, sd = _mean(p.precision_rms_s2s_deg for p in points), _mean(p.precision_sd_deg for p in points)
+    metric_screen = SimpleNamespace(width_cm=geo.width_cm, height_cm=geo.height_cm,
+                                    width_px=float(screen.get("width_px") or 1920),
+                                    height_px=float(screen.get("height_px") or 1080))
+    points = [((p["target_x"], p["target_y"]),
+               [{"state": s.get("state", "ok"), "x": s.get("x"), "y": s.get("y"), "distance_cm": s.get("distance_cm")}
+                for s in p["samples"]])
+              for p in validation["points"]]
+    r = validation_metrics(points, metric_screen, default_distance_cm=geo.distance_cm)
+    errors = [PointError(target_x=p["target"][0], target_y=p["target"][1],
+                         mean_x=p["centroid"][0] if p["centroid"] else None,
+                         mean_y=p["centroid"][1] if p["centroid"] else None,
+                         n_samples=p["samples"], n_valid=p["valid"], data_loss_pct=p["data_loss_pct"],
+                         accuracy_cm=p["accuracy"]["cm"], accuracy_deg=p["accuracy"]["deg"],
+                         precision_rms_s2s_deg=p["precision"]["deg"], precision_sd_deg=p["precision_sd"]["deg"])
+              for p in r["points"]]
+    o = r["overall"]
     return ValidationSummary(
-        accuracy_deg=_mean(p.accuracy_deg for p in points),
-        accuracy_cm=_mean(p.accuracy_cm for p in points),
-        precision_rms_s2s_deg=s2s,
-        precision_rms_s2s_cm=cm(s2s),
-        precision_sd_deg=sd,
-        precision_sd_cm=cm(sd),
+        accuracy_deg=o["accuracy"]["deg"],
+        accuracy_cm=o["accuracy"]["cm"],
+        precision_rms_s2s_deg=o["precision"]["deg"],
+        precision_rms_s2s_cm=o["precision"]["cm"],
+        precision_sd_deg=o["precision_sd"]["deg"],
+        precision_sd_cm=o["precision_sd"]["cm"],
+        data_loss_pct=o["data_loss_pct"],
         viewing_distance_cm=geo.distance_cm,
         screen_width_cm=geo.width_cm,
         screen_height_cm=geo.height_cm,
         screen_size_assumed=geo.assumed,
-        points=points,
+        points=errors,
     )
 
 

@@ -12,16 +12,29 @@ from __future__ import annotations
 import datetime as dt
 from typing import Annotated, Literal
 
-from pydantic import AnyHttpUrl, BaseModel, ConfigDict, Field
+from pydantic import AnyHttpUrl, BaseModel, ConfigDict, Field, field_validator
 
 MAX_SAMPLES_PER_BATCH = 1000
 MAX_MARKERS_PER_BATCH = 200
+MAX_FIXATIONS_PER_BATCH = 200
 MAX_VALIDATION_POINTS = 25
 MAX_SAMPLES_PER_POINT = 600
 
 Norm = Annotated[float, Field(ge=-2.0, le=2.0, description="normalised screen coordinate")]
 TimeMs = Annotated[float, Field(ge=0.0, le=1e9, description="ms since the session started")]
 ShortText = Annotated[str, Field(max_length=200)]
+
+#: The one sample-state vocabulary, from the tracker (``GazeSample.state``, JS and Python) through
+#: the wire and the database to every export: ``ok`` (gaze valid), ``blink`` (eyes closed),
+#: ``noFace`` (no measurable face: the geometry's ``no_face`` or ``too_small``), ``uncalibrated``
+#: (a face, but no personalised gaze yet). Equal to ``webeyetrack.tracker.GAZE_STATES`` (tested).
+SampleState = Literal["ok", "blink", "noFace", "uncalibrated"]
+#: Names the wire used before (still accepted on input, stored under the new name).
+LEGACY_STATES = {"open": "ok", "closed": "blink", "lost": "noFace"}
+
+
+def _state_in(v):
+    return LEGACY_STATES.get(v, v) if isinstance(v, str) else v
 
 
 class StrictModel(BaseModel):
@@ -188,9 +201,16 @@ class CalibrationResult(StrictModel):
 
 
 class ValidationSample(StrictModel):
+    """A sample recorded while a validation target was shown; only ``ok`` samples with x and y
+    count for accuracy and precision, the others count as data loss."""
+
     t_ms: TimeMs
-    x: Norm
-    y: Norm
+    x: Norm | None = None
+    y: Norm | None = None
+    state: SampleState = "ok"
+    distance_cm: float | None = Field(default=None, gt=0, le=300, description="eye to screen, cm")
+
+    _legacy_state = field_validator("state", mode="before")(_state_in)
 
 
 class ValidationPoint(StrictModel):
@@ -207,14 +227,42 @@ class ValidationResult(StrictModel):
     viewing_distance_cm: float | None = Field(default=None, gt=10, le=300)
 
 
+Deg = Annotated[float, Field(ge=-180.0, le=180.0, description="degrees")]
+CamCm = Annotated[float, Field(ge=-1000.0, le=1000.0, description="cm, camera frame")]
+
+
 class GazeSampleIn(StrictModel):
+    """One gaze sample. ``state`` is the tracker's (``ok``, ``blink``, ``noFace``, ``uncalibrated``;
+    the old names ``open``, ``closed``, ``lost`` are accepted and stored as ``ok``, ``blink``,
+    ``noFace``). Head pose: the tracker's Euler angles (R = Ry(yaw) Rx(pitch) Rz(roll), degrees) and
+    face origin (midpoint of the eyes, camera frame: x right, y down, z forward, cm)."""
+
     t_ms: TimeMs
     x: Norm | None = None
     y: Norm | None = None
-    state: Literal["open", "closed", "lost"] = "open"
+    state: SampleState = "ok"
     fixation_id: int | None = Field(default=None, ge=0, le=2**31 - 1)
     confidence: float | None = Field(default=None, ge=0, le=1)
     distance_cm: float | None = Field(default=None, gt=0, le=300, description="eye to screen, cm")
+    head_yaw_deg: Deg | None = None
+    head_pitch_deg: Deg | None = None
+    head_roll_deg: Deg | None = None
+    head_x_cm: CamCm | None = None
+    head_y_cm: CamCm | None = None
+    head_z_cm: CamCm | None = None
+
+    _legacy_state = field_validator("state", mode="before")(_state_in)
+
+
+class FixationIn(StrictModel):
+    """A fixation the gaze source detected (the tracker's I-VT 'end' event)."""
+
+    fixation_id: int = Field(ge=0, le=2**31 - 1)
+    onset_ms: TimeMs
+    duration_ms: float = Field(ge=0, le=3_600_000)
+    x: Norm = Field(description="centroid, normalised")
+    y: Norm
+    n_samples: int = Field(default=0, ge=0, le=1_000_000)
 
 
 class MarkerIn(StrictModel):
@@ -231,6 +279,7 @@ class BatchIn(StrictModel):
     seq: int = Field(ge=0, le=10_000_000, description="per-session sequence number, from 0")
     samples: list[GazeSampleIn] = Field(default_factory=list, max_length=MAX_SAMPLES_PER_BATCH)
     markers: list[MarkerIn] = Field(default_factory=list, max_length=MAX_MARKERS_PER_BATCH)
+    fixations: list[FixationIn] = Field(default_factory=list, max_length=MAX_FIXATIONS_PER_BATCH)
 
 
 class BatchAck(BaseModel):
@@ -250,6 +299,8 @@ class PointError(BaseModel):
     mean_x: float | None
     mean_y: float | None
     n_samples: int
+    n_valid: int = Field(description="samples with state ok and a gaze point")
+    data_loss_pct: float
     accuracy_cm: float | None
     accuracy_deg: float | None
     precision_rms_s2s_deg: float | None
@@ -263,6 +314,7 @@ class ValidationSummary(BaseModel):
     precision_rms_s2s_cm: float | None
     precision_sd_deg: float | None
     precision_sd_cm: float | None
+    data_loss_pct: float = Field(description="% of validation samples without a valid gaze point")
     viewing_distance_cm: float
     screen_width_cm: float
     screen_height_cm: float

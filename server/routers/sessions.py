@@ -7,7 +7,13 @@ from typing import Annotated, Literal
 from fastapi import APIRouter, Depends, HTTPException, Query, Request, Response
 from sqlalchemy import func, select
 from webeyetrack.server import export, models, plots, schemas
-from webeyetrack.server.data import markers_frame, samples_frame, stimulus_intervals, valid_mask
+from webeyetrack.server.data import (
+    fixations_frame,
+    markers_frame,
+    samples_frame,
+    stimulus_intervals,
+    valid_mask,
+)
 from webeyetrack.server.db import Database
 from webeyetrack.server.quality import stream_quality, validation_summary
 from webeyetrack.server.routers.common import Id, get_db, owned_session, owned_study
@@ -123,11 +129,14 @@ def _export(study: dict, sessions: list[models.StudySession], db: Database, fmt:
         return _file(body, "application/zip", f"{stem}_bids.zip")
     if table == "samples":
         df = export.add_pixels(samples_frame(db, ids), {x.id: x.screen for x in sessions})
+    elif table == "fixations":
+        df = fixations_frame(db, ids)
     else:
         df = markers_frame(db, ids)
     if fmt == "csv":
         return _file(export.to_csv(df), "text/csv", f"{stem}_{table}.csv")
-    docs = export.SAMPLE_COLUMN_DOCS if table == "samples" else export.MARKER_COLUMN_DOCS
+    docs = {"samples": export.SAMPLE_COLUMN_DOCS, "markers": export.MARKER_COLUMN_DOCS,
+            "fixations": export.FIXATION_COLUMN_DOCS}[table]
     return _file(export.to_parquet(df, {"study": study["name"], "columns": docs}),
                  "application/vnd.apache.parquet", f"{stem}_{table}.parquet")
 
@@ -137,7 +146,7 @@ def _file(body: bytes, media_type: str, name: str) -> Response:
 
 
 Fmt = Literal["csv", "parquet", "bids"]
-Table = Annotated[Literal["samples", "markers"], Query(description="csv/parquet: which table")]
+Table = Annotated[Literal["samples", "markers", "fixations"], Query(description="csv/parquet: which table")]
 
 
 @router.get("/sessions/{session_id}/export/{fmt}", response_class=Response, responses=FILES)

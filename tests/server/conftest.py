@@ -87,5 +87,5 @@ def bearer(token: str) -> dict:
 def batch(seq: int, n: int = 30, t0: float | None = None, markers=None) -> dict:
     t0 = seq * 1000.0 if t0 is None else t0
     return {"seq": seq, "samples": [{"t_ms": t0 + i * 1000.0 / 30, "x": 0.01 * i - 0.1, "y": 0.05,
-                                     "state": "open", "confidence": 0.9} for i in range(n)],
+                                     "state": "ok", "confidence": 0.9} for i in range(n)],
             "markers": markers or []}

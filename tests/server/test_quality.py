@@ -16,14 +16,17 @@ SCREEN = {"width_px": 1600, "height_px": 900, "width_cm": 40.0, "height_cm": 22.
 
 
 def test_accuracy_and_precision_match_geometry():
-    # target at the centre; gaze 2 cm to the right at 50 cm: 2.2906 deg; samples alternate +-0.5 cm
+    # target at the centre; gaze 2 cm to the right at 50 cm; samples alternate +-0.5 cm
     dx = 2.0 / 40.0
     jitter = 0.5 / 40.0
     samples = [{"t_ms": i * 33.0, "x": dx + (jitter if i % 2 else -jitter), "y": 0.0} for i in range(20)]
     val = {"viewing_distance_cm": 50.0, "points": [{"target_x": 0.0, "target_y": 0.0, "samples": samples}]}
     s = validation_summary(val, SCREEN, 60.0)
     assert s.accuracy_cm == pytest.approx(2.0, abs=1e-9)
-    assert s.accuracy_deg == pytest.approx(math.degrees(math.atan2(2.0, 50.0)), abs=1e-9)
+    # accuracy = mean offset of each sample (1.5 and 2.5 cm), not the offset of the mean gaze (2 cm)
+    per_sample = (math.degrees(math.atan2(1.5, 50.0)) + math.degrees(math.atan2(2.5, 50.0))) / 2
+    assert s.accuracy_deg == pytest.approx(per_sample, abs=1e-9)
+    assert abs(s.accuracy_deg - math.degrees(math.atan2(2.0, 50.0))) > 1e-4
     # consecutive samples are 1 cm apart around x = 2 cm, at 50 cm distance
     a = math.degrees(math.atan2(2.5, 50) - math.atan2(1.5, 50))
     assert s.precision_rms_s2s_deg == pytest.approx(a, rel=1e-3)
@@ -68,7 +71,7 @@ def test_report_and_plots(env):
     assert r.status_code == 200 and r.json()["accuracy_deg"] > 0
     onset = [{"t_ms": 0.0, "kind": "stimulus_onset", "stimulus_id": stim["id"]}]
     b0 = batch(0, markers=onset)
-    b0["samples"][3].update(x=None, y=None, state="lost")
+    b0["samples"][3].update(x=None, y=None, state="noFace")
     env.client.post("/api/participant/session/batches", json=b0, headers=bearer(tok))
     env.client.post("/api/participant/session/batches", json=batch(1), headers=bearer(tok))
     env.client.post("/api/participant/session/finish", json={"status": "completed"}, headers=bearer(tok))

@@ -15,14 +15,21 @@ from webeyetrack.server import migrate
 from tests.server.conftest import batch, bearer
 
 
+def _head() -> str:
+    from alembic.script import ScriptDirectory
+
+    return ScriptDirectory.from_config(migrate.alembic_config()).get_current_head()
+
+
 def test_migrations_create_schema_and_are_idempotent(backend_env):
     engine = backend_env.app.state.db.engine
-    assert migrate.current_revision(engine) == "0002"
+    head = _head()
+    assert head >= "0003" and migrate.current_revision(engine) == head
     tables = set(inspect(engine).get_table_names())
     assert {"researchers", "studies", "stimuli", "participant_links", "sessions", "ingest_batches",
-            "gaze_samples", "markers", "rate_limits", "alembic_version"} <= tables
+            "gaze_samples", "markers", "fixations", "rate_limits", "alembic_version"} <= tables
     migrate.upgrade(engine)  # running again at the next start changes nothing
-    assert migrate.current_revision(engine) == "0002"
+    assert migrate.current_revision(engine) == head
     if backend_env.app.state.db.is_sqlite:
         with engine.connect() as c:
             assert c.execute(text("PRAGMA journal_mode")).scalar() == "wal"

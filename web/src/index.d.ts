@@ -250,12 +250,17 @@ export declare class FixationDetector {
 
 export interface ErrorFigures { cm: number | null; deg: number | null; px: number | null }
 export interface PointReport {
-  target: [number, number]; samples: number; valid: number; dataLossPct: number;
-  accuracy: ErrorFigures; precision: ErrorFigures;
+  target: [number, number]; samples: number; valid: number; centroid: [number, number] | null; dataLossPct: number;
+  /** mean offset of each sample from the target */
+  accuracy: ErrorFigures;
+  /** RMS sample to sample */
+  precision: ErrorFigures;
+  /** RMS distance from the centroid */
+  precisionSd: ErrorFigures;
 }
 export interface ValidationReport {
   points: PointReport[];
-  overall: { accuracy: ErrorFigures; precision: ErrorFigures; dataLossPct: number; samples: number; valid: number };
+  overall: { accuracy: ErrorFigures; precision: ErrorFigures; precisionSd: ErrorFigures; dataLossPct: number; samples: number; valid: number };
 }
 export declare function validationMetrics(
   points: { target: [number, number]; samples: Pick<GazeSample, 'state' | 'x' | 'y' | 'faceDistanceCm'>[] }[],

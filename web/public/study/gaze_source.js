@@ -11,19 +11,36 @@
 //   interface GazeSource {
 //     name: string;                                   // e.g. "webeyetrack 0.1.0"
 //     onGaze(cb: (s: GazeSample) => void): () => void // subscribe; returns unsubscribe
+//     onFixation?(cb: (f: Fixation) => void): () => void // optional: fixations as they end
 //     start(opts?: {stream?: MediaStream, video?: HTMLVideoElement}): Promise<void>
 //     stop(): Promise<void>
 //     calibrate?(targets: Target[], ui: TargetUI): Promise<{points: CalibrationPoint[]}>   // optional
 //     validate(targets: Target[], ui: TargetUI): Promise<ValidationQuality>
 //   }
-//   GazeSample = {t_ms, x|null, y|null, state: 'open'|'closed'|'lost', fixation_id?, confidence?, distance_cm?}
+//   GazeSample = {t_ms, x|null, y|null, state: 'ok'|'blink'|'noFace'|'uncalibrated' (the tracker's states),
+//                 fixation_id?, confidence?, distance_cm?, head_yaw_deg?, head_pitch_deg?, head_roll_deg?,
+//                 head_x_cm?, head_y_cm?, head_z_cm?}
+//   Fixation = {fixation_id, onset_ms, duration_ms, x, y, n_samples}
 //   Target = {x, y}
 //   TargetUI = {show(target): Promise<void>  // resolves once the target is on screen
 //               hide(): void, pointMs: number}
-//   ValidationQuality = {points: [{target_x, target_y, samples: [{t_ms, x, y}]}], viewing_distance_cm?}
-//     -- raw gaze per validation target; the SERVER computes accuracy/precision from it.
+//   ValidationQuality = {points: [{target_x, target_y, samples: [{t_ms, x, y, state, distance_cm?}]}], viewing_distance_cm?}
+//     -- every sample per validation target (not-ok ones count as data loss); the SERVER computes
+//        accuracy/precision from it with the tracker's own metric.
 //
 // Only numbers leave the source: the camera stream stays in the page.
+
+/** The sample states (the tracker's GazeSample.state, stored and exported under these names). */
+export const SAMPLE_STATES = Object.freeze(['ok', 'blink', 'noFace', 'uncalibrated']);
+
+/**
+ * A source's sample state as uploaded: one of SAMPLE_STATES; 'ok' only with a finite point.
+ * @param {{state?: string, x?: number|null, y?: number|null}} s
+ */
+export function sampleState(s) {
+  if (s.state === 'ok' || s.state === undefined) return Number.isFinite(s.x) && Number.isFinite(s.y) ? 'ok' : 'noFace';
+  return SAMPLE_STATES.includes(s.state) ? s.state : 'noFace';
+}
 
 /** The adapter over the tracker library (web/public/study/webeyetrack_source.js). */
 export const TRACKER_MODULE_URL = '/static/study/webeyetrack_source.js';
@@ -45,8 +62,8 @@ export function targetGrid(n) {
 
 /**
  * Generic validation for any source: show each target, let the eyes settle, then keep the
- * source's valid samples for `ui.pointMs`.
- * @returns {Promise<{points: {target_x: number, target_y: number, samples: {t_ms: number, x: number, y: number}[]}[]}>}
+ * source's samples for `ui.pointMs` (all of them: samples that are not 'ok' count as data loss).
+ * @returns {Promise<{points: {target_x: number, target_y: number, samples: {t_ms: number, x: number|null, y: number|null, state: string, distance_cm?: number}[]}[]}>}
  */
 export async function collectValidation(source, targets, ui, { settleMs = 500, sleep = defaultSleep } = {}) {
   const points = [];
@@ -55,9 +72,12 @@ export async function collectValidation(source, targets, ui, { settleMs = 500, s
     await sleep(settleMs);
     const samples = [];
     const off = source.onGaze((s) => {
-      if (s.state === 'open' && Number.isFinite(s.x) && Number.isFinite(s.y) && samples.length < 600) {
-        samples.push({ t_ms: Math.max(0, s.t_ms), x: s.x, y: s.y });
-      }
+      if (samples.length >= 600) return;
+      const state = sampleState(s);
+      const ok = state === 'ok';
+      const v = { t_ms: Math.max(0, s.t_ms), x: ok ? s.x : null, y: ok ? s.y : null, state };
+      if (Number.isFinite(s.distance_cm) && s.distance_cm > 0 && s.distance_cm <= 300) v.distance_cm = s.distance_cm;
+      samples.push(v);
     });
     await sleep(ui.pointMs);
     off();
@@ -98,8 +118,8 @@ export class PointerGazeSource {
     this.target.addEventListener('touchmove', this._move);
     this.timer = setInterval(() => {
       const s = this.pos
-        ? { t_ms: performance.now(), x: this.pos.x, y: this.pos.y, state: 'open', fixation_id: this.fixationId, confidence: 1 }
-        : { t_ms: performance.now(), x: null, y: null, state: 'lost' };
+        ? { t_ms: performance.now(), x: this.pos.x, y: this.pos.y, state: 'ok', fixation_id: this.fixationId, confidence: 1 }
+        : { t_ms: performance.now(), x: null, y: null, state: 'noFace' };
       this.listeners.forEach((cb) => cb(s));
     }, 1000 / this.rateHz);
   }

@@ -3,7 +3,7 @@
 // The link token comes in the URL #fragment (never sent to the server in a URL, so it is not in
 // any access log); it is exchanged for a session token that can only append to this session.
 
-import { loadGazeSource, targetGrid } from './gaze_source.js';
+import { loadGazeSource, sampleState, targetGrid } from './gaze_source.js';
 import { CARD_HEIGHT_CM, CARD_WIDTH_CM, NOMINAL_PX_PER_CM, areaCm, pxPerCmFromCard } from './screen_size.js';
 import { IndexedDBStore, MemoryStore, UploadQueue, httpSender } from './upload_queue.js';
 
@@ -176,9 +176,19 @@ async function main() {
     const t = s.t_ms - t0;
     if (t < 0) return;
     const ok = (v) => (Number.isFinite(v) ? Math.max(-2, Math.min(2, v)) : null);
-    queue.addSample({ t_ms: t, x: ok(s.x), y: ok(s.y), state: s.state ?? 'open', fixation_id: s.fixation_id ?? null,
-      confidence: Number.isFinite(s.confidence) ? s.confidence : null, distance_cm: Number.isFinite(s.distance_cm) ? s.distance_cm : null });
+    const num = (v, lim) => (Number.isFinite(v) && Math.abs(v) <= lim ? v : null);
+    queue.addSample({ t_ms: t, x: ok(s.x), y: ok(s.y), state: sampleState(s), fixation_id: s.fixation_id ?? null,
+      confidence: Number.isFinite(s.confidence) ? s.confidence : null,
+      distance_cm: Number.isFinite(s.distance_cm) && s.distance_cm > 0 && s.distance_cm <= 300 ? s.distance_cm : null,
+      head_yaw_deg: num(s.head_yaw_deg, 180), head_pitch_deg: num(s.head_pitch_deg, 180), head_roll_deg: num(s.head_roll_deg, 180),
+      head_x_cm: num(s.head_x_cm, 1000), head_y_cm: num(s.head_y_cm, 1000), head_z_cm: num(s.head_z_cm, 1000) });
   });
+  if (source.onFixation) {
+    source.onFixation((f) => {
+      const onset = f.onset_ms - t0;
+      if (onset >= 0) queue.addFixation({ ...f, onset_ms: onset, x: Math.max(-2, Math.min(2, f.x)), y: Math.max(-2, Math.min(2, f.y)) });
+    });
+  }
   await source.start({ stream, video: $('camera-preview') });
 
   // Calibration + validation (re-calibrate once when the accuracy is worse than the study allows)

@@ -1,6 +1,6 @@
-// Loss-free upload queue for gaze samples and markers.
+// Loss-free upload queue for gaze samples, markers and fixations.
 //
-// Samples and markers are buffered in memory for at most `batchMs`, then sealed into a batch with
+// Samples, markers and fixations are buffered in memory for at most `batchMs`, then sealed into a batch with
 // the next sequence number (0, 1, 2, ...) and written to durable storage (IndexedDB in the browser)
 // BEFORE any attempt to send it. A single sender posts the oldest stored batch until the server
 // acknowledges it (2xx; a retry of a batch the server already has is acknowledged as a duplicate),
@@ -11,11 +11,15 @@
 // Only gaze numbers and markers are queued; never images or video.
 
 /**
- * @typedef {{t_ms: number, x: number|null, y: number|null, state?: 'open'|'closed'|'lost',
- *   fixation_id?: number|null, confidence?: number|null, distance_cm?: number|null}} GazeSample
- *   t_ms: ms since the session started; x, y: normalised screen coords (centre 0, +x right, +y down).
+ * @typedef {{t_ms: number, x: number|null, y: number|null, state?: 'ok'|'blink'|'noFace'|'uncalibrated',
+ *   fixation_id?: number|null, confidence?: number|null, distance_cm?: number|null,
+ *   head_yaw_deg?: number|null, head_pitch_deg?: number|null, head_roll_deg?: number|null,
+ *   head_x_cm?: number|null, head_y_cm?: number|null, head_z_cm?: number|null}} GazeSample
+ *   t_ms: ms since the session started; x, y: normalised screen coords (centre 0, +x right, +y down);
+ *   state: the tracker's GazeSample.state; head pose: Euler angles (deg), face origin (camera frame, cm).
  * @typedef {{t_ms: number, kind: string, stimulus_id?: number|null, label?: string}} Marker
- * @typedef {{seq: number, samples: GazeSample[], markers: Marker[]}} Batch
+ * @typedef {{fixation_id: number, onset_ms: number, duration_ms: number, x: number, y: number, n_samples?: number}} Fixation
+ * @typedef {{seq: number, samples: GazeSample[], markers: Marker[], fixations?: Fixation[]}} Batch
  * @typedef {{ok: boolean, status: number, retryAfterMs?: number}} SendResult
  */
 
@@ -152,6 +156,7 @@ export class UploadQueue {
     Object.assign(this, { session, send, store, batchMs, maxSamples, baseMs, maxBackoffMs, onState, timers, random });
     this.samples = [];
     this.markers = [];
+    this.fixations = [];
     this.meta = null;
     this.stats = { acked: 0, duplicates: 0, retries: 0, rejected: 0, lastError: null };
     this._pending = 0;
@@ -178,14 +183,18 @@ export class UploadQueue {
 
   addMarker(m) { this.markers.push(m); }
 
+  addFixation(f) { this.fixations.push(f); }
+
   /** Close the in-memory buffer into a numbered batch, store it durably, wake the sender. */
   seal() {
     // Take the buffer and the number now (synchronously), so batches are numbered in order and
     // samples added while the write is in progress go to the next batch.
-    if (this.samples.length || this.markers.length) {
+    if (this.samples.length || this.markers.length || this.fixations.length) {
       const batch = { seq: this.meta.nextSeq, samples: this.samples, markers: this.markers };
+      if (this.fixations.length) batch.fixations = this.fixations;
       this.samples = [];
       this.markers = [];
+      this.fixations = [];
       this.meta = { ...this.meta, nextSeq: batch.seq + 1 };
       const meta = this.meta;
       this._sealing = this._sealing.then(async () => {

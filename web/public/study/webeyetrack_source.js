@@ -1,6 +1,7 @@
 // GazeSource adapter over the WebEyeTrack tracker library (web/dist/webeyetrack.js, served at
 // /static/webeyetrack.js): maps the tracker's samples and calibration onto the study page's
-// gaze-source contract (see gaze_source.js).
+// gaze-source contract (see gaze_source.js): the tracker's sample states as they are, head pose,
+// face distance and fixations.
 //
 // Clocks: the tracker stamps samples with the video's media time; the study page works in
 // performance.now() ms. The offset between the two is estimated as the smallest
@@ -11,8 +12,6 @@ import { VERSION, WebEyeTrack } from '/static/webeyetrack.js';
 
 import { collectValidation } from './gaze_source.js';
 
-/** Tracker state -> study sample state. */
-export const STATE_MAP = { ok: 'open', blink: 'closed', noFace: 'lost', uncalibrated: 'lost' };
 
 const sleep = (ms) => new Promise((r) => setTimeout(r, ms));
 
@@ -44,10 +43,20 @@ export async function createGazeSource({ stream = null, modelUrl = undefined, tr
           distances.push(s.faceDistanceCm);
           if (distances.length > 300) distances.shift();
         }
+        const h = s.headPose;
         cb({
-          t_ms: s.t + offset, x: s.x, y: s.y, state: STATE_MAP[s.state] ?? 'lost', fixation_id: s.fixationId,
+          t_ms: s.t + offset, x: s.x, y: s.y, state: s.state, fixation_id: s.fixationId,
           confidence: s.confidence, distance_cm: s.faceDistanceCm,
+          head_yaw_deg: h?.yawDeg ?? null, head_pitch_deg: h?.pitchDeg ?? null, head_roll_deg: h?.rollDeg ?? null,
+          head_x_cm: h?.faceOriginCm?.[0] ?? null, head_y_cm: h?.faceOriginCm?.[1] ?? null, head_z_cm: h?.faceOriginCm?.[2] ?? null,
         });
+      });
+    },
+    /** Fixations as they end (the tracker's I-VT 'end' events), on the page's clock. */
+    onFixation(cb) {
+      return tracker.onFixation((e) => {
+        if (e.type !== 'end' || !Number.isFinite(offset)) return;
+        cb({ fixation_id: e.id, onset_ms: e.startMs + offset, duration_ms: e.durationMs, x: e.x, y: e.y, n_samples: e.samples });
       });
     },
     async start(opts = {}) { await tracker.start(opts.stream ?? stream ?? undefined); },

@@ -1,14 +1,16 @@
-// Validation metrics: accuracy and precision per target and overall, in cm, degrees and px, plus
-// data loss. Twin of webeyetrack/tracker/metrics.py.
+// Validation metrics: the one definition of accuracy and precision shared by the tracker's
+// validate() and the study server's report (server/quality.py calls the Python twin,
+// webeyetrack/tracker/metrics.py). Pinned by tests/golden/metrics_vectors.json in both languages.
 //
-// For one target with valid ('ok') samples s_1..s_n (normalised; converted with the Screen):
-//   accuracy  = mean_i |s_i - target|                          (mean offset)
-//   precision = sqrt(mean_i |s_i - s_{i-1}|^2), i = 2..n       (RMS sample to sample)
-// in cm (on the screen), px, and degrees: each offset / step e_i (cm) is turned into visual angle
-// atan2(e_i, D_i) with D_i the sample's estimated face distance (cm) before averaging.
-// dataLossPct = 100 * (samples not 'ok') / (all samples). Overall accuracy and precision are means
-// over the targets that have valid samples (each target weighs the same); overall data loss is over
-// all samples.
+// For one target t with valid samples s_1..s_n (state 'ok', finite x and y; normalised):
+//   accuracy    = mean_i |s_i - t|                         (mean offset of each sample)
+//   precision   = sqrt(mean_i |s_i - s_{i-1}|^2), i = 2..n (RMS sample to sample)
+//   precisionSd = sqrt(mean_i |s_i - c|^2)                 (SD: RMS distance from the centroid c)
+// in cm (on the screen), px, and degrees: the eye is on the normal through the screen centre at
+// distance D_i (the sample's faceDistanceCm, else defaultDistanceCm) and the angle between two
+// screen points is the angle between their rays from the eye.
+// dataLossPct = 100 * (samples not valid) / (all samples). Overall figures are means over the
+// targets that have a value (each target weighs the same); overall data loss is over all samples.
 
 /**
  * @typedef {Object} ErrorFigures
@@ -20,17 +22,31 @@
  * @property {[number, number]} target  normalised
  * @property {number} samples  all samples in the window
  * @property {number} valid  samples with state 'ok'
+ * @property {[number, number] | null} centroid  mean of the valid samples, normalised
  * @property {number} dataLossPct
  * @property {ErrorFigures} accuracy
- * @property {ErrorFigures} precision  null with fewer than 2 valid samples
+ * @property {ErrorFigures} precision  RMS sample to sample; null with fewer than 2 valid samples
+ * @property {ErrorFigures} precisionSd  RMS distance from the centroid; null without valid samples
  *
  * @typedef {Object} ValidationReport
  * @property {PointReport[]} points
- * @property {{accuracy: ErrorFigures, precision: ErrorFigures, dataLossPct: number, samples: number, valid: number}} overall
+ * @property {{accuracy: ErrorFigures, precision: ErrorFigures, precisionSd: ErrorFigures, dataLossPct: number, samples: number, valid: number}} overall
  */
 
 const rad2deg = 180 / Math.PI;
 const mean = (a) => (a.length ? a.reduce((s, v) => s + v, 0) / a.length : null);
+const rms = (a) => (a.length ? Math.sqrt(mean(a.map((v) => v * v))) : null);
+
+/**
+ * Angle (deg) at an eye `dCm` in front of the screen centre between normalised points p and q.
+ * @param {[number, number]} p @param {[number, number]} q @param {number} wCm @param {number} hCm @param {number} dCm
+ */
+export function rayAngleDeg(p, q, wCm, hCm, dCm) {
+  const a = [p[0] * wCm, p[1] * hCm, dCm];
+  const b = [q[0] * wCm, q[1] * hCm, dCm];
+  const cx = a[1] * b[2] - a[2] * b[1], cy = a[2] * b[0] - a[0] * b[2], cz = a[0] * b[1] - a[1] * b[0];
+  return Math.atan2(Math.hypot(cx, cy, cz), a[0] * b[0] + a[1] * b[1] + a[2] * b[2]) * rad2deg;
+}
 
 /**
  * @param {{target: [number, number], samples: {state: string, x: number | null, y: number | null, faceDistanceCm?: number | null}[]}[]} points
@@ -40,43 +56,48 @@ const mean = (a) => (a.length ? a.reduce((s, v) => s + v, 0) / a.length : null);
  */
 export function validationMetrics(points, screen, { defaultDistanceCm = 60 } = {}) {
   if (!Array.isArray(points) || points.length === 0) throw new RangeError('validationMetrics: no points');
-  const cmOf = (dx, dy) => Math.hypot(dx * screen.widthCm, dy * screen.heightCm);
-  const pxOf = (dx, dy) => Math.hypot(dx * screen.widthPx, dy * screen.heightPx);
+  const { widthCm: wCm, heightCm: hCm, widthPx: wPx, heightPx: hPx } = screen;
+  /** @param {[[number, number], [number, number], number][]} pairs @param {(a: number[]) => number | null} reduce */
+  const figures = (pairs, reduce) => ({
+    cm: reduce(pairs.map(([p, q]) => Math.hypot((p[0] - q[0]) * wCm, (p[1] - q[1]) * hCm))),
+    deg: reduce(pairs.map(([p, q, d]) => rayAngleDeg(p, q, wCm, hCm, d))),
+    px: reduce(pairs.map(([p, q]) => Math.hypot((p[0] - q[0]) * wPx, (p[1] - q[1]) * hPx))),
+  });
   /** @type {PointReport[]} */
   const reports = [];
   let all = 0, allValid = 0;
   for (const { target, samples } of points) {
-    const ok = samples.filter((s) => s.state === 'ok' && Number.isFinite(s.x) && Number.isFinite(s.y));
-    const dist = (s) => (s.faceDistanceCm && s.faceDistanceCm > 0 ? s.faceDistanceCm : defaultDistanceCm);
-    const off = ok.map((s) => [s.x - target[0], s.y - target[1], dist(s)]);
+    const t = /** @type {[number, number]} */ ([target[0], target[1]]);
+    /** @type {[[number, number], number][]} */
+    const ok = samples
+      .filter((s) => s.state === 'ok' && Number.isFinite(s.x) && Number.isFinite(s.y))
+      .map((s) => [[/** @type {number} */ (s.x), /** @type {number} */ (s.y)],
+        s.faceDistanceCm && s.faceDistanceCm > 0 ? s.faceDistanceCm : defaultDistanceCm]);
+    const c = ok.length ? /** @type {[number, number]} */ ([mean(ok.map(([p]) => p[0])), mean(ok.map(([p]) => p[1]))]) : null;
+    /** @type {[[number, number], [number, number], number][]} */
     const steps = [];
-    for (let i = 1; i < ok.length; i++) steps.push([ok[i].x - ok[i - 1].x, ok[i].y - ok[i - 1].y, dist(ok[i])]);
-    const rms = (a) => (a.length ? Math.sqrt(mean(a.map((v) => v * v))) : null);
+    for (let i = 1; i < ok.length; i++) steps.push([ok[i][0], ok[i - 1][0], ok[i][1]]);
     reports.push({
-      target: [target[0], target[1]],
+      target: t,
       samples: samples.length,
       valid: ok.length,
+      centroid: c,
       dataLossPct: samples.length ? (100 * (samples.length - ok.length)) / samples.length : 100,
-      accuracy: {
-        cm: mean(off.map(([dx, dy]) => cmOf(dx, dy))),
-        deg: mean(off.map(([dx, dy, d]) => Math.atan2(cmOf(dx, dy), d) * rad2deg)),
-        px: mean(off.map(([dx, dy]) => pxOf(dx, dy))),
-      },
-      precision: {
-        cm: rms(steps.map(([dx, dy]) => cmOf(dx, dy))),
-        deg: rms(steps.map(([dx, dy, d]) => Math.atan2(cmOf(dx, dy), d) * rad2deg)),
-        px: rms(steps.map(([dx, dy]) => pxOf(dx, dy))),
-      },
+      accuracy: figures(ok.map(([p, d]) => [p, t, d]), mean),
+      precision: figures(steps, rms),
+      precisionSd: figures(c ? ok.map(([p, d]) => [p, c, d]) : [], rms),
     });
     all += samples.length;
     allValid += ok.length;
   }
-  const over = (key, unit) => mean(reports.map((r) => r[key][unit]).filter((v) => v !== null));
+  /** @param {'accuracy' | 'precision' | 'precisionSd'} key */
+  const over = (key) => Object.fromEntries(['cm', 'deg', 'px'].map((u) => [u, mean(reports.map((r) => r[key][u]).filter((v) => v !== null))]));
   return {
     points: reports,
     overall: {
-      accuracy: { cm: over('accuracy', 'cm'), deg: over('accuracy', 'deg'), px: over('accuracy', 'px') },
-      precision: { cm: over('precision', 'cm'), deg: over('precision', 'deg'), px: over('precision', 'px') },
+      accuracy: /** @type {ErrorFigures} */ (over('accuracy')),
+      precision: /** @type {ErrorFigures} */ (over('precision')),
+      precisionSd: /** @type {ErrorFigures} */ (over('precisionSd')),
       dataLossPct: all ? (100 * (all - allValid)) / all : 100,
       samples: all,
       valid: allValid,
