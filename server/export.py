@@ -1,5 +1,5 @@
-"""Exports of stored sessions: CSV, Parquet, and a BIDS-style eye-tracking layout (zip of TSV files
-and JSON sidecars describing columns, units, screen geometry and sampling)."""
+"""Exports of stored sessions as tables: CSV and Parquet (with column documentation). The BIDS
+eye-tracking export is ``bids.py``."""
 
 from __future__ import annotations
 
@@ -10,13 +10,8 @@ if TYPE_CHECKING:  # pandas is imported where used: it costs ~0.5 s of server st
 
 import io
 import json
-import re
-import zipfile
 
 import numpy as np
-from webeyetrack.server.quality import ScreenGeometry, stream_quality
-
-from webeyetrack import __version__
 
 #: The one sample-state vocabulary (schemas.SampleState), as exported.
 STATE_LEVELS = {"ok": "gaze valid", "blink": "eyes closed", "noFace": "no measurable face",
@@ -107,75 +102,4 @@ def to_parquet(df: pd.DataFrame, metadata: dict | None = None) -> bytes:
         table = table.replace_schema_metadata(meta)
     buf = io.BytesIO()
     pq.write_table(table, buf)
-    return buf.getvalue()
-
-
-def _label(text: str) -> str:
-    return re.sub(r"[^A-Za-z0-9]", "", text) or "task"
-
-
-def _tsv(df: pd.DataFrame) -> bytes:
-    return spreadsheet_safe(df).to_csv(sep="\t", index=False, na_rep="n/a").encode("utf-8")
-
-
-def bids_zip(study: dict, sessions: list[dict], samples: pd.DataFrame, markers: pd.DataFrame) -> bytes:
-    """A BIDS-style tree: dataset_description.json, and per session
-    ``sub-<id>/beh/sub-<id>_task-<study>_eyetrack.tsv`` (+ ``.json`` sidecar) and ``_events.tsv``."""
-    import pandas as pd
-
-    task = _label(study["name"])
-    buf = io.BytesIO()
-    with zipfile.ZipFile(buf, "w", compression=zipfile.ZIP_DEFLATED) as zf:
-        zf.writestr("dataset_description.json", json.dumps({
-            "Name": study["name"], "BIDSVersion": "1.10.0", "DatasetType": "raw",
-            "GeneratedBy": [{"Name": "webeyetrack", "Version": __version__}],
-        }, indent=2))
-        zf.writestr("participants.tsv", _tsv(pd.DataFrame({
-            "participant_id": [f"sub-{s['id']:04d}" for s in sessions],
-            "status": [s["status"] for s in sessions],
-        })))
-        for sess in sessions:
-            sub = f"sub-{sess['id']:04d}"
-            stem = f"{sub}/beh/{sub}_task-{task}"
-            smp = samples[samples["session_id"] == sess["id"]].drop(columns=["session_id"])
-            mk = markers[markers["session_id"] == sess["id"]]
-            valid = smp["x"].notna() & smp["y"].notna() & (smp["state"] == "ok")
-            q = stream_quality(smp["t_ms"].to_numpy(), valid.to_numpy())
-            geo = ScreenGeometry.from_session(sess["screen"], study["screen"].get("viewing_distance_cm", 60.0))
-            zf.writestr(f"{stem}_eyetrack.tsv", _tsv(smp))
-            sidecar = {
-                "TaskName": study["name"],
-                "Manufacturer": "WebEyeTrack (webcam)",
-                "SoftwareVersions": __version__,
-                "GazeSource": sess.get("gaze_source", ""),
-                "RecordedEye": "cyclopean",
-                "SamplingFrequency": None if q.effective_rate_hz is None else round(q.effective_rate_hz, 3),
-                "SamplingFrequencyNote": "effective rate (valid samples per second); samples are not evenly spaced",
-                "StartTime": 0.0,
-                "SampleCoordinateSystem": "gaze-on-screen",
-                "SampleCoordinateUnits": "normalised (x, y) and pixel (x_px, y_px)",
-                "EnvironmentCoordinates": "x, y: screen centre origin, +x right, +y down; x_px, y_px: top-left origin",
-                "ScreenResolution": [sess["screen"].get("width_px"), sess["screen"].get("height_px")],
-                "ScreenSize": [round(geo.width_cm / 100, 4), round(geo.height_cm / 100, 4)],
-                "ScreenSizeAssumed": geo.assumed,
-                "ScreenDistance": round(geo.distance_cm / 100, 4),
-                "DataLossPercent": q.data_loss_pct,
-                "Columns": list(smp.columns),
-                **{c: SAMPLE_COLUMN_DOCS[c] for c in smp.columns if c in SAMPLE_COLUMN_DOCS},
-            }
-            zf.writestr(f"{stem}_eyetrack.json", json.dumps(sidecar, indent=2))
-            ev = pd.DataFrame({
-                "onset": mk["t_ms"].to_numpy() / 1000.0,
-                "duration": "n/a",
-                "trial_type": mk["kind"].to_numpy(),
-                "stimulus_id": mk["stimulus_id"].to_numpy(),
-                "label": mk["label"].to_numpy(),
-            })
-            zf.writestr(f"{stem}_events.tsv", _tsv(ev))
-            zf.writestr(f"{stem}_events.json", json.dumps({
-                "onset": {"Description": "event time since the session started", "Units": "s"},
-                "trial_type": MARKER_COLUMN_DOCS["kind"],
-                "stimulus_id": MARKER_COLUMN_DOCS["stimulus_id"],
-                "label": MARKER_COLUMN_DOCS["label"],
-            }, indent=2))
     return buf.getvalue()

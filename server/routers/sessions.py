@@ -6,7 +6,7 @@ from typing import Annotated, Literal
 
 from fastapi import APIRouter, Depends, HTTPException, Query, Request, Response
 from sqlalchemy import func, select
-from webeyetrack.server import export, models, plots, schemas
+from webeyetrack.server import bids, export, models, plots, schemas
 from webeyetrack.server.data import (
     fixations_frame,
     markers_frame,
@@ -123,9 +123,13 @@ def _export(study: dict, sessions: list[models.StudySession], db: Database, fmt:
             table: str, stem: str) -> Response:
     ids = [x.id for x in sessions]
     if fmt == "bids":
-        body = export.bids_zip(study, [{"id": x.id, "status": x.status, "screen": x.screen,
-                                        "gaze_source": x.gaze_source} for x in sessions],
-                               samples_frame(db, ids), markers_frame(db, ids))
+        default_d = study["screen"].get("viewing_distance_cm", 60.0)
+        info = [{"id": x.id, "status": x.status, "screen": x.screen, "gaze_source": x.gaze_source,
+                 "started_at": x.started_at.isoformat() if x.started_at else None, "calibration": x.calibration,
+                 "validation": (validation_summary(x.validation, x.screen, default_d).model_dump()
+                                if x.validation else None)}
+                for x in sessions]
+        body = bids.bids_zip(study, info, samples_frame(db, ids), markers_frame(db, ids), fixations_frame(db, ids))
         return _file(body, "application/zip", f"{stem}_bids.zip")
     if table == "samples":
         df = export.add_pixels(samples_frame(db, ids), {x.id: x.screen for x in sessions})
@@ -151,8 +155,8 @@ Table = Annotated[Literal["samples", "markers", "fixations"], Query(description=
 
 @router.get("/sessions/{session_id}/export/{fmt}", response_class=Response, responses=FILES)
 def export_session(session_id: Id, fmt: Fmt, researcher: Researcher, db: DB, table: Table = "samples"):
-    sess, study, _ = _context(db, researcher, session_id)
-    return _export({"name": study.name, "screen": study.screen}, [sess], db, fmt, table, f"session-{session_id}")
+    sess, study, stimuli = _context(db, researcher, session_id)
+    return _export(_study_info(study, stimuli, researcher), [sess], db, fmt, table, f"session-{session_id}")
 
 
 @router.get("/studies/{study_id}/export/{fmt}", response_class=Response, responses=FILES)
@@ -161,5 +165,10 @@ def export_study(study_id: Id, fmt: Fmt, researcher: Researcher, db: DB, table: 
         study = owned_study(s, researcher, study_id)
         sessions = s.execute(select(models.StudySession).where(models.StudySession.study_id == study_id)
                              .order_by(models.StudySession.id)).scalars().all()
-        info = {"name": study.name, "screen": study.screen}
+        info = _study_info(study, {st.id: (st.name, st.file_name) for st in study.stimuli}, researcher)
     return _export(info, list(sessions), db, fmt, table, f"study-{study_id}")
+
+
+def _study_info(study: models.Study, stimuli: dict, researcher: CurrentResearcher) -> dict:
+    return {"name": study.name, "description": study.description, "screen": study.screen,
+            "stimuli": {sid: name for sid, (name, _f) in stimuli.items()}, "researcher": researcher.name}

@@ -101,11 +101,12 @@ def test_exports_contain_the_stored_samples(backend_env):
 
     z = zipfile.ZipFile(io.BytesIO(e.client.get(f"/api/studies/{study['id']}/export/bids", headers=e.auth).content))
     stem = f"sub-{sid:04d}/beh/sub-{sid:04d}_task-Faces1"
-    tsv = pd.read_csv(z.open(f"{stem}_eyetrack.tsv"), sep="\t", na_values="n/a")
-    side = json.loads(z.read(f"{stem}_eyetrack.json"))
-    assert len(tsv) == 30 and side["Columns"] == list(tsv.columns)
+    side = json.loads(z.read(f"{stem}_recording-eye1_physio.json"))
+    tsv = pd.read_csv(z.open(f"{stem}_recording-eye1_physio.tsv.gz"), sep="\t", header=None, names=side["Columns"],
+                      na_values="n/a", compression="gzip")
+    assert len(tsv) == 30 and side["PhysioType"] == "eyetrack"
     assert side["ScreenSize"] == [0.34, 0.19] and side["ScreenSizeAssumed"] is False
-    assert side["t_ms"]["Units"] == "ms" and side["SamplingFrequency"] > 29
+    assert side["timestamp"]["Units"] == "ms" and side["SamplingFrequency"] > 29
     ev = pd.read_csv(z.open(f"{stem}_events.tsv"), sep="\t")
-    assert list(ev["onset"]) == [0.0, 0.9]
+    assert list(ev["onset"]) == [0.0] and list(ev["duration"]) == [0.9]
     assert "dataset_description.json" in z.namelist()
