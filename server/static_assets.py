@@ -10,6 +10,9 @@ URL layout (every browser asset comes from here; nothing is fetched from a CDN):
 ``/vendor/tfjs/...``                  npm ``@tensorflow/tfjs/dist``
 ``/vendor/tfjs-backend-wasm/...``     npm ``@tensorflow/tfjs-backend-wasm/dist`` (.wasm binaries)
 ``/vendor/onnxruntime-web/...``       npm ``onnxruntime-web/dist`` (optional BlazeGaze encoder runtime)
+``/vendor/jspsych/...``               npm ``jspsych`` (``dist/index.browser.js``, ``css/jspsych.css``)
+``/vendor/@jspsych/...``              npm ``@jspsych/*`` plugins and extensions (``<name>/dist/index.browser.js``)
+``/examples/...``                     ``web/public/examples`` (the jsPsych and WebGazer examples; directory index)
 ``/models/...``                       ``models_tfjs/`` (BlazeGaze TF.js LayersModel + model card)
 ``/assets/...``                       ``webeyetrack/assets`` (canonical face, generated at build)
 ====================================  ==================================================
@@ -31,6 +34,8 @@ VENDOR_DIRS: dict[str, Path] = {
     "tfjs": paths.NODE_MODULES / "@tensorflow" / "tfjs" / "dist",
     "tfjs-backend-wasm": paths.NODE_MODULES / "@tensorflow" / "tfjs-backend-wasm" / "dist",
     "onnxruntime-web": paths.NODE_MODULES / "onnxruntime-web" / "dist",
+    "jspsych": paths.NODE_MODULES / "jspsych",
+    "@jspsych": paths.NODE_MODULES / "@jspsych",
 }
 
 
@@ -42,8 +47,8 @@ class _LayeredStatic(StaticFiles):
     than Starlette's 500 ("directory does not exist").
     """
 
-    def __init__(self, directories: list[Path]):
-        super().__init__(directory=None, check_dir=False)
+    def __init__(self, directories: list[Path], html: bool = False):
+        super().__init__(directory=None, check_dir=False, html=html)
         self._candidates = list(directories)
 
     @property
@@ -65,6 +70,7 @@ def mount_static(app: FastAPI) -> None:
         app.mount(f"/vendor/{name}", _LayeredStatic([directory]), name=f"vendor-{name}")
     app.mount("/models", _LayeredStatic([paths.MODELS_TFJS]), name="models")
     app.mount("/assets", _LayeredStatic([paths.ASSETS_DIR]), name="assets")
+    app.mount("/examples", _LayeredStatic([paths.WEB_PUBLIC / "examples"], html=True), name="examples")
 
     @app.get("/", include_in_schema=False)
     def index():

@@ -43,3 +43,16 @@ def test_no_path_traversal(client):
     assert c.get("/vendor/face_mesh/../../../package.json").status_code == 404
     assert c.get("/static/%2e%2e/%2e%2e/pyproject.toml").status_code == 404
     assert Path(static_assets.VENDOR_DIRS["face_mesh"]).is_dir()
+
+
+def test_jspsych_and_the_examples_are_served(client):
+    c, _ = client
+    for url in (
+        "/vendor/jspsych/dist/index.browser.min.js",
+        "/vendor/jspsych/css/jspsych.css",
+        "/vendor/@jspsych/extension-webgazer/dist/index.browser.min.js",
+        "/vendor/@jspsych/plugin-webgazer-calibrate/dist/index.browser.min.js",
+        "/examples/webgazer/",
+    ):
+        assert c.get(url).status_code == 200, url
+    assert "webgazer.js" in c.get("/examples/webgazer/").text

@@ -9,6 +9,7 @@
 //   web/dist/landmark_worker.js / .min.js    Web Worker running the CPU landmark path (web/src/landmark_worker.js)
 //   web/dist/demo.js / .min.js               the demo page's script (web/public/index.html)
 //   web/dist/chunks/*                        lazily loaded code (the optional tasks-vision backend)
+//   web/dist/webgazer.js / .min.js           the WebGazer drop-in, a classic script defining window.webgazer
 //   web/dist/webeyetrack.d.ts                type declarations (web/src/index.d.ts + generated namespaces)
 //   web/dist/face_geometry.json, landmarks/, models/blazegaze/, tfjs-backend-wasm/
 //                                            the asset kit: with the workers, everything `assetBase` points at
@@ -107,11 +108,20 @@ export async function copyKit() {
   return missing;
 }
 
+/** The WebGazer drop-in: one classic script (IIFE) defining window.webgazer. @param {boolean} minify */
+function webgazerOptions(minify) {
+  return {
+    entryPoints: { [minify ? 'webgazer.min' : 'webgazer']: path.join(src, 'integrations', 'webgazer_global.js') },
+    outdir: dist, bundle: true, format: 'iife', platform: 'browser', target: ['es2020'], sourcemap: true, minify,
+    legalComments: 'linked', logLevel: 'warning', metafile: true,
+  };
+}
+
 export async function build() {
   // Files are overwritten in place (never a moment without a bundle, should a server be serving
   // web/dist meanwhile); chunks left over from earlier builds are removed afterwards.
   await mkdir(dist, { recursive: true });
-  const results = await Promise.all([esbuild.build(options(false)), esbuild.build(options(true))]);
+  const results = await Promise.all([options(false), options(true), webgazerOptions(false), webgazerOptions(true)].map((o) => esbuild.build(o)));
   await writeFile(path.join(dist, 'webeyetrack.d.ts'), await declarations());
   for (const m of await copyKit()) console.warn(`asset kit: ${m} is missing (run \`webeyetrack build-assets\`)`);
   const outputs = results.flatMap((r) => Object.entries(r.metafile.outputs));
