@@ -57,8 +57,17 @@ try {
     const t0 = performance.now();
     const tracker = await WebEyeTrack.create({ modelUrl: '/__bench_model__/', backend, landmarks, calibration: { maxHeadSpeedCmS: 20, maxHeadRotDegS: 40 } });
     const createMs = performance.now() - t0;
+    // per-frame timings for the stage statistics: a bounded window (the last 3000 frames), so that
+    // the benchmark itself keeps no per-frame memory in the page whose heap it measures
+    const TIMINGS_MAX = 3000;
     const timings = [];
-    tracker.onGaze(() => timings.push({ ...tracker.lastTimings }));
+    let seen = 0;
+    tracker.onGaze(() => {
+      seen++;
+      if (seen <= 20) return; // warm-up
+      if (timings.length >= TIMINGS_MAX) timings.shift();
+      timings.push({ ...tracker.lastTimings });
+    });
     await tracker.start();
     const frames = (n) => new Promise((resolve) => { const target = tracker.frames + n; const off = tracker.onGaze(() => { if (tracker.frames >= target) { off(); resolve(); } }); });
     await frames(20);
@@ -78,17 +87,17 @@ try {
     const d0 = tracker.dropped;
     while (performance.now() - start < seconds * 1000) {
       const m = await tracker.memory();
-      memory.push({ s: (performance.now() - start) / 1000, numTensors: m.numTensors, numBytes: m.numBytes, jsHeapBytes: m.jsHeapBytes, frames: tracker.frames });
+      memory.push({ s: (performance.now() - start) / 1000, numTensors: m.numTensors, numBytes: m.numBytes, jsHeapBytes: m.jsHeapBytes, frames: tracker.frames, landmarkTensors: m.landmarks?.numTensors ?? null, landmarkBytes: m.landmarks?.numBytes ?? null, landmarkHeapBytes: m.landmarks?.jsHeapBytes ?? null });
       await new Promise((r) => setTimeout(r, Math.min(10000, (seconds * 1000) / 20)));
     }
     const m = await tracker.memory();
-    memory.push({ s: (performance.now() - start) / 1000, numTensors: m.numTensors, numBytes: m.numBytes, jsHeapBytes: m.jsHeapBytes, frames: tracker.frames });
+    memory.push({ s: (performance.now() - start) / 1000, numTensors: m.numTensors, numBytes: m.numBytes, jsHeapBytes: m.jsHeapBytes, frames: tracker.frames, landmarkTensors: m.landmarks?.numTensors ?? null, landmarkBytes: m.landmarks?.numBytes ?? null, landmarkHeapBytes: m.landmarks?.jsHeapBytes ?? null });
     const fps = ((tracker.frames - f0) * 1000) / (performance.now() - start);
     const states = {};
     const info = tracker.info;
     await tracker.dispose();
     const stats = {};
-    const run = timings.slice(20);
+    const run = timings;
     for (const k of ['landmarks', 'geometry', 'eyePatch', 'model', 'worker', 'total']) {
       const v = run.map((x) => x[k]).filter(Number.isFinite).sort((a, b) => a - b);
       stats[k] = { median: v[Math.floor(v.length / 2)], p90: v[Math.floor(v.length * 0.9)], mean: v.reduce((s, x) => s + x, 0) / v.length };
@@ -113,6 +122,10 @@ console.log(`end to end: ${report.fps.toFixed(2)} frames/s (${report.framesProce
 console.log(`9-point personalisation: ${report.adapt.samples} samples, ${report.adapt.steps} SGD steps, ${report.adapt.ms} ms in the worker (${report.calibrationMs.toFixed(0)} ms with collection and messaging)`);
 const m0 = report.memory[0], m1 = report.memory[report.memory.length - 1];
 console.log(`memory over ${m1.s.toFixed(0)} s: tensors ${m0.numTensors} -> ${m1.numTensors}, TF bytes ${m0.numBytes} -> ${m1.numBytes}, JS heap ${(m0.jsHeapBytes / 1e6).toFixed(1)} -> ${(m1.jsHeapBytes / 1e6).toFixed(1)} MB`);
+if (m0.landmarkTensors !== null) {
+  const mb = (x) => (x === null ? '-' : (x / 1e6).toFixed(1));
+  console.log(`landmark worker: tensors ${m0.landmarkTensors} -> ${m1.landmarkTensors}, TF bytes ${m0.landmarkBytes} -> ${m1.landmarkBytes}, JS heap ${mb(m0.landmarkHeapBytes)} -> ${mb(m1.landmarkHeapBytes)} MB`);
+}
 console.log(`requests outside 127.0.0.1: ${report.blocked.length}`);
 const png = args.out.replace(/\.json$/, '') + '_memory.png';
 const py = `
@@ -121,7 +134,9 @@ import matplotlib; matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 r = json.load(open(sys.argv[1])); m = r["memory"]
 fig, ax = plt.subplots(1, 2, figsize=(10, 3.5))
-ax[0].plot([p["s"] for p in m], [p["numTensors"] for p in m], marker="o"); ax[0].set_xlabel("s"); ax[0].set_ylabel("TF.js tensors (worker)")
+ax[0].plot([p["s"] for p in m], [p["numTensors"] for p in m], marker="o", label="tracker worker")
+if m[0].get("landmarkTensors") is not None: ax[0].plot([p["s"] for p in m], [p["landmarkTensors"] for p in m], marker="s", label="landmark worker")
+ax[0].legend(); ax[0].set_xlabel("s"); ax[0].set_ylabel("TF.js tensors")
 ax[1].plot([p["s"] for p in m], [(p["jsHeapBytes"] or 0) / 1e6 for p in m], marker="o"); ax[1].set_xlabel("s"); ax[1].set_ylabel("page JS heap (MB)")
 fig.suptitle(f"tracker memory, {r['model']['name']}, {r['fps']:.1f} fps"); fig.tight_layout(); fig.savefig(sys.argv[2], dpi=110)
 `;
