@@ -25,6 +25,17 @@ DEPTH_MAX_ITERATIONS = 10
 #: A fixed count, not a tolerance, so Python and JavaScript take exactly the same steps.
 ROTATION_REFINE_ITERATIONS = 20
 
+#: Head-pose estimator (ours; issue #13). ``"paper"``: the steps above with the iris size as the
+#: mean of both iris-ring diameters and the rotation refinement weighted by MediaPipe's 33
+#: Procrustes weights; the shipped BlazeGaze was trained on its outputs, so it stays the default.
+#: ``"perspective"``: the iris size from the horizontal ring diameters only (the vertical ones
+#: follow the lids: 14 % short on renders) and the rotation refinement with equal weights on the
+#: same 33 landmarks (MediaPipe's weights favour the cheeks and chin, which fit the canonical face
+#: worst); on held-out renders 3.2 vs 4.7 deg median rotation error and a depth bias of -4 % instead
+#: of +5 % (benchmarks/headpose_accuracy.py, docs/headpose/). Changing it changes BlazeGaze's inputs.
+HEAD_POSE_METHOD = "paper"
+HEAD_POSE_METHODS = ("paper", "perspective")
+
 # --- Face scale over time (ours: the paper freezes nothing explicitly; per-frame iris sizes are a
 # few pixels and noisy, so the per-person face width is a robust running median) --------------
 #: Frames kept by the running face-width median.

@@ -3,13 +3,16 @@ import pytest
 
 from webeyetrack import constants
 from webeyetrack.geometry.camera import Intrinsics
+from webeyetrack.geometry.frame import FrameGeometry
 from webeyetrack.geometry.head_pose import (
     FaceScaleEstimator,
     MeasurementError,
     euler_angles_deg,
+    iris_diameter,
     reconstruct_face,
     refine_depth,
     rotation_from_euler_deg,
+    rotation_weights,
     unit_depth_cloud,
     weighted_procrustes,
 )
@@ -100,3 +103,64 @@ def test_face_scale_estimator_is_robust_and_keeps_adapting():
     for _ in range(9):
         est.offer(15.0, np.eye(3))  # a new person: the window moves on
     assert est.value() == pytest.approx(15.0)
+
+
+# --- the selectable head-pose methods (constants.HEAD_POSE_METHODS) ------------------------------
+
+
+@pytest.mark.parametrize("method", constants.HEAD_POSE_METHODS)
+def test_both_methods_are_exact_on_ideal_landmarks(face_model, synth_lm, method):
+    intr = Intrinsics.from_focal(640, 480, 700)
+    R = rotation_from_euler_deg(18, -9, 4)
+    t = np.array([3.0, 2.0, 58.0])
+    lm, P = synth_lm(face_model, intr, R, t)
+    rec = reconstruct_face(lm, intr, face_model, method=method)
+    assert rot_err_deg(rec.R, R) < 0.02
+    true_origin = (P[33] + P[133] + P[362] + P[263]) / 4
+    assert abs(rec.face_origin_cm[2] - true_origin[2]) / true_origin[2] < 2e-3
+
+
+def test_perspective_iris_ignores_the_lid_cut_vertical_diameter(face_model, synth_lm):
+    """Lids that hide the top and bottom of the iris shorten its vertical ring diameter: the
+    paper's mean of both diameters then makes the face look farther, the horizontal one does not."""
+    intr = Intrinsics.from_focal(640, 480, 600)
+    lm, P = synth_lm(face_model, intr, rotation_from_euler_deg(5, 3, 0), np.array([0.0, 1.0, 60.0]))
+    cut = lm.copy()
+    for centre, ring in ((468, (469, 470, 471, 472)), (473, (474, 475, 476, 477))):
+        for k in (ring[1], ring[3]):  # the vertical pair, 30 % towards the centre
+            cut[k, :2] = lm[centre, :2] + 0.7 * (lm[k, :2] - lm[centre, :2])
+    z_true = ((P[33] + P[133] + P[362] + P[263]) / 4)[2]
+    paper = reconstruct_face(cut, intr, face_model, method="paper")
+    persp = reconstruct_face(cut, intr, face_model, method="perspective")
+    assert paper.face_origin_cm[2] > 1.1 * z_true
+    assert abs(persp.face_origin_cm[2] - z_true) / z_true < 3e-3
+    assert iris_diameter(cut[:, :2], "perspective") == pytest.approx(iris_diameter(lm[:, :2], "perspective"))
+    assert iris_diameter(cut[:, :2], "paper") < 0.9 * iris_diameter(lm[:, :2], "paper")
+
+
+def test_perspective_refinement_weights_are_equal_and_paper_keeps_mediapipe_s(face_model):
+    w = rotation_weights(face_model, "perspective")
+    assert len(w) == len(face_model.procrustes_ids) and np.ptp(w) == 0.0
+    np.testing.assert_array_equal(rotation_weights(face_model, "paper"), face_model.procrustes_weights)
+
+
+def test_default_method_is_the_shipped_one_and_unknown_methods_fail(face_model, synth_lm):
+    assert constants.HEAD_POSE_METHOD == "paper"  # BlazeGaze was trained on it (constants.py)
+    intr = Intrinsics.from_focal(640, 480, 600)
+    lm, _ = synth_lm(face_model, intr, np.eye(3), np.array([0.0, 0.0, 60.0]))
+    with pytest.raises(ValueError, match="head-pose method"):
+        reconstruct_face(lm, intr, face_model, method="pnp")
+    with pytest.raises(ValueError, match="head-pose method"):
+        FrameGeometry(intr, face_model, head_pose_method="pnp")
+
+
+def test_frame_geometry_passes_its_method_on(face_model, synth_lm):
+    intr = Intrinsics.from_focal(640, 480, 600)
+    lm, _ = synth_lm(face_model, intr, rotation_from_euler_deg(12, -6, 2), np.array([1.0, 0.0, 55.0]))
+    cut = lm.copy()
+    cut[[470, 472, 475, 477], 1] = 0.5 * (cut[[470, 472, 475, 477], 1] + cut[[468, 468, 473, 473], 1])
+    for method in constants.HEAD_POSE_METHODS:
+        got = FrameGeometry(intr, face_model, head_pose_method=method).process(cut).recon
+        alone = reconstruct_face(cut, intr, face_model, method=method)
+        np.testing.assert_allclose(got.face_origin_cm, alone.face_origin_cm, rtol=1e-12)
+        np.testing.assert_allclose(got.R, alone.R, atol=1e-12)

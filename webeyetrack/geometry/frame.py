@@ -83,7 +83,11 @@ class FrameGeometry:
         face_model: FaceModel,
         ear_threshold: float = constants.EAR_CLOSED_THRESHOLD,
         scale_estimator: FaceScaleEstimator | None = None,
+        head_pose_method: str = constants.HEAD_POSE_METHOD,
     ):
+        if head_pose_method not in constants.HEAD_POSE_METHODS:
+            raise ValueError(f"unknown head-pose method {head_pose_method!r}; known: {constants.HEAD_POSE_METHODS}")
+        self.head_pose_method = head_pose_method
         self.intrinsics = intrinsics
         self.face_model = face_model
         self.ear_threshold = ear_threshold
@@ -99,7 +103,9 @@ class FrameGeometry:
         ears = eye_aspect_ratio(landmarks_px)
         state = eye_state(ears, self.ear_threshold)
         try:
-            frame_recon = reconstruct_face(landmarks_px, self.intrinsics, self.face_model, self.scale.value())
+            frame_recon = reconstruct_face(
+                landmarks_px, self.intrinsics, self.face_model, self.scale.value(), self.head_pose_method
+            )
         except MeasurementError as exc:
             return FrameFeatures(status="too_small", num_faces=n, eye_state=state, ear=ears, message=str(exc))
         # The person's width: this frame's value joins the running median (if usable), and the
@@ -109,7 +115,7 @@ class FrameGeometry:
         after = self.scale.value()
         recon = frame_recon
         if after is not None and after != before:
-            recon = reconstruct_face(landmarks_px, self.intrinsics, self.face_model, after)
+            recon = reconstruct_face(landmarks_px, self.intrinsics, self.face_model, after, self.head_pose_method)
         H = eye_patch_homography(recon, self.intrinsics)
         patch = warp_eye_patch(image_rgb, H) if image_rgb is not None else None
         feats = np.concatenate([iris_offsets(landmarks_px), np.asarray(ears)])

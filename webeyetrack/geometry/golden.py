@@ -17,7 +17,8 @@ Format of ``geometry_vectors.json``:
   ``scale``, ``face_origin_cm``, ``eye_centers_cm`` {right, left}, ``depth_iterations``,
   ``euler_deg`` [yaw, pitch, roll], ``patch_homography`` (3x3), ``patch_file`` (gzip raw RGB
   128x512x3), ``eye_features`` (see frame.EYE_FEATURE_NAMES). Computed per frame, without a
-  face-scale history.
+  face-scale history. ``expected_perspective``: ``frame_face_width_cm``, ``R``, ``t_cm``,
+  ``scale``, ``face_origin_cm``, ``depth_iterations`` of the ``"perspective"`` head-pose method.
 * ``procrustes_cases[]``: ``src``, ``dst``, ``w`` and the expected ``R``, ``s``, ``t``.
 * ``screen_cases[]``: ``screen`` (Screen fields), ``norm`` and the expected ``cm``, ``px``,
   ``camera``, and ``other_norm``: the same point on ``other_screen`` (screen_transform).
@@ -46,7 +47,7 @@ from webeyetrack import paths
 from webeyetrack.geometry.camera import Intrinsics
 from webeyetrack.geometry.face_model import FaceModel
 from webeyetrack.geometry.frame import FrameGeometry
-from webeyetrack.geometry.head_pose import euler_angles_deg, weighted_procrustes
+from webeyetrack.geometry.head_pose import euler_angles_deg, reconstruct_face, weighted_procrustes
 from webeyetrack.geometry.screen import Screen, screen_transform
 
 DEFAULT_OUT = paths.REPO_ROOT / "tests" / "golden"
@@ -97,6 +98,17 @@ def _intr_dict(i: Intrinsics) -> dict:
     return {"fx": i.fx, "fy": i.fy, "cx": i.cx, "cy": i.cy, "width": i.width, "height": i.height}
 
 
+def _perspective_dict(r) -> dict:
+    return {
+        "frame_face_width_cm": r.frame_face_width_cm,
+        "R": r.R.tolist(),
+        "t_cm": r.t_cm.tolist(),
+        "scale": r.scale,
+        "face_origin_cm": r.face_origin_cm.tolist(),
+        "depth_iterations": r.depth_iterations,
+    }
+
+
 def build(out: Path = DEFAULT_OUT) -> Path:
     from webeyetrack.landmarks import FaceLandmarker
 
@@ -137,6 +149,11 @@ def build(out: Path = DEFAULT_OUT) -> Path:
                         "patch_file": f"images/{name}.patch.rgb.gz",
                         "eye_features": feats.eye_features.tolist(),
                     },
+                    # The selectable "perspective" head pose (constants.HEAD_POSE_METHODS), this
+                    # frame alone (its own iris-based face width).
+                    "expected_perspective": _perspective_dict(
+                        reconstruct_face(res.landmarks_px, intr, fm, method="perspective")
+                    ),
                 }
             )
         # A sequence of one person (astronaut at several zooms and rotations, one camera).

@@ -25,6 +25,11 @@ Steps (each a function below; :func:`reconstruct_face` runs them in order):
    depth offsets and biased pitch by ~6 deg, against ~4 deg after this step).
 5. **Face origin**: midpoint of the two eye centres, eye centre = midpoint of corners 33/133 and
    362/263, in the camera frame (cm).
+
+``method`` (default :data:`constants.HEAD_POSE_METHOD`) picks the variant: ``"paper"`` as above
+(the shipped BlazeGaze was trained on it), ``"perspective"`` measures the iris by its horizontal
+ring diameters only (:func:`iris_diameter`) and refines the rotation with equal weights on the 33
+landmarks (:func:`rotation_weights`); see ``constants.py`` and docs/headpose/ for the measurements.
 """
 
 from __future__ import annotations
@@ -126,18 +131,37 @@ def unit_depth_cloud(landmarks_px: np.ndarray, intr: Intrinsics) -> np.ndarray:
     return np.stack([x, y, depth], axis=1)
 
 
-def _iris_diameter(points: np.ndarray) -> float:
-    """Mean iris diameter over both eyes (two diameters per iris) of a (478, 3) point set."""
+def _check_method(method: str) -> str:
+    if method not in constants.HEAD_POSE_METHODS:
+        raise ValueError(f"unknown head-pose method {method!r}; known: {constants.HEAD_POSE_METHODS}")
+    return method
+
+
+def iris_diameter(points: np.ndarray, method: str = constants.HEAD_POSE_METHOD) -> float:
+    """Mean iris diameter over both eyes of a (478, 2 or 3) point set.
+
+    ``"paper"``: both ring diameters of each iris (horizontal 469-471 and vertical 470-472, and the
+    left eye's alike); ``"perspective"``: the horizontal ones only, which the lids do not cut.
+    """
     ds = []
     for a, b, c, d in (ids.RIGHT_IRIS_RING, ids.LEFT_IRIS_RING):
         ds.append(np.linalg.norm(points[a] - points[c]))
-        ds.append(np.linalg.norm(points[b] - points[d]))
+        if _check_method(method) == "paper":
+            ds.append(np.linalg.norm(points[b] - points[d]))
     return float(np.mean(ds))
 
 
-def face_width_from_iris(cloud: np.ndarray) -> float:
+def rotation_weights(face_model: FaceModel, method: str = constants.HEAD_POSE_METHOD) -> np.ndarray:
+    """Weights of the 33 Procrustes landmarks in the perspective rotation refinement: MediaPipe's
+    (``"paper"``) or all equal (``"perspective"``)."""
+    if _check_method(method) == "paper":
+        return face_model.procrustes_weights
+    return np.full(len(face_model.procrustes_ids), 1.0 / len(face_model.procrustes_ids))
+
+
+def face_width_from_iris(cloud: np.ndarray, method: str = constants.HEAD_POSE_METHOD) -> float:
     """Face width (landmarks 127-356) in cm implied by a 1.2 cm iris: ``alpha * d_w / d_iris``."""
-    d_iris = _iris_diameter(cloud)
+    d_iris = iris_diameter(cloud, method)
     d_w = float(np.linalg.norm(cloud[ids.FACE_LEFT_EDGE] - cloud[ids.FACE_RIGHT_EDGE]))
     if d_iris <= 0 or d_w <= 0:
         raise MeasurementError("degenerate landmarks (zero iris or face width)")
@@ -250,19 +274,22 @@ def reconstruct_face(
     intr: Intrinsics,
     face_model: FaceModel,
     face_width_cm: float | None = None,
+    method: str = constants.HEAD_POSE_METHOD,
 ) -> FaceReconstruction:
     """Metric head pose of one face. ``face_width_cm`` is the person's face width (e.g. from a
-    :class:`FaceScaleEstimator`); None uses this frame's own iris-based width."""
+    :class:`FaceScaleEstimator`); None uses this frame's own iris-based width. ``method``:
+    ``"paper"`` or ``"perspective"`` (module doc)."""
+    _check_method(method)
     lm = np.asarray(landmarks_px, dtype=np.float64)
     if lm.shape != (478, 3):
         raise ValueError(f"expected (478, 3) landmarks, got {lm.shape}")
-    iris_px = _iris_diameter(lm[:, :2])
+    iris_px = iris_diameter(lm[:, :2], "paper")  # the measurability test is the same for both methods
     if iris_px < constants.MIN_IRIS_DIAMETER_PX:
         raise MeasurementError(
             f"face too small to measure: iris diameter {iris_px:.1f} px < {constants.MIN_IRIS_DIAMETER_PX} px"
         )
     unit = unit_depth_cloud(lm, intr)
-    frame_width = face_width_from_iris(unit)
+    frame_width = face_width_from_iris(unit, method)
     width = float(face_width_cm) if face_width_cm else frame_width
     # Nose-centred, unit face width, then metric (paper eqs. for x^F and x^F').
     d_w = float(np.linalg.norm(unit[ids.FACE_LEFT_EDGE] - unit[ids.FACE_RIGHT_EDGE]))
@@ -273,7 +300,7 @@ def reconstruct_face(
     sel = face_model.procrustes_ids
     w = face_model.procrustes_weights
     R, s, t = weighted_procrustes(face_model.vertices[sel], cloud[sel], w)
-    R, t = refine_rotation(intr.rays(lm[sel, :2]), s * face_model.vertices[sel], w, R, t)
+    R, t = refine_rotation(intr.rays(lm[sel, :2]), s * face_model.vertices[sel], rotation_weights(face_model, method), R, t)
     right = (cloud[ids.RIGHT_EYE_OUTER] + cloud[ids.RIGHT_EYE_INNER]) / 2.0
     left = (cloud[ids.LEFT_EYE_INNER] + cloud[ids.LEFT_EYE_OUTER]) / 2.0
     return FaceReconstruction(

@@ -3,7 +3,7 @@
 // chained, exactly as at inference; it holds the only state the geometry needs (the person's
 // FaceScaleEstimator) explicitly.
 
-import { EAR_CLOSED_THRESHOLD } from '../constants.js';
+import { EAR_CLOSED_THRESHOLD, HEAD_POSE_METHOD, HEAD_POSE_METHODS } from '../constants.js';
 import * as ids from '../landmark_ids.js';
 import { asLandmarks } from './arrays.js';
 import { eyePatchHomography, warpEyePatch } from './eye_patch.js';
@@ -77,8 +77,13 @@ export class FrameGeometry {
    * @param {import('./face_model.js').FaceModel} faceModel
    * @param {number} [earThreshold=EAR_CLOSED_THRESHOLD]
    * @param {FaceScaleEstimator | null} [scaleEstimator=null]  a new one when null
+   * @param {string} [headPoseMethod=HEAD_POSE_METHOD]  'paper' (shipped) or 'perspective'
    */
-  constructor(intrinsics, faceModel, earThreshold = EAR_CLOSED_THRESHOLD, scaleEstimator = null) {
+  constructor(intrinsics, faceModel, earThreshold = EAR_CLOSED_THRESHOLD, scaleEstimator = null, headPoseMethod = HEAD_POSE_METHOD) {
+    if (!HEAD_POSE_METHODS.includes(headPoseMethod)) {
+      throw new RangeError(`unknown head-pose method '${headPoseMethod}'; known: ${HEAD_POSE_METHODS.join(', ')}`);
+    }
+    this.headPoseMethod = headPoseMethod;
     this.intrinsics = intrinsics;
     this.faceModel = faceModel;
     this.earThreshold = earThreshold;
@@ -102,7 +107,7 @@ export class FrameGeometry {
     const state = eyeState(ears, this.earThreshold);
     let frameRecon;
     try {
-      frameRecon = reconstructFace(lm, this.intrinsics, this.faceModel, this.scale.value());
+      frameRecon = reconstructFace(lm, this.intrinsics, this.faceModel, this.scale.value(), this.headPoseMethod);
     } catch (err) {
       if (err instanceof MeasurementError) {
         return features({ status: 'too_small', numFaces: n, eyeState: state, ear: ears, message: err.message });
@@ -116,7 +121,7 @@ export class FrameGeometry {
     const after = this.scale.value();
     let recon = frameRecon;
     if (after !== null && after !== before) {
-      recon = reconstructFace(lm, this.intrinsics, this.faceModel, after);
+      recon = reconstructFace(lm, this.intrinsics, this.faceModel, after, this.headPoseMethod);
     }
     const H = eyePatchHomography(recon, this.intrinsics);
     const patch = imageRgb ? warpEyePatch(imageRgb, H) : null;

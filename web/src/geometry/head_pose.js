@@ -8,6 +8,9 @@
 //      uses an SVD (Umeyama), here Horn's quaternion method: the same optimum), refined in
 //      perspective by orthogonal iteration from the landmarks' lines of sight (refineRotation)
 //   5. face origin = midpoint of the eye centres (corners 33/133 and 362/263), camera frame, cm.
+// `method` (default HEAD_POSE_METHOD): 'paper' as above, 'perspective' measures the iris by its
+// horizontal ring diameters only (irisDiameter) and refines the rotation with equal weights on the
+// 33 landmarks (rotationWeights); see webeyetrack/constants.py.
 
 import * as C from '../constants.js';
 import * as ids from '../landmark_ids.js';
@@ -165,28 +168,57 @@ function pdist(p, dim, i, j) {
   return Math.sqrt(s);
 }
 
+function checkMethod(method) {
+  if (!C.HEAD_POSE_METHODS.includes(method)) {
+    throw new RangeError(`unknown head-pose method '${method}'; known: ${C.HEAD_POSE_METHODS.join(', ')}`);
+  }
+  return method;
+}
+
 /**
- * Mean iris diameter over both eyes (two diameters per iris) of a 478-point set.
+ * Mean iris diameter over both eyes of a 478-point set: both ring diameters of each iris
+ * ('paper') or the horizontal ones only ('perspective'). Python: head_pose.iris_diameter.
  * @param {ArrayLike<number>} points  flat, `dim` coordinates per point
  * @param {number} [dim=3]  2 to use (u, v) only
+ * @param {string} [method=HEAD_POSE_METHOD]
  * @returns {number}
  */
-export function irisDiameter(points, dim = 3) {
+export function irisDiameter(points, dim = 3, method = C.HEAD_POSE_METHOD) {
+  const both = checkMethod(method) === 'paper';
   let sum = 0;
+  let count = 0;
   for (const [a, b, c, d] of [ids.RIGHT_IRIS_RING, ids.LEFT_IRIS_RING]) {
     sum += pdist(points, dim, a, c);
-    sum += pdist(points, dim, b, d);
+    count += 1;
+    if (both) {
+      sum += pdist(points, dim, b, d);
+      count += 1;
+    }
   }
-  return sum / 4;
+  return sum / count;
+}
+
+/**
+ * Weights of the 33 Procrustes landmarks in the perspective rotation refinement: MediaPipe's
+ * ('paper') or all equal ('perspective'). Python: head_pose.rotation_weights.
+ * @param {FaceModel} faceModel
+ * @param {string} [method=HEAD_POSE_METHOD]
+ * @returns {ArrayLike<number>}
+ */
+export function rotationWeights(faceModel, method = C.HEAD_POSE_METHOD) {
+  if (checkMethod(method) === 'paper') return faceModel.procrustesWeights;
+  const n = faceModel.procrustesIds.length;
+  return new Float64Array(n).fill(1.0 / n);
 }
 
 /**
  * Face width (landmarks 127-356) in cm implied by a 1.2 cm iris: alpha * d_w / d_iris.
  * @param {ArrayLike<number>} cloud  478 x 3 flat
+ * @param {string} [method=HEAD_POSE_METHOD]
  * @returns {number}
  */
-export function faceWidthFromIris(cloud) {
-  const dIris = irisDiameter(cloud, 3);
+export function faceWidthFromIris(cloud, method = C.HEAD_POSE_METHOD) {
+  const dIris = irisDiameter(cloud, 3, method);
   const dW = pdist(cloud, 3, ids.FACE_LEFT_EDGE, ids.FACE_RIGHT_EDGE);
   if (dIris <= 0 || dW <= 0) throw new MeasurementError('degenerate landmarks (zero iris or face width)');
   return (C.IRIS_DIAMETER_CM * dW) / dIris;
@@ -339,9 +371,11 @@ export class FaceScaleEstimator {
  * @param {Intrinsics} intr
  * @param {FaceModel} faceModel
  * @param {number | null} [faceWidthCm=null]
+ * @param {string} [method=HEAD_POSE_METHOD]  'paper' or 'perspective' (module comment)
  * @returns {FaceReconstruction}
  */
-export function reconstructFace(landmarksPx, intr, faceModel, faceWidthCm = null) {
+export function reconstructFace(landmarksPx, intr, faceModel, faceWidthCm = null, method = C.HEAD_POSE_METHOD) {
+  checkMethod(method);
   const lm = asLandmarks(landmarksPx);
   const n = lm.length / 3;
   const lm2 = new Float64Array(2 * n);
@@ -349,14 +383,14 @@ export function reconstructFace(landmarksPx, intr, faceModel, faceWidthCm = null
     lm2[2 * i] = lm[3 * i];
     lm2[2 * i + 1] = lm[3 * i + 1];
   }
-  const irisPx = irisDiameter(lm2, 2);
+  const irisPx = irisDiameter(lm2, 2, 'paper'); // the measurability test is the same for both methods
   if (irisPx < C.MIN_IRIS_DIAMETER_PX) {
     throw new MeasurementError(
       `face too small to measure: iris diameter ${irisPx.toFixed(1)} px < ${C.MIN_IRIS_DIAMETER_PX} px`,
     );
   }
   const unit = unitDepthCloud(lm, intr);
-  const frameWidth = faceWidthFromIris(unit);
+  const frameWidth = faceWidthFromIris(unit, method);
   const width = faceWidthCm ? Number(faceWidthCm) : frameWidth;
   // Nose-centred, unit face width, then metric (paper eqs. for x^F and x^F').
   const dW = pdist(unit, 3, ids.FACE_LEFT_EDGE, ids.FACE_RIGHT_EDGE);
@@ -392,7 +426,7 @@ export function reconstructFace(landmarksPx, intr, faceModel, faceWidthCm = null
     rays[3 * j + 2] = 1.0;
     for (let k = 0; k < 3; k++) model[3 * j + k] = s * src[3 * j + k];
   }
-  const [R, t] = refineRotation(rays, model, w, R0, t0);
+  const [R, t] = refineRotation(rays, model, rotationWeights(faceModel, method), R0, t0);
   const mid = (i, j) => /** @type {Vec3} */ ([0, 1, 2].map((k) => (cloud[3 * i + k] + cloud[3 * j + k]) / 2.0));
   const right = mid(ids.RIGHT_EYE_OUTER, ids.RIGHT_EYE_INNER);
   const left = mid(ids.LEFT_EYE_INNER, ids.LEFT_EYE_OUTER);

@@ -8,6 +8,7 @@ export {
   weightedProcrustes,
   unitDepthCloud,
   irisDiameter,
+  rotationWeights,
   faceWidthFromIris,
   refineDepth,
   eulerAnglesDeg,

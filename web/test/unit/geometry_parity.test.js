@@ -8,7 +8,7 @@ import { describe, test } from 'node:test';
 
 import { eyeAspectRatio, eyeState } from '../../src/geometry/eye_state.js';
 import { FrameGeometry } from '../../src/geometry/frame.js';
-import { eulerAnglesDeg, weightedProcrustes } from '../../src/geometry/head_pose.js';
+import { eulerAnglesDeg, reconstructFace, weightedProcrustes } from '../../src/geometry/head_pose.js';
 import { Screen, screenTransform } from '../../src/geometry/screen.js';
 import { intrinsicsOf, loadFaceModel, loadGolden, readRGB } from './golden.js';
 
@@ -71,6 +71,29 @@ describe('per-frame geometry on MediaPipe landmarks', () => {
       assert.ok(mad < patchMeanAbs, `eye patch mean |diff| ${mad.toFixed(4)} >= ${patchMeanAbs}`);
     });
   }
+});
+
+describe("the 'perspective' head-pose method matches Python", () => {
+  for (const c of golden.cases) {
+    test(c.name, () => {
+      const e = c.expected_perspective;
+      assert.ok(e, 'golden case without expected_perspective (regenerate the golden vectors)');
+      const r = reconstructFace(c.landmarks_px, intrinsicsOf(c.intrinsics), faceModel, null, 'perspective');
+      close(r.frameFaceWidthCm, e.frame_face_width_cm, 'frame_face_width_cm');
+      assert.equal(r.depthIterations, e.depth_iterations, 'depth_iterations');
+      close(r.R, e.R, 'R');
+      close(r.tCm, e.t_cm, 't_cm');
+      close(r.scale, e.scale, 'scale');
+      close(r.faceOriginCm, e.face_origin_cm, 'face_origin_cm');
+      const viaFrame = new FrameGeometry(intrinsicsOf(c.intrinsics), faceModel, undefined, null, 'perspective').process(c.landmarks_px);
+      close(viaFrame.recon.frameFaceWidthCm, e.frame_face_width_cm, 'FrameGeometry frame_face_width_cm');
+    });
+  }
+  test('unknown methods are refused', () => {
+    const c = golden.cases[0];
+    assert.throws(() => reconstructFace(c.landmarks_px, intrinsicsOf(c.intrinsics), faceModel, null, 'pnp'), /head-pose method/);
+    assert.throws(() => new FrameGeometry(intrinsicsOf(c.intrinsics), faceModel, undefined, null, 'pnp'), /head-pose method/);
+  });
 });
 
 test('weighted Procrustes matches Python (Horn quaternion vs Umeyama SVD)', () => {
