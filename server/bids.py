@@ -221,13 +221,19 @@ def bids_files(study: dict, sessions: list[dict], samples: pd.DataFrame, markers
             "aborted": "ended early by the participant or the page"}},
         "gaze_source": {"Description": "gaze source name and version (pointer-pilot = mouse, not eye data)"},
         "started_at": {"Description": "session start, UTC (ISO 8601)"},
-        **{c: {"Description": study.get("participant_column_docs", {}).get(c, f"{c} as given to the study page")}
+        **{c: {"Description": "where the participant was sent at the end (completion or abort URL)"
+               if c == "redirect_url" else f"recruitment-panel URL parameter {c} of the participant's link"}
            for c in extra_cols},
     })
     readme = [f"# {study['name']}", "", study.get("description") or "", "",
               "Webcam eye tracking recorded in participants' browsers with WebEyeTrack "
               f"{__version__}; exported from its study server. One subject per session.",
               "Only numbers were recorded (gaze, head pose, markers), never images or video.", ""]
+    rec = study.get("recruitment") or {}
+    if rec.get("url_params"):
+        readme += ["Recruitment: URL parameters recorded per session (participants.tsv): "
+                   + ", ".join(rec["url_params"]) + ".",
+                   f"Completion URL: {rec.get('completion_url') or 'none'}; abort URL: {rec.get('abort_url') or 'none'}.", ""]
     if skipped:
         readme += ["Sessions without gaze samples (not in this dataset): "
                    + ", ".join(f"{s['id']} ({s['status']})" for s in skipped), ""]

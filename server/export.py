@@ -49,6 +49,21 @@ FIXATION_COLUMN_DOCS = {
     "seq": {"Description": "upload batch sequence number"},
     "idx": {"Description": "position within the upload batch"},
 }
+SESSION_COLUMN_DOCS = {
+    "session_id": {"Description": "session id on this server"},
+    "status": {"Description": "started (not finished), completed or aborted"},
+    "started_at": {"Description": "session start, UTC"},
+    "finished_at": {"Description": "session end, UTC"},
+    "gaze_source": {"Description": "gaze source name and version"},
+    "screen_width_px": {"Description": "stimulus area width", "Units": "CSS pixel"},
+    "screen_height_px": {"Description": "stimulus area height", "Units": "CSS pixel"},
+    "screen_width_cm": {"Description": "stimulus area width measured with a bank card (empty: not measured)", "Units": "cm"},
+    "screen_height_cm": {"Description": "stimulus area height measured with a bank card", "Units": "cm"},
+    "redirect_url": {"Description": "where the participant was sent at the end (the study's completion or abort URL, "
+                                    "filled with the recorded URL parameters)"},
+    "<url parameter>": {"Description": "one column per recruitment-panel URL parameter the study records "
+                                       "(e.g. PROLIFIC_PID, STUDY_ID, SESSION_ID, workerId, assignmentId, hitId)"},
+}
 MARKER_COLUMN_DOCS = {
     "session_id": {"Description": "session id on this server"},
     "t_ms": {"Description": "time since the session started", "Units": "ms"},
@@ -58,6 +73,35 @@ MARKER_COLUMN_DOCS = {
     "seq": {"Description": "upload batch sequence number"},
     "idx": {"Description": "position within the upload batch"},
 }
+
+
+def redirect_for(status: str, recruitment: dict, url_params: dict) -> str | None:
+    """The URL a session with ``status`` sends its participant to (None: none configured, or not finished)."""
+    from webeyetrack.server.schemas import fill_redirect
+
+    key = {"completed": "completion_url", "aborted": "abort_url"}.get(status)
+    return fill_redirect(recruitment.get(key), url_params) if key else None
+
+
+def sessions_frame(sessions: list[dict], recruitment: dict) -> pd.DataFrame:
+    """One row per session (see SESSION_COLUMN_DOCS); ``sessions`` are dicts with id, status,
+    started_at, finished_at, gaze_source, screen and url_params."""
+    import pandas as pd
+
+    params = list(dict.fromkeys([*recruitment.get("url_params", []),
+                                 *(k for x in sessions for k in (x.get("url_params") or {}))]))
+    rows = []
+    for x in sessions:
+        sc, up = x.get("screen") or {}, x.get("url_params") or {}
+        rows.append({"session_id": x["id"], "status": x["status"], "started_at": x.get("started_at"),
+                     "finished_at": x.get("finished_at"), "gaze_source": x.get("gaze_source", ""),
+                     "screen_width_px": sc.get("width_px"), "screen_height_px": sc.get("height_px"),
+                     "screen_width_cm": sc.get("width_cm"), "screen_height_cm": sc.get("height_cm"),
+                     **{p: up.get(p) for p in params},
+                     "redirect_url": redirect_for(x["status"], recruitment, up)})
+    cols = ["session_id", "status", "started_at", "finished_at", "gaze_source", "screen_width_px", "screen_height_px",
+            "screen_width_cm", "screen_height_cm", *params, "redirect_url"]
+    return pd.DataFrame(rows, columns=cols)
 
 
 def add_pixels(samples: pd.DataFrame, screens: dict[int, dict]) -> pd.DataFrame:

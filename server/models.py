@@ -58,6 +58,8 @@ class Study(Base):
     screen: Mapped[dict[str, Any]] = mapped_column(JSON, default=dict)
     #: calibration settings: number of points, validation points ... see schemas.CalibrationSettings
     calibration: Mapped[dict[str, Any]] = mapped_column(JSON, default=dict)
+    #: recruitment panels: URL parameters to record, completion/abort redirects (schemas.RecruitmentSettings)
+    recruitment: Mapped[dict[str, Any]] = mapped_column(JSON, default=dict)
     created_at: Mapped[dt.datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
     researcher: Mapped[Researcher] = relationship(back_populates="studies")
     stimuli: Mapped[list[Stimulus]] = relationship(
@@ -108,6 +110,8 @@ class StudySession(Base):
     gaze_source: Mapped[str] = mapped_column(String(100), default="")
     calibration: Mapped[dict[str, Any] | None] = mapped_column(JSON, nullable=True)
     validation: Mapped[dict[str, Any] | None] = mapped_column(JSON, nullable=True)
+    #: the recruitment-panel URL parameters the study records (e.g. PROLIFIC_PID), as sent
+    url_params: Mapped[dict[str, Any]] = mapped_column(JSON, default=dict)
     started_at: Mapped[dt.datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
     finished_at: Mapped[dt.datetime | None] = mapped_column(DateTime(timezone=True), nullable=True)
 

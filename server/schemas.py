@@ -10,9 +10,11 @@ milliseconds on the participant's clock since the session started; screen sizes 
 from __future__ import annotations
 
 import datetime as dt
+import re
 from typing import Annotated, Literal
+from urllib.parse import quote
 
-from pydantic import AnyHttpUrl, BaseModel, ConfigDict, Field, field_validator
+from pydantic import AnyHttpUrl, BaseModel, ConfigDict, Field, field_validator, model_validator
 
 MAX_SAMPLES_PER_BATCH = 1000
 MAX_MARKERS_PER_BATCH = 200
@@ -64,12 +66,56 @@ class CalibrationSettings(StrictModel):
     max_accuracy_deg: float = Field(default=5.0, gt=0, le=30, description="re-calibrate above this")
 
 
+#: URL query parameters that recruitment panels append to a study link: Prolific, MTurk, SONA
+#: (SONA's name is whatever the researcher writes in the study URL, ``survey_code=%SURVEY_CODE%``
+#: by convention; ``id`` is also common).
+PANEL_URL_PARAMS = {
+    "prolific": ["PROLIFIC_PID", "STUDY_ID", "SESSION_ID"],
+    "mturk": ["workerId", "assignmentId", "hitId"],
+    "sona": ["survey_code", "id"],
+}
+ParamName = Annotated[str, Field(pattern=r"^[A-Za-z][A-Za-z0-9_.\-]{0,63}$")]
+ParamValue = Annotated[str, Field(max_length=200)]
+RedirectTemplate = Annotated[str, Field(
+    max_length=2000, pattern=r"^https?://[^\s]+$",
+    description="http(s) URL; {NAME} is replaced by the URL parameter NAME captured for the session (URL-encoded)")]
+_PLACEHOLDER = re.compile(r"\{([A-Za-z][A-Za-z0-9_.\-]{0,63})\}")
+
+
+def fill_redirect(template: str | None, params: dict[str, str]) -> str | None:
+    """``template`` with each ``{NAME}`` replaced by the URL-encoded captured parameter (empty if absent)."""
+    if not template:
+        return None
+    return _PLACEHOLDER.sub(lambda m: quote(params.get(m.group(1), ""), safe=""), template)
+
+
+class RecruitmentSettings(StrictModel):
+    """Recruitment panels: which URL parameters of the participant link to record with the session
+    (nothing else in the URL is kept), and where to send the participant at the end."""
+
+    url_params: list[ParamName] = Field(
+        default_factory=lambda: [p for ps in PANEL_URL_PARAMS.values() for p in ps], max_length=20,
+        description="query parameter names to record (default: Prolific, MTurk and SONA's)")
+    completion_url: RedirectTemplate | None = Field(
+        default=None, description="where a completed session goes, e.g. https://app.prolific.com/submissions/complete?cc=CODE")
+    abort_url: RedirectTemplate | None = Field(default=None, description="where a participant who leaves early goes")
+
+    @model_validator(mode="after")
+    def _placeholders_are_params(self):
+        for url in (self.completion_url, self.abort_url):
+            unknown = set(_PLACEHOLDER.findall(url or "")) - set(self.url_params)
+            if unknown:
+                raise ValueError(f"redirect URL names parameters that are not recorded: {sorted(unknown)}")
+        return self
+
+
 class StudyCreate(StrictModel):
     name: str = Field(min_length=1, max_length=200)
     description: str = Field(default="", max_length=10_000)
     consent_text: str = Field(default="", max_length=50_000)
     screen: ScreenSettings = Field(default_factory=ScreenSettings)
     calibration: CalibrationSettings = Field(default_factory=CalibrationSettings)
+    recruitment: RecruitmentSettings = Field(default_factory=RecruitmentSettings)
 
 
 class StudyUpdate(StrictModel):
@@ -78,6 +124,7 @@ class StudyUpdate(StrictModel):
     consent_text: str | None = Field(default=None, max_length=50_000)
     screen: ScreenSettings | None = None
     calibration: CalibrationSettings | None = None
+    recruitment: RecruitmentSettings | None = None
 
 
 class StimulusOut(BaseModel):
@@ -99,6 +146,7 @@ class StudyOut(BaseModel):
     consent_text: str
     screen: ScreenSettings
     calibration: CalibrationSettings
+    recruitment: RecruitmentSettings
     created_at: dt.datetime
     stimuli: list[StimulusOut]
     n_sessions: int = 0
@@ -154,6 +202,7 @@ class PublicStudy(BaseModel):
     consent_text: str
     screen: ScreenSettings
     calibration: CalibrationSettings
+    url_params: list[str] = Field(default_factory=list, description="URL parameters the page sends at session start")
 
 
 class DeviceInfo(StrictModel):
@@ -181,12 +230,17 @@ class SessionCreate(StrictModel):
     device: DeviceInfo = Field(default_factory=DeviceInfo)
     screen: ScreenInfo
     gaze_source: str = Field(default="", max_length=100, description="name/version of the gaze source")
+    url_params: dict[ParamName, ParamValue] = Field(
+        default_factory=dict, max_length=30,
+        description="query parameters of the page's URL; only those the study records are kept")
 
 
 class SessionCreated(BaseModel):
     session_token: str = Field(description="bearer token for this session's uploads; shown once")
     study: PublicStudy
     stimuli: list[StimulusOut]
+    completion_url: str | None = Field(default=None, description="go here after a completed session")
+    abort_url: str | None = Field(default=None, description="go here when the participant leaves early")
 
 
 class CalibrationPoint(StrictModel):
@@ -334,6 +388,7 @@ class SessionOut(BaseModel):
     gaze_source: str
     started_at: dt.datetime
     finished_at: dt.datetime | None
+    url_params: dict = Field(default_factory=dict, description="recruitment-panel URL parameters recorded")
     n_samples: int
     n_markers: int
     n_batches: int

@@ -50,11 +50,16 @@ def stimulus_out(st: models.Stimulus) -> schemas.StimulusOut:
     )
 
 
+def recruitment(study: models.Study) -> schemas.RecruitmentSettings:
+    """The study's recruitment settings (studies stored before they existed get the defaults)."""
+    return schemas.RecruitmentSettings(**(study.recruitment or {}))
+
+
 def study_out(s: Session, study: models.Study) -> schemas.StudyOut:
     n = s.execute(select(func.count()).select_from(models.StudySession).where(
         models.StudySession.study_id == study.id)).scalar_one()
     return schemas.StudyOut(
         id=study.id, name=study.name, description=study.description, consent_text=study.consent_text,
         screen=schemas.ScreenSettings(**study.screen), calibration=schemas.CalibrationSettings(**study.calibration),
-        created_at=study.created_at, stimuli=[stimulus_out(x) for x in study.stimuli], n_sessions=n,
+        recruitment=recruitment(study), created_at=study.created_at, stimuli=[stimulus_out(x) for x in study.stimuli], n_sessions=n,
     )

@@ -18,7 +18,7 @@ from webeyetrack.server import models, schemas
 from webeyetrack.server.db import Database
 from webeyetrack.server.ingest import BatchConflict, SessionClosed, SessionGone
 from webeyetrack.server.quality import validation_summary
-from webeyetrack.server.routers.common import Id, get_db, stimulus_out
+from webeyetrack.server.routers.common import Id, get_db, recruitment, stimulus_out
 from webeyetrack.server.security import (
     SESSION_PREFIX,
     CurrentSession,
@@ -48,7 +48,8 @@ def _link(s, token: str) -> models.ParticipantLink:
 def _public(study: models.Study) -> schemas.PublicStudy:
     return schemas.PublicStudy(name=study.name, description=study.description, consent_text=study.consent_text,
                                screen=schemas.ScreenSettings(**study.screen),
-                               calibration=schemas.CalibrationSettings(**study.calibration))
+                               calibration=schemas.CalibrationSettings(**study.calibration),
+                               url_params=recruitment(study).url_params)
 
 
 @router.post("/study", response_model=schemas.PublicStudy)
@@ -78,12 +79,16 @@ def start_session(body: schemas.SessionCreate, db: DB, request: Request):
         if not taken:
             raise HTTPException(409, "this link has already been used")
         study = s.get(models.Study, link.study_id)
+        rec = recruitment(study)
+        kept = {k: v for k, v in body.url_params.items() if k in rec.url_params}  # nothing else of the URL
         s.add(models.StudySession(
             study_id=study.id, link_id=link.id, token_hash=hash_token(token), device=body.device.model_dump(),
-            screen=body.screen.model_dump(), gaze_source=body.gaze_source,
+            screen=body.screen.model_dump(), gaze_source=body.gaze_source, url_params=kept,
         ))
         return schemas.SessionCreated(session_token=token, study=_public(study),
-                                      stimuli=[stimulus_out(x) for x in study.stimuli])
+                                      stimuli=[stimulus_out(x) for x in study.stimuli],
+                                      completion_url=schemas.fill_redirect(rec.completion_url, kept),
+                                      abort_url=schemas.fill_redirect(rec.abort_url, kept))
 
 
 def _set(db: Database, me: CurrentSession, **values) -> None:

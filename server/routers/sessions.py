@@ -16,7 +16,7 @@ from webeyetrack.server.data import (
 )
 from webeyetrack.server.db import Database
 from webeyetrack.server.quality import stream_quality, validation_summary
-from webeyetrack.server.routers.common import Id, get_db, owned_session, owned_study
+from webeyetrack.server.routers.common import Id, get_db, owned_session, owned_study, recruitment
 from webeyetrack.server.security import CurrentResearcher, require_researcher
 
 router = APIRouter(prefix="/api", tags=["sessions"])
@@ -42,7 +42,8 @@ def _counts(s, session_ids: list[int]) -> dict[int, tuple[int, int, int]]:
 def _session_out(sess: models.StudySession, counts: tuple[int, int, int]) -> schemas.SessionOut:
     return schemas.SessionOut(id=sess.id, study_id=sess.study_id, status=sess.status, device=sess.device,
                               screen=sess.screen, gaze_source=sess.gaze_source, started_at=sess.started_at,
-                              finished_at=sess.finished_at, n_samples=counts[0], n_markers=counts[1],
+                              finished_at=sess.finished_at, url_params=sess.url_params or {},
+                              n_samples=counts[0], n_markers=counts[1],
                               n_batches=counts[2])
 
 
@@ -124,10 +125,13 @@ def _export(study: dict, sessions: list[models.StudySession], db: Database, fmt:
     ids = [x.id for x in sessions]
     if fmt == "bids":
         default_d = study["screen"].get("viewing_distance_cm", 60.0)
+        rec = study["recruitment"]
         info = [{"id": x.id, "status": x.status, "screen": x.screen, "gaze_source": x.gaze_source,
                  "started_at": x.started_at.isoformat() if x.started_at else None, "calibration": x.calibration,
                  "validation": (validation_summary(x.validation, x.screen, default_d).model_dump()
-                                if x.validation else None)}
+                                if x.validation else None),
+                 "participant": {**{p: (x.url_params or {}).get(p) for p in rec["url_params"]},
+                                 "redirect_url": export.redirect_for(x.status, rec, x.url_params or {})}}
                 for x in sessions]
         body = bids.bids_zip(study, info, samples_frame(db, ids), markers_frame(db, ids), fixations_frame(db, ids))
         return _file(body, "application/zip", f"{stem}_bids.zip")
@@ -135,12 +139,16 @@ def _export(study: dict, sessions: list[models.StudySession], db: Database, fmt:
         df = export.add_pixels(samples_frame(db, ids), {x.id: x.screen for x in sessions})
     elif table == "fixations":
         df = fixations_frame(db, ids)
+    elif table == "sessions":
+        df = export.sessions_frame([{"id": x.id, "status": x.status, "started_at": x.started_at,
+                                     "finished_at": x.finished_at, "gaze_source": x.gaze_source, "screen": x.screen,
+                                     "url_params": x.url_params} for x in sessions], study["recruitment"])
     else:
         df = markers_frame(db, ids)
     if fmt == "csv":
         return _file(export.to_csv(df), "text/csv", f"{stem}_{table}.csv")
     docs = {"samples": export.SAMPLE_COLUMN_DOCS, "markers": export.MARKER_COLUMN_DOCS,
-            "fixations": export.FIXATION_COLUMN_DOCS}[table]
+            "fixations": export.FIXATION_COLUMN_DOCS, "sessions": export.SESSION_COLUMN_DOCS}[table]
     return _file(export.to_parquet(df, {"study": study["name"], "columns": docs}),
                  "application/vnd.apache.parquet", f"{stem}_{table}.parquet")
 
@@ -150,7 +158,7 @@ def _file(body: bytes, media_type: str, name: str) -> Response:
 
 
 Fmt = Literal["csv", "parquet", "bids"]
-Table = Annotated[Literal["samples", "markers", "fixations"], Query(description="csv/parquet: which table")]
+Table = Annotated[Literal["samples", "markers", "fixations", "sessions"], Query(description="csv/parquet: which table")]
 
 
 @router.get("/sessions/{session_id}/export/{fmt}", response_class=Response, responses=FILES)
@@ -171,4 +179,5 @@ def export_study(study_id: Id, fmt: Fmt, researcher: Researcher, db: DB, table: 
 
 def _study_info(study: models.Study, stimuli: dict, researcher: CurrentResearcher) -> dict:
     return {"name": study.name, "description": study.description, "screen": study.screen,
-            "stimuli": {sid: name for sid, (name, _f) in stimuli.items()}, "researcher": researcher.name}
+            "stimuli": {sid: name for sid, (name, _f) in stimuli.items()}, "researcher": researcher.name,
+            "recruitment": recruitment(study).model_dump()}

@@ -41,7 +41,7 @@ def create_study(body: schemas.StudyCreate, researcher: Researcher, db: DB):
         study = models.Study(
             researcher_id=researcher.id, name=body.name, description=body.description,
             consent_text=body.consent_text, screen=body.screen.model_dump(),
-            calibration=body.calibration.model_dump(),
+            calibration=body.calibration.model_dump(), recruitment=body.recruitment.model_dump(),
         )
         s.add(study)
         s.flush()
@@ -68,6 +68,8 @@ def update_study(study_id: Id, body: schemas.StudyUpdate, researcher: Researcher
             study.screen = body.screen.model_dump()
         if body.calibration is not None:
             study.calibration = body.calibration.model_dump()
+        if body.recruitment is not None:
+            study.recruitment = body.recruitment.model_dump()
     with db.read() as s:
         return study_out(s, owned_study(s, researcher, study_id))
 

@@ -42,13 +42,17 @@ def test_participant_flow_in_browser(tmp_path):
                 "name": "Browser pilot", "consent_text": "Consent for the pilot.",
                 "screen": {"require_fullscreen": False},
                 "calibration": {"n_calibration_points": 5, "n_validation_points": 4, "point_duration_ms": 400},
+                "recruitment": {"url_params": ["PROLIFIC_PID", "STUDY_ID"],
+                                "completion_url": f"{server.url}/api/health?done={{PROLIFIC_PID}}"},
             }).raise_for_status().json()
             buf = io.BytesIO()
             Image.new("RGB", (64, 48), "blue").save(buf, "PNG")
             c.post(f"/api/studies/{study['id']}/stimuli/upload", files={"image": ("b.png", buf.getvalue(), "image/png")},
                    data={"name": "blue", "duration_ms": "800"}).raise_for_status()
             link = c.post(f"/api/studies/{study['id']}/links", json={}).raise_for_status().json()[0]
-            url = link["url"].replace("/study/#", "/study/?source=pointer#")
+            # a panel's parameters on the link: the recorded ones are kept, anything else is dropped
+            url = link["url"].replace("/study/#", "/study/?source=pointer&PROLIFIC_PID=p%20id%2F7&STUDY_ID=s1"
+                                      "&email=someone%40example.org#")
             offset_px = 20
             card_px = 400  # the participant matched a bank card (8.56 cm) with a 400 px outline
             px_per_cm = card_px / 8.56
@@ -57,9 +61,11 @@ def test_participant_flow_in_browser(tmp_path):
             assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
             out = json.loads(r.stdout.strip().splitlines()[-1])
             assert out["done"] and out["blocked"] == [] and out["errors"] == [], out
+            assert out["landed"] == f"{server.url}/api/health?done=p%20id%2F7", out
 
             (sess,) = c.get(f"/api/studies/{study['id']}/sessions").json()
             assert sess["status"] == "completed" and sess["gaze_source"] == "pointer-pilot"
+            assert sess["url_params"] == {"PROLIFIC_PID": "p id/7", "STUDY_ID": "s1"}
             assert sess["n_samples"] > 50 and sess["screen"]["width_px"] == 1280
             assert sess["screen"]["width_cm"] == pytest.approx(1280 / px_per_cm, rel=1e-6)
             assert sess["screen"]["height_cm"] == pytest.approx(720 / px_per_cm, rel=1e-6)

@@ -63,7 +63,14 @@ try {
   }
   const done = await page.evaluate(() => document.body.dataset.done === 'true');
   const status = await page.textContent('#upload-status');
-  console.log(JSON.stringify({ done, status, blocked, errors, moves }));
+  // a study with a completion URL sends the participant on to it
+  const redirect = await page.evaluate(() => document.body.dataset.redirect ?? null);
+  let landed = null;
+  if (redirect) {
+    await page.waitForURL(redirect, { timeout: 10000 });
+    landed = page.url();
+  }
+  console.log(JSON.stringify({ done, status, blocked, errors, moves, redirect, landed }));
   if (!done) process.exitCode = 1;
 } finally {
   await browser.close();

@@ -155,12 +155,29 @@ async function main() {
       },
       screen: { width_px: innerWidth, height_px: innerHeight,
         ...(screenCm ? { width_cm: screenCm.widthCm, height_cm: screenCm.heightCm } : {}) },
+      url_params: panelParams(params, study.url_params),
     });
   } catch (e) {
     return fail(e.status === 409 ? 'This link has already been used.' : `Could not start the session: ${e.message}`);
   }
   sessionStorage.removeItem('wet-link');
   const token = created.session_token;
+  // Leaving early: the session is closed as aborted and the participant goes to the study's abort URL
+  const leave = $('leave');
+  leave.hidden = false;
+  leave.addEventListener('click', async () => {
+    if (!confirm('Leave the study now? What was recorded so far is kept unless you ask the researchers to delete it.')) return;
+    leave.disabled = true;
+    await queue.flush(5000).catch(() => {});
+    await postJSON('/api/participant/session/finish', { status: 'aborted' }, token).catch(() => {});
+    source.stop().catch(() => {});
+    stream?.getTracks().forEach((t) => t.stop());
+    if (document.fullscreenElement) document.exitFullscreen().catch(() => {});
+    $('stage').hidden = true;
+    show('declined');
+    $('declined-text').textContent = 'You left the study. Thank you for your time.';
+    goTo(created.abort_url);
+  });
   const t0 = performance.now();
   const now = () => performance.now() - t0;
   let store;
@@ -259,8 +276,33 @@ async function main() {
   }
   await postJSON('/api/participant/session/finish', { status: 'completed' }, token).catch(() => {});
   await queue.stop();
-  $('upload-status').textContent = 'All data uploaded. You can close this page now.';
+  $('leave').hidden = true;
+  $('upload-status').textContent = created.completion_url
+    ? 'All data uploaded. Taking you back to the recruitment site…' : 'All data uploaded. You can close this page now.';
   document.body.dataset.done = 'true';
+  goTo(created.completion_url);
+}
+
+/**
+ * The recruitment-panel parameters of this page's URL that the study records (e.g. Prolific's
+ * PROLIFIC_PID, STUDY_ID, SESSION_ID; MTurk's workerId, assignmentId, hitId); nothing else.
+ * @param {URLSearchParams} params @param {string[]} names
+ * @returns {Record<string, string>}
+ */
+function panelParams(params, names = []) {
+  const out = {};
+  for (const n of names) {
+    const v = params.get(n);
+    if (v !== null) out[n] = v.slice(0, 200);
+  }
+  return out;
+}
+
+/** Send the participant on to a completion/abort URL (http(s) only; the server builds it). */
+function goTo(url) {
+  if (!url || !/^https?:\/\//.test(url)) return;
+  document.body.dataset.redirect = url;
+  setTimeout(() => location.assign(url), 1500);
 }
 
 main().catch((e) => fail(`Unexpected error: ${e.message}`));
