@@ -18,7 +18,7 @@ from webeyetrack.server import migrate
 from webeyetrack.server.api_docs import mount_docs
 from webeyetrack.server.db import database_from_settings
 from webeyetrack.server.ingest import GroupWriter
-from webeyetrack.server.routers import pages, participant, researchers, sessions, studies
+from webeyetrack.server.routers import dashboard, pages, participant, researchers, sessions, studies
 from webeyetrack.server.security import BodySizeLimit, SecurityHeaders, SessionCache, make_rate_limiter
 from webeyetrack.server.settings import Settings
 from webeyetrack.server.static_assets import mount_static
@@ -75,7 +75,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         return JSONResponse({"detail": "internal server error"}, 500)
 
     mount_docs(app)
-    for r in (participant.router, researchers.router, studies.router, sessions.router, pages.router):  # hot path first
+    for r in (participant.router, researchers.router, studies.router, sessions.router, dashboard.router,
+              pages.router):  # hot path first
         app.include_router(r)
     if settings.cors_origins:
         app.add_middleware(CORSMiddleware, allow_origins=settings.cors_origins, allow_credentials=False,

@@ -60,6 +60,8 @@ class Study(Base):
     calibration: Mapped[dict[str, Any]] = mapped_column(JSON, default=dict)
     #: recruitment panels: URL parameters to record, completion/abort redirects (schemas.RecruitmentSettings)
     recruitment: Mapped[dict[str, Any]] = mapped_column(JSON, default=dict)
+    #: dashboard exclusion thresholds (schemas.ExclusionSettings)
+    exclusion: Mapped[dict[str, Any]] = mapped_column(JSON, default=dict)
     created_at: Mapped[dt.datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
     researcher: Mapped[Researcher] = relationship(back_populates="studies")
     stimuli: Mapped[list[Stimulus]] = relationship(
@@ -114,6 +116,25 @@ class StudySession(Base):
     url_params: Mapped[dict[str, Any]] = mapped_column(JSON, default=dict)
     started_at: Mapped[dt.datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
     finished_at: Mapped[dt.datetime | None] = mapped_column(DateTime(timezone=True), nullable=True)
+
+
+class Withdrawal(Base):
+    """Audit of a deleted session (a participant withdrew): who deleted which session of which
+    study, when and why, and how much was deleted. No foreign keys, so the record outlives the
+    session; it holds none of the deleted data (no gaze, no panel ids)."""
+
+    __tablename__ = "withdrawals"
+    id: Mapped[int] = mapped_column(Integer, primary_key=True)
+    study_id: Mapped[int] = mapped_column(Integer, index=True)
+    session_id: Mapped[int] = mapped_column(Integer)
+    researcher_id: Mapped[int] = mapped_column(Integer)
+    researcher_name: Mapped[str] = mapped_column(String(100))
+    deleted_at: Mapped[dt.datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
+    reason: Mapped[str] = mapped_column(String(500), default="")
+    session_started_at: Mapped[dt.datetime | None] = mapped_column(DateTime(timezone=True), nullable=True)
+    n_samples: Mapped[int] = mapped_column(Integer, default=0)
+    n_markers: Mapped[int] = mapped_column(Integer, default=0)
+    n_fixations: Mapped[int] = mapped_column(Integer, default=0)
 
 
 class IngestBatch(Base):

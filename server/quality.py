@@ -108,3 +108,28 @@ def stream_quality(t_ms: np.ndarray, valid: np.ndarray) -> StreamQuality:
     rate = n_valid / duration_s if duration_s > 0 else None
     med = float(np.median(np.diff(t))) if n > 1 else None
     return StreamQuality(n, n_valid, 100.0 * (n - n_valid) / n, duration_s, rate, med)
+
+
+def exclusion_reasons(q: dict, ex) -> list[str]:
+    """Why a session breaks the study's :class:`schemas.ExclusionSettings` (empty: included).
+    ``q`` has status, accuracy_deg, precision_rms_s2s_deg, data_loss_pct, effective_sampling_rate_hz
+    and has_validation."""
+    out = []
+    if ex.require_completed and q["status"] != "completed":
+        out.append(f"status {q['status']}")
+    if not q["has_validation"]:
+        if ex.require_validation:
+            out.append("no validation")
+    else:
+        acc, prec = q["accuracy_deg"], q["precision_rms_s2s_deg"]
+        if ex.max_accuracy_deg is not None and (acc is None or acc > ex.max_accuracy_deg):
+            out.append("no valid validation samples" if acc is None
+                       else f"accuracy {acc:.2f}° > {ex.max_accuracy_deg:g}°")
+        if ex.max_precision_deg is not None and prec is not None and prec > ex.max_precision_deg:
+            out.append(f"precision {prec:.2f}° > {ex.max_precision_deg:g}°")
+    loss, rate = q["data_loss_pct"], q["effective_sampling_rate_hz"]
+    if ex.max_data_loss_pct is not None and (loss is None or loss > ex.max_data_loss_pct):
+        out.append("no samples" if loss is None else f"data loss {loss:.1f}% > {ex.max_data_loss_pct:g}%")
+    if ex.min_sampling_rate_hz is not None and loss is not None and (rate is None or rate < ex.min_sampling_rate_hz):
+        out.append(f"rate {0.0 if rate is None else rate:.1f} Hz < {ex.min_sampling_rate_hz:g} Hz")
+    return out

@@ -66,6 +66,18 @@ class CalibrationSettings(StrictModel):
     max_accuracy_deg: float = Field(default=5.0, gt=0, le=30, description="re-calibrate above this")
 
 
+class ExclusionSettings(StrictModel):
+    """Quality thresholds of the study dashboard: a session breaking any of them is flagged
+    excluded (and left out of the pooled heatmaps). ``null`` turns a threshold off."""
+
+    max_accuracy_deg: float | None = Field(default=4.0, gt=0, le=30, description="validation accuracy, deg")
+    max_precision_deg: float | None = Field(default=None, gt=0, le=30, description="validation RMS-S2S, deg")
+    max_data_loss_pct: float | None = Field(default=30.0, ge=0, le=100, description="% of samples without gaze")
+    min_sampling_rate_hz: float | None = Field(default=5.0, ge=0, le=1000, description="valid samples per second")
+    require_validation: bool = Field(default=True, description="exclude sessions without a validation result")
+    require_completed: bool = Field(default=False, description="exclude sessions not finished as completed")
+
+
 #: URL query parameters that recruitment panels append to a study link: Prolific, MTurk, SONA
 #: (SONA's name is whatever the researcher writes in the study URL, ``survey_code=%SURVEY_CODE%``
 #: by convention; ``id`` is also common).
@@ -116,6 +128,7 @@ class StudyCreate(StrictModel):
     screen: ScreenSettings = Field(default_factory=ScreenSettings)
     calibration: CalibrationSettings = Field(default_factory=CalibrationSettings)
     recruitment: RecruitmentSettings = Field(default_factory=RecruitmentSettings)
+    exclusion: ExclusionSettings = Field(default_factory=ExclusionSettings)
 
 
 class StudyUpdate(StrictModel):
@@ -125,6 +138,7 @@ class StudyUpdate(StrictModel):
     screen: ScreenSettings | None = None
     calibration: CalibrationSettings | None = None
     recruitment: RecruitmentSettings | None = None
+    exclusion: ExclusionSettings | None = None
 
 
 class StimulusOut(BaseModel):
@@ -147,6 +161,7 @@ class StudyOut(BaseModel):
     screen: ScreenSettings
     calibration: CalibrationSettings
     recruitment: RecruitmentSettings
+    exclusion: ExclusionSettings
     created_at: dt.datetime
     stimuli: list[StimulusOut]
     n_sessions: int = 0
@@ -405,3 +420,49 @@ class QualityReport(BaseModel):
     n_markers: int
     validation: ValidationSummary | None
     plots: dict[str, str] = Field(description="PNG plot URLs (need the same researcher token)")
+
+
+class SessionQuality(BaseModel):
+    """One row of the study dashboard."""
+
+    id: int
+    status: str
+    started_at: dt.datetime
+    finished_at: dt.datetime | None
+    gaze_source: str
+    url_params: dict
+    n_samples: int
+    n_valid_samples: int
+    duration_s: float | None
+    data_loss_pct: float | None
+    effective_sampling_rate_hz: float | None
+    accuracy_deg: float | None = Field(description="validation accuracy (mean per-sample offset), deg")
+    precision_rms_s2s_deg: float | None
+    precision_sd_deg: float | None
+    screen_size_assumed: bool | None = Field(description="null without a validation")
+    excluded: bool
+    exclusion_reasons: list[str]
+
+
+class WithdrawalOut(BaseModel):
+    """Audit record of a deleted session (its data are gone; this says who deleted what, when, why)."""
+
+    id: int
+    study_id: int
+    session_id: int
+    researcher_name: str
+    deleted_at: dt.datetime
+    reason: str
+    session_started_at: dt.datetime | None
+    n_samples: int
+    n_markers: int
+    n_fixations: int
+
+
+class StudyDashboard(BaseModel):
+    study_id: int
+    exclusion: ExclusionSettings
+    sessions: list[SessionQuality]
+    n_included: int
+    heatmaps: dict[str, str] = Field(description="stimulus id -> pooled heatmap URL (included sessions)")
+    withdrawals: list[WithdrawalOut]

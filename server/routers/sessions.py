@@ -5,7 +5,7 @@ from __future__ import annotations
 from typing import Annotated, Literal
 
 from fastapi import APIRouter, Depends, HTTPException, Query, Request, Response
-from sqlalchemy import func, select
+from sqlalchemy import delete, func, select
 from webeyetrack.server import bids, export, models, plots, schemas
 from webeyetrack.server.data import (
     fixations_frame,
@@ -16,6 +16,7 @@ from webeyetrack.server.data import (
 )
 from webeyetrack.server.db import Database
 from webeyetrack.server.quality import stream_quality, validation_summary
+from webeyetrack.server.routers import dashboard
 from webeyetrack.server.routers.common import Id, get_db, owned_session, owned_study, recruitment
 from webeyetrack.server.security import CurrentResearcher, require_researcher
 
@@ -62,6 +63,32 @@ def get_session(session_id: Id, researcher: Researcher, db: DB):
     with db.read() as s:
         sess = owned_session(s, researcher, session_id)
         return _session_out(sess, _counts(s, [sess.id])[sess.id])
+
+
+@router.delete("/sessions/{session_id}", response_model=schemas.WithdrawalOut,
+               responses={200: {"description": "deleted; the audit record"}})
+def delete_session(session_id: Id, researcher: Researcher, db: DB, request: Request,
+                   reason: Annotated[str, Query(max_length=500, description="why (e.g. the participant withdrew)")] = ""):
+    """Delete one session and everything recorded in it (samples, markers, fixations, batches,
+    calibration and validation), for a participant who withdraws. The deletion is audited
+    (``GET /api/studies/{id}/withdrawals``); the session's token stops working (401)."""
+    with db.write() as s:
+        sess = owned_session(s, researcher, session_id)
+        counts = {name: s.execute(select(func.count()).select_from(model).where(model.session_id == session_id))
+                  .scalar_one() for name, model in (("n_samples", models.GazeSample), ("n_markers", models.Marker),
+                                                    ("n_fixations", models.Fixation))}
+        audit = models.Withdrawal(study_id=sess.study_id, session_id=sess.id, researcher_id=researcher.id,
+                                  researcher_name=researcher.name, reason=reason.strip(),
+                                  session_started_at=sess.started_at, deleted_at=models.utcnow(), **counts)
+        s.add(audit)
+        token_hash = sess.token_hash
+        for model in (models.GazeSample, models.Marker, models.Fixation, models.IngestBatch):
+            s.execute(delete(model).where(model.session_id == session_id))
+        s.delete(sess)
+        s.flush()
+        out = dashboard.withdrawal_out(audit)
+    request.app.state.session_cache.drop(token_hash)
+    return out
 
 
 def _context(db: Database, researcher: CurrentResearcher, session_id: int):

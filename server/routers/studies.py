@@ -42,6 +42,7 @@ def create_study(body: schemas.StudyCreate, researcher: Researcher, db: DB):
             researcher_id=researcher.id, name=body.name, description=body.description,
             consent_text=body.consent_text, screen=body.screen.model_dump(),
             calibration=body.calibration.model_dump(), recruitment=body.recruitment.model_dump(),
+            exclusion=body.exclusion.model_dump(),
         )
         s.add(study)
         s.flush()
@@ -70,6 +71,8 @@ def update_study(study_id: Id, body: schemas.StudyUpdate, researcher: Researcher
             study.calibration = body.calibration.model_dump()
         if body.recruitment is not None:
             study.recruitment = body.recruitment.model_dump()
+        if body.exclusion is not None:
+            study.exclusion = body.exclusion.model_dump()
     with db.read() as s:
         return study_out(s, owned_study(s, researcher, study_id))
 

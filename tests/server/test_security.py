@@ -19,6 +19,8 @@ RESEARCHER_ROUTES = [
     ("GET", "/api/studies/{study}/sessions"), ("GET", "/api/sessions/{session}"),
     ("GET", "/api/sessions/{session}/report"), ("GET", "/api/sessions/{session}/plots/timeline.png"),
     ("GET", "/api/sessions/{session}/export/csv"), ("GET", "/api/studies/{study}/export/bids"),
+    ("DELETE", "/api/sessions/{session}"), ("GET", "/api/studies/{study}/dashboard"),
+    ("GET", "/api/studies/{study}/plots/heatmap.png"), ("GET", "/api/studies/{study}/withdrawals"),
 ]
 
 
