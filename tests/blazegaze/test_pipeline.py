@@ -59,6 +59,9 @@ def test_eval_reports_all_methods_on_same_frames(run):
     ev = run["out"] / "eval"
     res = json.loads((ev / "results.json").read_text())
     assert res["ks"] == [0, 1, 3, 5, 9]
+    # the report says how subjects were split (today's person-independent split by default)
+    sp = res["protocol"]["subject_split"]
+    assert sp["kind"] == "subject" and sp["holdout_identities"] == [] and sp["identities"]["test"] == ["toy"]
     assert set(res["methods"]) == {"blazegaze", "blazegaze_corrected", "blazegaze_stage1_head", "webgazer",
                                    "geometry_ridge", "oracle_offset"}
     for m in res["methods"]:

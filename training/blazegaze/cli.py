@@ -37,6 +37,12 @@ def register(subparsers) -> None:
     _add_common(p)
     p.set_defaults(func=_eval)
     p = subparsers.add_parser(
+        "eval-compare", help="one table of several `eval` results (e.g. subject split vs identity held out)")
+    p.add_argument("runs", nargs="+", metavar="NAME=RESULTS_JSON",
+                   help="a name and the results.json an `eval` wrote (OUT/eval/results.json)")
+    p.add_argument("--out", help="also write the table (markdown) to this file")
+    p.set_defaults(func=_eval_compare)
+    p = subparsers.add_parser(
         "convert-dataset",
         help="preprocess a real gaze dataset (published layout) into training shards, as inference does")
     p.add_argument("dataset", choices=["mpiifacegaze", "gazecapture", "eyediap", "eyeofthetyper"])
@@ -123,6 +129,31 @@ def _eval(args) -> int:
         raise CLIError(str(exc)) from exc
     print(format_table(res))
     print(f"reports in {eval_dir(cfg)} (results.json, table.md, per_subject.csv, errors_vs_k.png)")
+    return 0
+
+
+def _eval_compare(args) -> int:
+    import json
+    from pathlib import Path
+
+    from webeyetrack.cli import CLIError
+
+    from .evaluate import compare_splits
+
+    runs = {}
+    for item in args.runs:
+        name, sep, path = item.partition("=")
+        if not sep or not name or not path:
+            raise CLIError(f"expected NAME=RESULTS_JSON, got {item!r}")
+        p = Path(path)
+        if not p.is_file():
+            raise CLIError(f"{p}: no such results file (run `webeyetrack eval` first)")
+        runs[name] = json.loads(p.read_text())
+    table = compare_splits(runs)
+    print(table)
+    if args.out:
+        Path(args.out).parent.mkdir(parents=True, exist_ok=True)
+        Path(args.out).write_text(table + "\n")
     return 0
 
 

@@ -17,6 +17,7 @@ experiment file fails loudly instead of silently using a default.
 from __future__ import annotations
 
 import dataclasses
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -24,6 +25,8 @@ from typing import Any
 import yaml
 
 from webeyetrack import constants
+
+from .data import IDENTITY_PATTERN
 
 
 @dataclass
@@ -37,6 +40,16 @@ class DataConfig:
     test_fraction: float = 0.15
     #: Seed of the subject split (independent of the training seed so splits stay fixed).
     split_seed: int = 0
+    #: Identity-held-out split (issue #13): when non-empty, every subject of these source
+    #: identities is a test subject and no subject of them trains or validates; ``test_fraction``
+    #: is then unused and ``val_fraction`` of the other identities' subjects validate. Empty = the
+    #: person-independent split above (held-out subjects may share a source identity with training
+    #: subjects: for the synthetic engine, variations of the same photo).
+    holdout_identities: list[str] = field(default_factory=list)
+    #: How a subject id names its source identity: a regular expression whose group 1 is the
+    #: identity (the synthetic engine's ids are ``<identity>-v<variation>``); an id that does not
+    #: match is its own identity.
+    identity_pattern: str = IDENTITY_PATTERN
     #: Use at most this many frames per subject (0 = all), to keep CPU runs short.
     max_per_subject: int = 0
     #: Face origin (cm, camera frame) is divided by this before it enters the gaze head.
@@ -242,3 +255,12 @@ def validate(cfg: Config) -> None:
         raise ValueError("eval.calibration_mode must be 'pose_group' or 'random'")
     if not 0 <= cfg.data.val_fraction < 1 or not 0 <= cfg.data.test_fraction < 1:
         raise ValueError("data.val_fraction and data.test_fraction must be in [0, 1)")
+    ho = cfg.data.holdout_identities
+    if not all(isinstance(x, str) and x for x in ho) or len(set(ho)) != len(ho):
+        raise ValueError(f"data.holdout_identities: expected distinct non-empty names, got {ho!r}")
+    try:
+        pat = re.compile(cfg.data.identity_pattern)
+    except re.error as exc:
+        raise ValueError(f"data.identity_pattern: not a regular expression ({exc})") from exc
+    if pat.groups < 1:
+        raise ValueError("data.identity_pattern needs a group (group 1 is the identity)")

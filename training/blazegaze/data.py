@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import re
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -251,6 +252,50 @@ def split_subjects(
         "val": sorted(ordered[n_test : n_test + n_val]),
         "train": sorted(ordered[n_test + n_val :]),
     }
+
+
+#: The synthetic engine's subject ids: ``<identity>-v<variation>`` (config ``data.identity_pattern``).
+IDENTITY_PATTERN = r"^(.+)-v\d+$"
+
+
+def subject_identity(subject: str, pattern: str = IDENTITY_PATTERN) -> str:
+    """The source identity of a subject id: group 1 of ``pattern`` (``data.identity_pattern``), or
+    the id itself when it does not match."""
+    m = re.match(pattern, subject)
+    return m.group(1) if m else subject
+
+
+def split_by_identity(
+    subjects: Sequence[str], holdout: Sequence[str], val_fraction: float, seed: int = 0,
+    pattern: str = IDENTITY_PATTERN,
+) -> dict[str, list[str]]:
+    """Identity-held-out split: every subject of the ``holdout`` identities is a test subject;
+    the other identities' subjects are split into train and val as :func:`split_subjects` does.
+
+    Fails when a held-out identity has no subject (a typo would otherwise test on nothing) or when
+    no other identity is left to train on."""
+    subs = sorted(set(subjects))
+    ident = {s: subject_identity(s, pattern) for s in subs}
+    known = sorted(set(ident.values()))
+    missing = sorted(set(holdout) - set(known))
+    if missing:
+        raise ValueError(f"holdout_identities {missing} have no subject in the data (identities: {known})")
+    test = [s for s in subs if ident[s] in holdout]
+    rest = [s for s in subs if ident[s] not in holdout]
+    if not rest:
+        raise ValueError(f"holding out {sorted(holdout)} leaves no identity to train on (identities: {known})")
+    split = split_subjects(rest, val_fraction, 0.0, seed)
+    split["test"] = test
+    return split
+
+
+def make_split(subjects: Sequence[str], data_cfg) -> dict[str, list[str]]:
+    """The run's subject split from its ``data`` config: identity-held-out when
+    ``holdout_identities`` is set, otherwise person-independent (:func:`split_subjects`)."""
+    if data_cfg.holdout_identities:
+        return split_by_identity(subjects, data_cfg.holdout_identities, data_cfg.val_fraction,
+                                 data_cfg.split_seed, data_cfg.identity_pattern)
+    return split_subjects(subjects, data_cfg.val_fraction, data_cfg.test_fraction, data_cfg.split_seed)
 
 
 def screen_size_cm(frames: Frames) -> np.ndarray:

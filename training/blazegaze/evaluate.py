@@ -41,7 +41,7 @@ from webeyetrack.tracker.correction import fit_output_correction
 
 from .baselines import GeometryRidge, WebGazerRidge, webgazer_features
 from .config import Config
-from .data import screen_size_cm
+from .data import screen_size_cm, subject_identity
 from .maml import HeadMAML, compute_embeddings, load_stage2
 from .stage1 import Prepared, load_stage1
 
@@ -184,7 +184,8 @@ def run_eval(cfg: Config) -> dict:
         raise ValueError("no evaluable subject (each needs more frames than the largest k)")
     results = {"methods": METHODS, "ks": list(e.ks), "subjects": sorted(per), "per_subject": {}, "mean": {},
                "protocol": {"calibration_mode": e.calibration_mode, "repeats": e.repeats, "split": e.split,
-                            "adaptation": {"inner_lr": lr, "inner_steps": steps}},
+                            "adaptation": {"inner_lr": lr, "inner_steps": steps},
+                            "subject_split": describe_split(prep.split, cfg)},
                "error_components": error_components(np.concatenate(comp_res), np.concatenate(comp_subj),
                                                     np.concatenate(comp_group))}
     for m in METHODS:
@@ -198,6 +199,44 @@ def run_eval(cfg: Config) -> dict:
                 results["per_subject"].setdefault(s, {}).setdefault(m, {})[str(k)] = {"cm": float(c_), "deg": float(d_)}
     write_reports(results, eval_dir(cfg))
     return results
+
+
+def describe_split(split: dict[str, list[str]], cfg: Config) -> dict:
+    """How the run's subjects were split, and which source identities each part is made from:
+    ``kind`` is ``"identity"`` (``data.holdout_identities``) or ``"subject"``; with ``"subject"``
+    the test identities usually also train (variations of the same photos)."""
+    ids = {name: sorted({subject_identity(s, cfg.data.identity_pattern) for s in subs}) for name, subs in split.items()}
+    return {"kind": "identity" if cfg.data.holdout_identities else "subject",
+            "holdout_identities": list(cfg.data.holdout_identities),
+            "identities": ids,
+            "test_identities_seen_in_training": sorted(set(ids.get("test", [])) & set(ids.get("train", []))),
+            "subjects": {name: len(subs) for name, subs in split.items()}}
+
+
+#: Methods shown side by side by :func:`compare_splits`.
+COMPARE_METHODS = ("blazegaze", "blazegaze_corrected", "webgazer", "geometry_ridge")
+
+
+def compare_splits(runs: dict[str, dict], methods: tuple[str, ...] = COMPARE_METHODS) -> str:
+    """One markdown table of several evaluations (``name -> results.json`` contents), e.g. today's
+    person-independent split beside the two identity-held-out directions: mean error over test
+    subjects, cm (deg), for every k the runs share."""
+    if not runs:
+        raise ValueError("compare_splits: no runs")
+    ks = [k for k in next(iter(runs.values()))["ks"] if all(k in r["ks"] for r in runs.values())]
+    lines = ["| split | test identities (seen in training) | subjects | method | "
+             + " | ".join(f"k={k} cm (deg)" for k in ks) + " |",
+             "|" + "---|" * (len(ks) + 4)]
+    for name, r in runs.items():
+        sp = r.get("protocol", {}).get("subject_split", {})
+        test_ids = ", ".join(sp.get("identities", {}).get("test", [])) or "?"
+        seen = ", ".join(sp.get("test_identities_seen_in_training", [])) or "none"
+        for m in methods:
+            if m not in r["mean"]:
+                continue
+            cells = [f"{r['mean'][m][str(k)]['cm']:.2f} ({r['mean'][m][str(k)]['deg']:.2f})" for k in ks]
+            lines.append(f"| {name} | {test_ids} ({seen}) | {len(r['subjects'])} | {m} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
 
 
 def eval_dir(cfg: Config, mode: str | None = None) -> Path:

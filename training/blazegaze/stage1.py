@@ -21,7 +21,7 @@ from webeyetrack.geometry.screen import Screen
 
 from . import keras_modules
 from .config import Config
-from .data import ShardDataset, split_subjects
+from .data import ShardDataset, make_split
 from .losses import (
     embedding_consistency_loss,
     grid_weights,
@@ -55,9 +55,7 @@ class Prepared:
         self.cfg = cfg
         self.ds = ShardDataset(cfg.data.dirs)
         check_label_screen(cfg, self.ds.manifests)
-        self.split = split_subjects(
-            self.ds.subjects, cfg.data.val_fraction, cfg.data.test_fraction, cfg.data.split_seed
-        )
+        self.split = make_split(self.ds.subjects, cfg.data)
         f = self.ds.frames
         self.pose = pose_features(f["head_R"], f["face_origin_cm"], cfg.data.face_origin_scale_cm)
         self.target = f["target_norm"].astype(np.float32)
