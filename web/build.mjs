@@ -10,6 +10,7 @@
 //   web/dist/demo.js / .min.js               the demo page's script (web/public/index.html)
 //   web/dist/chunks/*                        lazily loaded code (the optional tasks-vision backend)
 //   web/dist/webgazer.js / .min.js           the WebGazer drop-in, a classic script defining window.webgazer
+//   web/dist/jspsych-webeyetrack.js / .min.js  the jsPsych 8 extension and plugins (classic script, globals)
 //   web/dist/webeyetrack.d.ts                type declarations (web/src/index.d.ts + generated namespaces)
 //   web/dist/face_geometry.json, landmarks/, models/blazegaze/, tfjs-backend-wasm/
 //                                            the asset kit: with the workers, everything `assetBase` points at
@@ -108,10 +109,18 @@ export async function copyKit() {
   return missing;
 }
 
-/** The WebGazer drop-in: one classic script (IIFE) defining window.webgazer. @param {boolean} minify */
-function webgazerOptions(minify) {
+/**
+ * Classic scripts (IIFE): the WebGazer drop-in (window.webgazer) and the jsPsych integration
+ * (jsPsychExtensionWebEyeTrack and the plugins' globals).
+ * @param {boolean} minify
+ */
+function classicOptions(minify) {
+  const m = minify ? '.min' : '';
   return {
-    entryPoints: { [minify ? 'webgazer.min' : 'webgazer']: path.join(src, 'integrations', 'webgazer_global.js') },
+    entryPoints: {
+      [`webgazer${m}`]: path.join(src, 'integrations', 'webgazer_global.js'),
+      [`jspsych-webeyetrack${m}`]: path.join(src, 'integrations', 'jspsych_global.js'),
+    },
     outdir: dist, bundle: true, format: 'iife', platform: 'browser', target: ['es2020'], sourcemap: true, minify,
     legalComments: 'linked', logLevel: 'warning', metafile: true,
   };
@@ -121,7 +130,7 @@ export async function build() {
   // Files are overwritten in place (never a moment without a bundle, should a server be serving
   // web/dist meanwhile); chunks left over from earlier builds are removed afterwards.
   await mkdir(dist, { recursive: true });
-  const results = await Promise.all([options(false), options(true), webgazerOptions(false), webgazerOptions(true)].map((o) => esbuild.build(o)));
+  const results = await Promise.all([options(false), options(true), classicOptions(false), classicOptions(true)].map((o) => esbuild.build(o)));
   await writeFile(path.join(dist, 'webeyetrack.d.ts'), await declarations());
   for (const m of await copyKit()) console.warn(`asset kit: ${m} is missing (run \`webeyetrack build-assets\`)`);
   const outputs = results.flatMap((r) => Object.entries(r.metafile.outputs));

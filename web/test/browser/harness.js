@@ -54,7 +54,8 @@ export function makeFakeWebcam(out, extraArgs = []) {
 
 /**
  * Start `.venv/bin/webeyetrack serve` on a free port and wait for /api/health.
- * @returns {Promise<{url: string, stop: () => Promise<void>}>}
+ * `dataDir` is its data directory (e.g. for `webeyetrack admin --data-dir DIR create-researcher`).
+ * @returns {Promise<{url: string, dataDir: string, stop: () => Promise<void>}>}
  */
 export async function startServer({ timeoutMs = 40000 } = {}) {
   const port = await freePort();
@@ -87,6 +88,7 @@ export async function startServer({ timeoutMs = 40000 } = {}) {
   }
   return {
     url,
+    dataDir,
     async stop() {
       if (!exited) {
         const done = new Promise((r) => proc.once('exit', r));
