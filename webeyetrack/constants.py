@@ -30,9 +30,9 @@ ROTATION_REFINE_ITERATIONS = 20
 #: Procrustes weights; the shipped BlazeGaze was trained on its outputs, so it stays the default.
 #: ``"perspective"``: the iris size from the horizontal ring diameters only (the vertical ones
 #: follow the lids: 14 % short on renders) and the rotation refinement with equal weights on the
-#: same 33 landmarks (MediaPipe's weights favour the cheeks and chin, which fit the canonical face
-#: worst); on held-out renders 3.2 vs 4.7 deg median rotation error and a depth bias of -4 % instead
-#: of +5 % (benchmarks/headpose_accuracy.py, docs/headpose/). Changing it changes BlazeGaze's inputs.
+#: same 33 landmarks (MediaPipe's weights put a third on the nose wings and jaw points); on renders
+#: 3.3 vs 4.6 deg median rotation error and a depth bias of -4 % instead of +5 %
+#: (benchmarks/headpose_accuracy.py, docs/headpose/README.md). Changing it changes BlazeGaze's inputs.
 HEAD_POSE_METHOD = "paper"
 HEAD_POSE_METHODS = ("paper", "perspective")
 
