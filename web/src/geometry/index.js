@@ -8,7 +8,6 @@ export {
   weightedProcrustes,
   unitDepthCloud,
   irisDiameter,
-  rotationWeights,
   faceWidthFromIris,
   refineDepth,
   eulerAnglesDeg,
