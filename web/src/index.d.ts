@@ -49,6 +49,40 @@ export declare function createFaceLandmarker(options?: FaceLandmarkerOptions): P
 export declare function largestFaceToPixels(faces: Array<Array<{ x: number; y: number; z: number }>>, width: number, height: number): LandmarkResult;
 export declare function imageSize(image: ImageSource): { width: number; height: number };
 export declare const DEFAULT_FACE_MESH_BASE: string;
+
+/** A landmark result of the CPU path: a LandmarkResult plus what the path did for this frame. */
+export interface CpuLandmarkResult extends LandmarkResult {
+  /** the face detector ran for this frame (no face was tracked, or static-image mode) */
+  detected: boolean;
+  /** the mesh's face-presence score in [0, 1] (0 without a face) */
+  presence: number;
+  /** the normalised rotated region the mesh looked at */
+  roi: { xCenter: number; yCenter: number; width: number; height: number; rotation: number } | null;
+  timings: { detectorMs: number; meshMs: number; totalMs: number };
+}
+export interface CpuLandmarkerOptions {
+  /** the caller's TF.js module (its backend as set, e.g. 'wasm') */
+  tf: unknown;
+  /** URL prefix of the detector and mesh graph models ['/assets/landmarks/'] */
+  modelBase?: string;
+  /** tf.io handlers instead of URLs */
+  ioHandlers?: { detector: unknown; mesh: unknown };
+  /** detect on every call instead of tracking [false] */
+  staticImageMode?: boolean;
+  minDetectionConfidence?: number;
+  minTrackingConfidence?: number;
+}
+/** MediaPipe's face mesh pipeline on TF.js (the tracker's 'cpu' landmark path). */
+export declare class CpuFaceLandmarker {
+  readonly backend: 'cpu';
+  /** landmarks of the tracked (or newly detected) face; image: RGBA (ImageData) or RGB bytes */
+  detect(image: { data: Uint8Array | Uint8ClampedArray; width: number; height: number; channels?: number }): CpuLandmarkResult;
+  /** forget the tracked face: the next frame runs the detector */
+  reset(): void;
+  close(): void;
+}
+export declare function createCpuFaceLandmarker(options: CpuLandmarkerOptions): Promise<CpuFaceLandmarker>;
+export declare const DEFAULT_LANDMARK_MODEL_BASE: string;
 export declare const DEFAULT_TASKS_WASM_BASE: string;
 
 // ---- camera ----
