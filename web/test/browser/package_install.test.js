@@ -96,7 +96,8 @@ after(async () => {
 test('npm pack -> install -> esbuild -> a tracked session from another origin, assets from one assetBase', { timeout: 240000 }, async () => {
   // What the tarball holds: the library, both workers, the prebuilt canonical face, the models, the wasm.
   for (const f of ['webeyetrack.js', 'webeyetrack.d.ts', 'tracker_worker.js', 'landmark_worker.js', 'face_geometry.json',
-    'landmarks/facemesh-attention.json', 'models/blazegaze/model_card.json', 'tfjs-backend-wasm/tfjs-backend-wasm-simd.wasm']) {
+    'landmarks/facemesh-attention.json', 'models/blazegaze/model_card.json', 'tfjs-backend-wasm/tfjs-backend-wasm-simd.wasm',
+    'webgazer.js', 'jspsych-webeyetrack.js']) {
     assert.ok(existsSync(path.join(kitDir, f)), `the installed package lacks web/dist/${f}`);
   }
   assert.ok(!existsSync(path.join(kitDir, 'demo.js')), 'the demo page script is not part of the package');
