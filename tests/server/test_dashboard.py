@@ -65,7 +65,8 @@ def test_dashboard_flags_and_pools_only_included_sessions(env):
     assert r.headers["x-gaze-samples"] == str(60 * 3 + 30)
 
 
-def test_withdrawal_deletes_one_session_and_is_audited(env):
+def test_withdrawal_deletes_one_session_and_is_audited(backend_env):
+    env = backend_env
     study = env.study()
     link = env.link(study["id"], max_sessions=5)["token"]
     keep = record(env, link, offset=0.01)

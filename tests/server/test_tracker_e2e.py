@@ -77,6 +77,14 @@ def test_participant_session_with_the_tracker(tmp_path):
             assert rep["validation"]["screen_size_assumed"]  # the participant had no card at hand
             csv = c.get(f"/api/sessions/{sess['id']}/export/csv").text
             assert len(csv.strip().splitlines()) == sess["n_samples"] + 1
+            # the tracker's own states, and head pose + distance uploaded with every measured face
+            import pandas as pd
+
+            smp = pd.read_csv(io.StringIO(csv))
+            assert set(smp["state"]) <= {"ok", "blink", "noFace", "uncalibrated"} and "ok" in set(smp["state"])
+            ok = smp[smp["state"] == "ok"]
+            assert ok[["head_yaw_deg", "head_z_cm", "distance_cm"]].notna().all().all(), ok.head()
+            assert ((ok["head_z_cm"] > 20) & (ok["head_z_cm"] < 150)).all()
             for url in rep["plots"].values():
                 assert c.get(url).content[:4] == b"\x89PNG"
     finally:
