@@ -24,7 +24,8 @@ NODE = shutil.which("node")
 
 @pytest.mark.skipif(NODE is None, reason="node not installed")
 def test_upload_queue_and_screen_size_unit_tests():
-    r = subprocess.run([NODE, "--test", str(JS_DIR / "upload_queue.test.mjs"), str(JS_DIR / "screen_size.test.mjs")], capture_output=True, text=True,
+    r = subprocess.run([NODE, "--test", str(JS_DIR / "upload_queue.test.mjs"), str(JS_DIR / "screen_size.test.mjs"),
+                        str(JS_DIR / "gaze_source.test.mjs")], capture_output=True, text=True,
                        timeout=60, cwd=paths.REPO_ROOT)
     assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-2000:]
 

@@ -115,3 +115,19 @@ test('a full buffer is sealed early (server batch limit)', async () => {
   await q.stop();
   assert.deepEqual([...server.stored.values()].map((b) => b.samples.length), [10, 10, 5]);
 });
+
+test('fixations travel in the batches with the samples; batches without them carry no field', async () => {
+  const server = fakeServer();
+  const q = await new UploadQueue({ session: 's-fix', send: server.send, store: new MemoryStore(), timers: fastTimers, baseMs: 1 }).init();
+  q.start();
+  q.addSample({ t_ms: 1, x: 0, y: 0, state: 'ok', head_yaw_deg: 3 });
+  await q.seal();
+  q.addFixation({ fixation_id: 4, onset_ms: 0, duration_ms: 120, x: 0.1, y: -0.1, n_samples: 4 });
+  await q.seal();
+  assert.equal(await q.flush(2000), true);
+  await q.stop();
+  const [b0, b1] = [...server.stored.values()].sort((a, b) => a.seq - b.seq);
+  assert.equal('fixations' in b0, false);
+  assert.deepEqual(b1.fixations, [{ fixation_id: 4, onset_ms: 0, duration_ms: 120, x: 0.1, y: -0.1, n_samples: 4 }]);
+  assert.equal(b0.samples[0].head_yaw_deg, 3);
+});
