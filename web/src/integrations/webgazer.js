@@ -15,6 +15,7 @@
 //                                 'move' events are ignored (a pointer is no evidence of where one looks).
 //                                 The head is then personalised on device, and saved when
 //                                 saveDataAcrossSessions is on (WebGazer's default).
+//   add/removeMouseEventListeners()  page clicks as recordScreenPosition(x, y, 'click'); on after begin(), as in WebGazer
 //   clearData()                   forget (and delete) the calibration
 //   setRegression / setTracker / applyKalmanFilter   accepted, no effect (one model; One Euro smoothing)
 // Differences from WebGazer: no prediction before calibration (null instead of a guess); the mouse's
@@ -110,6 +111,7 @@ export function createWebgazer({ assetBase = null, options = {} } = {}) {
     });
     dot = new GazeDot(params.gazeDotId);
     applyVisibility();
+    webgazer.addMouseEventListeners(); // as WebGazer: clicks calibrate from the start (jsPsych's extension turns it off)
   }
 
   function flush() {

@@ -90,6 +90,32 @@ test('a stock jsPsych + WebGazer experiment runs on the drop-in; webgazer_data h
   assert.ok(inside.length >= 0.9 * gaze.length, `${inside.length} of ${gaze.length} samples near the viewport`);
   const box = trial.webgazer_targets['#target'];
   assert.ok(box && box.width > 0 && box.height > 0, JSON.stringify(trial.webgazer_targets));
+
+  // WebGazer's click calibration: after clearData(), clicks on the page (mouse listeners on) are
+  // calibration clicks of the tracker (the frames just before each click), and personalise it again.
+  const clicks = await page.evaluate(async () => {
+    window.webgazer.clearData();
+    await window.webgazer.settled();
+    const cleared = { ...window.webgazer.calibration, prediction: await window.webgazer.getCurrentPrediction() };
+    window.webgazer.addMouseEventListeners();
+    return cleared;
+  });
+  assert.equal(clicks.points + clicks.clicks + clicks.personalised, 0);
+  await page.waitForTimeout(500);
+  assert.equal(await page.evaluate(() => window.webgazer.webeyetrack.lastSample.state), 'uncalibrated', 'clearData forgets the calibration');
+  for (const [x, y] of [[150, 150], [950, 150], [550, 450], [150, 750], [950, 750]]) {
+    await page.waitForTimeout(700);
+    await page.mouse.click(x, y);
+  }
+  const afterClicks = await page.evaluate(async () => {
+    await window.webgazer.settled();
+    await new Promise((r) => setTimeout(r, 500));
+    return { ...window.webgazer.calibration, prediction: await window.webgazer.getCurrentPrediction() };
+  });
+  assert.equal(afterClicks.clicks, 5, JSON.stringify(afterClicks));
+  assert.equal(afterClicks.points, 0, 'single clicks are clicks, not dwells');
+  assert.ok(afterClicks.personalised >= 1 && afterClicks.lastError === null, JSON.stringify(afterClicks));
+  assert.ok(afterClicks.prediction && Number.isFinite(afterClicks.prediction.x), 'calibrated again by clicks');
   assert.deepEqual(browser.blocked, []);
   assert.deepEqual(errors, []);
   await page.close();
