@@ -10,7 +10,7 @@ Layout (one subject per session, ``sub-<session id>``; the task label is the stu
 
 Clocks and units: zero is the session start (the participant page's clock). ``events.tsv`` onsets
 are seconds; the physio ``timestamp`` column and the ``physioevents`` onsets and durations are
-milliseconds on the same clock (``StartTime`` = first sample, s). Gaze ``x_coordinate`` /
+milliseconds on the same clock (``StartTime`` = first sample, s); every ``duration`` is in seconds. Gaze ``x_coordinate`` /
 ``y_coordinate`` are CSS pixels of the stimulus area from its top-left corner
 (``SampleCoordinateSystem`` gaze-on-screen; ``StimulusPresentation.ScreenOrigin`` top-left), the
 screen size is in m and the eye-screen distance in m, as BIDS wants (``ScreenDistance``: the median
@@ -38,6 +38,9 @@ if TYPE_CHECKING:
     import pandas as pd
 
 BIDS_VERSION = "1.11.1"
+#: what the participant page tells the participant (web/public/study/participant.html)
+INSTRUCTIONS = ("Sit still with the face visible to the webcam; look at each calibration and validation dot "
+                "until it disappears; then look at the stimuli as you like.")
 RECORDING = "eye1"
 
 PHYSIO_COLUMNS = {
@@ -64,7 +67,7 @@ _SAMPLE_TO_PHYSIO = {"state": "state", "fixation_id": "fixation_id", "confidence
                      "head_roll_deg": "head_roll", "head_x_cm": "head_x", "head_y_cm": "head_y", "head_z_cm": "head_z"}
 PHYSIOEVENTS_COLUMNS = {
     "onset": {"Description": "start of the event on the physio timestamp clock", "Units": "ms"},
-    "duration": {"Description": "duration of the event", "Units": "ms"},
+    "duration": {"Description": "duration of the event", "Units": "s"},
     "trial_type": {"Description": "kind of event", "Levels": {
         "fixation": "a fixation detected by the tracker (I-VT)", "blink": "a run of samples with state blink",
         "message": "a marker sent by the experiment page (see message)"}},
@@ -167,9 +170,9 @@ def _blinks(samples: pd.DataFrame) -> list[tuple[float, float]]:
 def _physioevents(samples, markers, fixations, stimuli, w_px, h_px) -> pd.DataFrame:
     import pandas as pd
 
-    rows = [(f.onset_ms, f.duration_ms, "fixation", None, (f.x + 0.5) * w_px, (f.y + 0.5) * h_px, int(f.fixation_id))
+    rows = [(f.onset_ms, f.duration_ms / 1000.0, "fixation", None, (f.x + 0.5) * w_px, (f.y + 0.5) * h_px, int(f.fixation_id))
             for f in fixations.itertuples()]
-    rows += [(t0, dur, "blink", None, None, None, None) for t0, dur in _blinks(samples)]
+    rows += [(t0, dur / 1000.0, "blink", None, None, None, None) for t0, dur in _blinks(samples)]
     for m in markers.itertuples():
         what = m.kind
         if m.stimulus_id is not None and not (isinstance(m.stimulus_id, float) and np.isnan(m.stimulus_id)) \
@@ -258,7 +261,8 @@ def bids_files(study: dict, sessions: list[dict], samples: pd.DataFrame, markers
 
         files[f"{stem}_events.tsv"] = _tsv(_events(mk, stimuli))
         task_meta = {"TaskName": study["name"], **({"TaskDescription": study["description"]}
-                                                   if study.get("description") else {})}
+                                                   if study.get("description") else {}),
+                     "Instructions": INSTRUCTIONS}
         files[f"{stem}_events.json"] = _json({
             **task_meta,
             **{k: v for k, v in EVENTS_COLUMNS.items() if k not in ("onset", "duration")},
@@ -315,6 +319,7 @@ def bids_files(study: dict, sessions: list[dict], samples: pd.DataFrame, markers
         pev = _physioevents(smp, mk, fx, stimuli, w_px, h_px)
         files[f"{stem}_recording-{RECORDING}_physioevents.tsv.gz"] = _gz(_tsv(pev, header=False))
         files[f"{stem}_recording-{RECORDING}_physioevents.json"] = _json({
+            "TaskName": study["name"],
             "Columns": list(pev.columns), "OnsetSource": "timestamp",
             "Description": "fixations and blinks from the tracker, and the experiment page's markers",
             **PHYSIOEVENTS_COLUMNS,

@@ -84,6 +84,8 @@ def test_bids_validator_reports_no_errors(exported):
     errors = [i for i in issues if i["severity"] == "error"]
     assert errors == [], json.dumps(errors, indent=1)[:4000]
     warnings = sorted({(i["code"], i.get("subCode", "")) for i in issues if i["severity"] == "warning"})
+    # what is left are recommendations the server cannot know (license, institution, ontology ids)
+    assert {c for c, _ in warnings} <= {"JSON_KEY_RECOMMENDED", "SIDECAR_KEY_RECOMMENDED", "TOO_FEW_AUTHORS"}, warnings
     print("BIDS validator:", report.get("summary", {}).get("schemaVersion"), "0 errors; warnings:", warnings)
 
 
@@ -120,7 +122,8 @@ def test_bids_files_are_the_eye_tracking_ones(exported):
     kinds = pev["trial_type"].value_counts().to_dict()
     assert kinds == {"fixation": 3, "blink": 1, "message": 5}
     blink = pev[pev["trial_type"] == "blink"].iloc[0]
-    assert blink["onset"] == pytest.approx(10 * 1000 / 30) and blink["duration"] == pytest.approx(4 * 1000 / 30)
+    assert blink["onset"] == pytest.approx(10 * 1000 / 30) and blink["duration"] == pytest.approx(4 / 30)  # ms, s
+    assert pev.loc[pev["trial_type"] == "fixation", "duration"].tolist() == [0.3] * 3
     assert pev["onset"].is_monotonic_increasing
     msg = pev.loc[pev["trial_type"] == "message", "message"].tolist()
     assert "calibration_start" in msg and any(m.startswith("stimulus_onset stimulus") for m in msg)
