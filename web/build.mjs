@@ -7,6 +7,7 @@
 //   web/dist/webeyetrack.js / .min.js        the library developers embed (web/src/index.js)
 //   web/dist/tracker_worker.js / .min.js     Web Worker running the tracker (web/src/tracker_worker.js)
 //   web/dist/landmark_worker.js / .min.js    Web Worker running the CPU landmark path (web/src/landmark_worker.js)
+//   web/dist/jspsych.js / .min.js            the jsPsych extension and plugins as an ES module (`webeyetrack/jspsych`)
 //   web/dist/demo.js / .min.js               the demo page's script (web/public/index.html)
 //   web/dist/chunks/*                        lazily loaded code (the optional tasks-vision backend)
 //   web/dist/webgazer.js / .min.js           the WebGazer drop-in, a classic script defining window.webgazer
@@ -33,6 +34,7 @@ export const ENTRIES = {
   webeyetrack: path.join(src, 'index.js'),
   tracker_worker: path.join(src, 'tracker_worker.js'),
   landmark_worker: path.join(src, 'landmark_worker.js'),
+  jspsych: path.join(src, 'integrations', 'jspsych.js'),
   demo: path.join(src, 'demo', 'main.js'),
 };
 

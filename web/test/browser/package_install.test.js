@@ -20,6 +20,7 @@ let work, browser, appServer, assetServer, kitDir;
 
 const APP = `
 import { WebEyeTrack, VERSION } from 'webeyetrack';
+import { WebEyeTrackExtension, WebEyeTrackValidatePlugin } from 'webeyetrack/jspsych';
 
 const assetBase = document.querySelector('meta[name="webeyetrack-assets"]').content;
 const log = (m) => { document.getElementById('log').textContent += m + '\\n'; };
@@ -49,7 +50,7 @@ async function run() {
   await waitFrames(5);
   const last = samples[samples.length - 1];
   const result = {
-    version: VERSION, options: tracker.options, info: tracker.info, before, frames: tracker.frames,
+    version: VERSION, jspsych: [WebEyeTrackExtension.info.name, WebEyeTrackValidatePlugin.info.name], options: tracker.options, info: tracker.info, before, frames: tracker.frames,
     withPose: samples.filter((s) => s.headPose).length,
     last: { state: last.state, xPx: last.xPx, yPx: last.yPx, x: last.x, y: last.y },
   };
@@ -110,6 +111,7 @@ test('npm pack -> install -> esbuild -> a tracked session from another origin, a
   const r = await page.evaluate(() => window.__result);
   assert.equal(r.error, undefined, `session failed: ${r.error}`);
   assert.equal(r.version, '0.1.0');
+  assert.deepEqual(r.jspsych, ['webeyetrack', 'webeyetrack-validate'], 'webeyetrack/jspsych resolves and bundles');
   const base = `${assetServer.url}webeyetrack/`;
   assert.equal(r.options.workerUrl, `${base}tracker_worker.js`);
   assert.equal(r.options.modelUrl, `${base}models/blazegaze/`);
