@@ -134,6 +134,7 @@ export async function build() {
   await mkdir(dist, { recursive: true });
   const results = await Promise.all([options(false), options(true), classicOptions(false), classicOptions(true)].map((o) => esbuild.build(o)));
   await writeFile(path.join(dist, 'webeyetrack.d.ts'), await declarations());
+  await cp(path.join(src, 'integrations', 'jspsych.d.ts'), path.join(dist, 'jspsych.d.ts'));
   for (const m of await copyKit()) console.warn(`asset kit: ${m} is missing (run \`webeyetrack build-assets\`)`);
   const outputs = results.flatMap((r) => Object.entries(r.metafile.outputs));
   const current = new Set(outputs.map(([file]) => path.resolve(file)));
