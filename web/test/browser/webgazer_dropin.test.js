@@ -39,6 +39,7 @@ test('a stock jsPsych + WebGazer experiment runs on the drop-in; webgazer_data h
   await page.goto(`${server.url}/examples/webgazer/`);
   // init-camera: the button is enabled once our face box turns green (the guide says 'good').
   await page.waitForSelector('#jspsych-wg-cont:not([disabled])', { timeout: 90000 });
+  if (process.env.WEBEYETRACK_SCREENSHOTS) await page.screenshot({ path: path.join(process.env.WEBEYETRACK_SCREENSHOTS, 'webgazer_dropin_init_camera.png') });
   const beforeCal = await page.evaluate(async () => ({
     calibration: window.webgazer.calibration,
     prediction: await window.webgazer.getCurrentPrediction(),
