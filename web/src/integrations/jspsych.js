@@ -169,6 +169,8 @@ export class WebEyeTrackExtension {
     this.offset = null; // performance.now() - sample clock, from the last frame
     this.calibrated = false;
     this.lastValidation = null;
+    /** @type {import('../tracker/fixation.js').FixationEvent | null} the confirmed fixation going on now */
+    this.openFixation = null;
   }
 
   /**
@@ -219,25 +221,25 @@ export class WebEyeTrackExtension {
     const captured = performance.now() - (Number.isFinite(timings?.total) ? timings.total : 0);
     this.offset = captured - s.t;
     this.upload?.addSample(s);
-    for (const e of r.events) this.upload?.addFixation(e);
+    for (const e of r.events) {
+      this.upload?.addFixation(e);
+      if (e.type === 'start') this.openFixation = e;
+      else if (this.openFixation?.id === e.id) this.openFixation = null;
+    }
     const tr = this.trial;
     if (!tr || tr.onset === null) return;
     const t = captured - tr.onset;
     if (t >= 0) {
       const p = pagePoint(s);
       tr.samples.push({ t: Math.round(t), x: p ? round1(p.x) : null, y: p ? round1(p.y) : null, state: s.state, fixation: s.fixationId ?? null });
+      if (this.openFixation && s.fixationId === this.openFixation.id) tr.openUntil = s.t;
     }
     for (const e of r.events) {
-      if (e.type === 'start') {
-        tr.open = e;
-        continue;
-      }
-      if (tr.open?.id === e.id) tr.open = null;
+      if (e.type !== 'end') continue;
       const start = e.startMs + this.offset - tr.onset;
       if (start + e.durationMs < 0) continue;
       tr.fixations.push({ id: e.id, t: Math.round(start), duration: Math.round(e.durationMs), x: round1((e.x + 0.5) * innerWidth), y: round1((e.y + 0.5) * innerHeight) });
     }
-    if (tr.open && s.fixationId === tr.open.id) tr.openUntil = s.t;
   }
 
   _measureTargets() {
@@ -256,7 +258,7 @@ export class WebEyeTrackExtension {
 
   /** @param {{targets?: string[]}} [params] */
   on_start(params = {}) {
-    this.trial = { selectors: params.targets ?? [], targets: {}, samples: [], fixations: [], onset: null, observer: null, open: null, openUntil: undefined };
+    this.trial = { selectors: params.targets ?? [], targets: {}, samples: [], fixations: [], onset: null, observer: null, openUntil: undefined };
     const root = this.jsPsych.getDisplayElement();
     const measure = () => this._measureTargets();
     // Elements appear (childList), get their size (a canvas's width / height attributes) or load (an img).
@@ -290,9 +292,10 @@ export class WebEyeTrackExtension {
     this.trial = null;
     tr.observer?.disconnect();
     tr.unlisten?.();
-    if (tr.open && tr.openUntil !== undefined && this.offset !== null) {
-      // The fixation still going on at the trial's end: its duration so far, flagged `ongoing`.
-      const e = tr.open;
+    const e = this.openFixation;
+    if (e && tr.openUntil !== undefined && this.offset !== null) {
+      // The fixation still going on at the trial's end (it may have begun before the trial): its
+      // duration so far, flagged `ongoing`.
       tr.fixations.push({
         id: e.id, t: Math.round(e.startMs + this.offset - tr.onset), duration: Math.round(tr.openUntil - e.startMs),
         x: round1((e.x + 0.5) * innerWidth), y: round1((e.y + 0.5) * innerHeight), ongoing: true,

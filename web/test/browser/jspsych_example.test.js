@@ -4,9 +4,9 @@
 // with its recalibration loop -> a reading page and a free-viewing image recorded by the
 // `webeyetrack` extension -> the session uploaded to the study server.
 //
-// Coordinates: the fake face never moves its eyes, so after calibration every answer is the same
-// physical point, which the personalisation puts at the centroid of the calibration dots: the
-// viewport's centre in page px. The trial samples must sit there (within the validation's own
+// Coordinates: the fake face is a still photograph (the clip repeats one frame), so after calibration
+// every answer is the same physical point, which the personalisation puts at the centroid of the
+// calibration dots: the viewport's centre in page px. The trial samples must sit there (within the validation's own
 // accuracy, plus a margin); in screen px (the tracker's xPx, 1920 x 1080 here) they would not.
 
 import assert from 'node:assert/strict';
@@ -24,7 +24,7 @@ let server, browser, clipDir, researcher;
 before(async () => {
   await build();
   clipDir = tempDir('webeyetrack-webcam-');
-  const clip = zoomY4m(makeFakeWebcam(path.join(clipDir, 'astronaut.y4m'), ['--frames', '60']), path.join(clipDir, 'closeup.y4m'), { cx: 0.47, cy: 0.27, zoom: 1.8 });
+  const clip = zoomY4m(makeFakeWebcam(path.join(clipDir, 'astronaut.y4m'), ['--frames', '60']), path.join(clipDir, 'closeup.y4m'), { cx: 0.47, cy: 0.27, zoom: 1.8, still: true });
   server = await startServer();
   const out = execFileSync(path.join(REPO_ROOT, '.venv', 'bin', 'webeyetrack'), ['admin', '--data-dir', server.dataDir, 'create-researcher', 'jspsych-test'], { encoding: 'utf8' });
   researcher = out.trim().split('\n').pop().trim();
@@ -88,9 +88,10 @@ test('/examples/jspsych/ end to end: trial data in viewport px, fixations, targe
   assert.ok(Math.abs(val.accuracy_px - expectedPx) <= 0.15 * expectedPx, `validation accuracy ${val.accuracy_px} px, dots ${Math.round(expectedPx)} px from the answer`);
 
   const centre = [viewport[0] / 2, viewport[1] / 2];
-  // Allowed offset from the centroid of the calibration dots (the viewport's centre): 10 % of the
-  // viewport's width, 110 px. The same point in screen px (960, 540) is 420 px away.
-  const tolPx = 0.1 * viewport[0];
+  // Allowed offset from the centroid of the calibration dots (the viewport's centre): 60 px (measured:
+  // 0 to 21 px over runs; the correction's ridge does not move the answer all the way). The same point
+  // in screen px, or with an axis flipped, would be hundreds of px away.
+  const tolPx = 60;
   for (const [trial, selector] of [[reading, '#reading-text'], [image, '#jspsych-image-keyboard-response-stimulus']]) {
     const s = trial.webeyetrack_samples;
     assert.ok(s.length >= 20, `${trial.task}: ${s.length} samples`);
@@ -129,6 +130,11 @@ test('/examples/jspsych/ end to end: trial data in viewport px, fixations, targe
   assert.ok(sess.n_markers >= 2 * 5, `${sess.n_markers} markers`);
   const report = await api('GET', `/api/sessions/${sess.id}/report`);
   assert.ok(report.validation, 'the validation reached the server');
+  // The server computes the accuracy from the raw validation samples uploaded: the same figure (measured: equal
+  // to 0.01 deg) means the upload's normalised coordinates and screen are the page's.
+  const serverDeg = report.validation.accuracy_deg;
+  t.diagnostic(`validation accuracy: plugin ${val.accuracy_deg} deg, server ${serverDeg} deg`);
+  assert.ok(Math.abs(serverDeg - val.accuracy_deg) <= 0.05 * val.accuracy_deg, `server ${serverDeg} deg vs plugin ${val.accuracy_deg} deg`);
   assert.deepEqual(browser.blocked, []);
   assert.deepEqual(errors, []);
   await page.close();
