@@ -139,3 +139,29 @@ test('/examples/jspsych/ end to end: trial data in viewport px, fixations, targe
   assert.deepEqual(errors, []);
   await page.close();
 });
+
+test('a second visit reuses the saved calibration (use_saved) and passes a lenient validation at once', { timeout: 240000 }, async () => {
+  // Same browser profile as the first test, so its IndexedDB holds the calibration saved there.
+  const page = await browser.context.newPage();
+  const errors = [];
+  page.on('pageerror', (err) => errors.push(String(err)));
+  await page.goto(`${server.url}/examples/jspsych/?useSaved=1&dotMs=1000&recalibrations=2&imageMs=1500&thresholdDeg=45`);
+  await page.waitForSelector('#webeyetrack-init-continue:not([disabled])', { timeout: 90000 });
+  await page.click('#webeyetrack-init-continue');
+  await page.waitForSelector('#reading-text', { timeout: 90000 });
+  await page.waitForTimeout(1500);
+  await page.click('#jspsych-html-button-response-btngroup button');
+  await page.waitForSelector('body[data-finished="true"]', { timeout: 60000 });
+  const { data, upload } = await page.evaluate(() => ({ data: window.experimentData, upload: window.uploadSummary }));
+  const [, cal, val, reading] = data;
+  assert.equal(cal.source, 'saved', 'the calibration saved by the first visit was loaded');
+  assert.deepEqual(cal.points, []);
+  assert.ok(val.accuracy_deg <= 45 && val.passed, `accuracy ${val.accuracy_deg} deg`);
+  assert.equal(val.attempts, 1, 'passed at once: no recalibration');
+  assert.equal(val.recalibrations, 0);
+  assert.ok(reading.webeyetrack_samples.filter((x) => x.state === 'ok').length >= 10, 'calibrated gaze from the restored head');
+  assert.equal(upload, null, 'no participant link: nothing uploaded');
+  assert.deepEqual(browser.blocked, []);
+  assert.deepEqual(errors, []);
+  await page.close();
+});
