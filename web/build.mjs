@@ -91,6 +91,9 @@ export const KIT = [
   { to: 'face_geometry.json', from: path.join(here, 'assets', 'face_geometry.json') },
   { to: 'landmarks', from: path.join(repo, 'webeyetrack', 'assets', 'landmarks') },
   { to: 'tfjs-backend-wasm', from: path.join(repo, 'node_modules', '@tensorflow', 'tfjs-backend-wasm', 'dist'), filter: (f) => f.endsWith('.wasm') },
+  // @mediapipe/face_mesh (the GPU landmark path), so that the kit served at /static/ is whole; 17 MB, so the
+  // npm package leaves it out (package.json `files`): deployers copy it from the optional peer dependency.
+  { to: 'face_mesh', from: path.join(repo, 'node_modules', '@mediapipe', 'face_mesh') },
   ...['model_card.json', 'encoder/model.json', 'encoder/group1-shard1of1.bin', 'head/model.json', 'head/group1-shard1of1.bin']
     .map((f) => ({ to: `models/blazegaze/${f}`, from: path.join(repo, 'models_tfjs', 'blazegaze', f) })),
 ];

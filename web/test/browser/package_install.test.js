@@ -102,6 +102,7 @@ test('npm pack -> install -> esbuild -> a tracked session from another origin, a
     assert.ok(existsSync(path.join(kitDir, f)), `the installed package lacks web/dist/${f}`);
   }
   assert.ok(!existsSync(path.join(kitDir, 'demo.js')), 'the demo page script is not part of the package');
+  assert.ok(!existsSync(path.join(kitDir, 'face_mesh')), '@mediapipe/face_mesh (17 MB) is left to the optional peer dependency');
 
   const page = await browser.context.newPage();
   const errors = [];
