@@ -1,7 +1,9 @@
 // The tracker in headless Chromium (Debian's), end to end on a fake webcam: per-stage time per
-// frame (landmarks on the main thread; geometry, eye patch and BlazeGaze in the tracker worker),
+// frame (landmarks: the landmark worker or the main thread; geometry, eye patch and BlazeGaze in the
+// tracker worker),
 // frames per second, personalisation time for 9 calibration points, and memory over the run
-// (worker tensor count, page JS heap). Offline: every request outside 127.0.0.1 is blocked.
+// (worker tensor counts, page JS heap after a forced full GC). Offline: every request outside
+// 127.0.0.1 is blocked.
 //
 //   node benchmarks/tracker_bench_browser.mjs [--seconds 60] [--video clip.y4m] [--model DIR]
 //        [--backend wasm|webgl|cpu] [--landmarks auto|cpu|face_mesh] [--out build/bench/tracker_bench.json]
@@ -45,6 +47,10 @@ const browser = await launchBrowser({ fakeVideo: clip });
 let report;
 try {
   const page = await browser.context.newPage();
+  // post-GC heap figures: the page asks for a full garbage collection (DevTools protocol) before
+  // each memory sample, so the heap series is what stays reachable, not the GC sawtooth
+  const cdp = await browser.context.newCDPSession(page);
+  await page.exposeFunction('__collectGarbage', () => cdp.send('HeapProfiler.collectGarbage'));
   await page.route('**/__bench_model__/**', (route) => {
     const rel = decodeURIComponent(new URL(route.request().url()).pathname.replace(/^\/__bench_model__\//, ''));
     const file = path.join(modelDir, rel);
@@ -86,10 +92,12 @@ try {
     const f0 = tracker.frames;
     const d0 = tracker.dropped;
     while (performance.now() - start < seconds * 1000) {
+      await window.__collectGarbage();
       const m = await tracker.memory();
       memory.push({ s: (performance.now() - start) / 1000, numTensors: m.numTensors, numBytes: m.numBytes, jsHeapBytes: m.jsHeapBytes, frames: tracker.frames, landmarkTensors: m.landmarks?.numTensors ?? null, landmarkBytes: m.landmarks?.numBytes ?? null, landmarkHeapBytes: m.landmarks?.jsHeapBytes ?? null });
       await new Promise((r) => setTimeout(r, Math.min(10000, (seconds * 1000) / 20)));
     }
+    await window.__collectGarbage();
     const m = await tracker.memory();
     memory.push({ s: (performance.now() - start) / 1000, numTensors: m.numTensors, numBytes: m.numBytes, jsHeapBytes: m.jsHeapBytes, frames: tracker.frames, landmarkTensors: m.landmarks?.numTensors ?? null, landmarkBytes: m.landmarks?.numBytes ?? null, landmarkHeapBytes: m.landmarks?.jsHeapBytes ?? null });
     const fps = ((tracker.frames - f0) * 1000) / (performance.now() - start);
@@ -137,7 +145,7 @@ fig, ax = plt.subplots(1, 2, figsize=(10, 3.5))
 ax[0].plot([p["s"] for p in m], [p["numTensors"] for p in m], marker="o", label="tracker worker")
 if m[0].get("landmarkTensors") is not None: ax[0].plot([p["s"] for p in m], [p["landmarkTensors"] for p in m], marker="s", label="landmark worker")
 ax[0].legend(); ax[0].set_xlabel("s"); ax[0].set_ylabel("TF.js tensors")
-ax[1].plot([p["s"] for p in m], [(p["jsHeapBytes"] or 0) / 1e6 for p in m], marker="o"); ax[1].set_xlabel("s"); ax[1].set_ylabel("page JS heap (MB)")
+ax[1].plot([p["s"] for p in m], [(p["jsHeapBytes"] or 0) / 1e6 for p in m], marker="o"); ax[1].set_xlabel("s"); ax[1].set_ylabel("page JS heap after GC (MB)")
 fig.suptitle(f"tracker memory, {r['model']['name']}, {r['fps']:.1f} fps"); fig.tight_layout(); fig.savefig(sys.argv[2], dpi=110)
 `;
 execFileSync(path.join(REPO_ROOT, '.venv', 'bin', 'python'), ['-c', py, args.out, png]);
