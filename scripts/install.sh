@@ -3,7 +3,7 @@
 # (pinned by requirements.lock), the npm packages (pinned by package-lock.json), the assets
 # generated from them, and the JavaScript bundle.
 #   bash scripts/install.sh          # product
-#   bash scripts/install.sh --test   # product + test tools (pytest, ruff, httpx, scikit-image)
+#   bash scripts/install.sh --test   # product + test tools (pytest, ruff, httpx, scikit-image, BIDS validator)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
