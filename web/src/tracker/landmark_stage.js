@@ -7,7 +7,7 @@
 //     cpu        MediaPipe's face mesh pipeline on TF.js wasm in a worker (landmark_worker.js,
 //                landmarks/cpu_landmarker.js): the same landmarks as Python's FaceMesh, no WebGL
 //     auto       cpu where WebGL is missing or software-rendered (SwiftShader, llvmpipe: the
-//                face_mesh build then runs its models on the CPU through WebGL, ~10x slower than
+//                face_mesh build then runs its models on the CPU through WebGL, ~8x slower than
 //                the wasm path), face_mesh on a hardware GPU
 // createLandmarkStage(options) is the one factory: a new implementation is added here.
 
