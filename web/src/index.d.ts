@@ -438,8 +438,8 @@ export interface LandmarkOutput {
   /** ... or the frame's RGBA pixels (a worker stage; the bitmap is then consumed) */ pixels: { data: Uint8ClampedArray; width: number; height: number } | null;
   ms: number;
 }
-export interface LandmarkStage { where: 'main' | 'worker'; backend: string; detect(bitmap: ImageBitmap, tMs: number): Promise<LandmarkOutput>; close(): void }
-export declare function createLandmarkStage(opts: { landmarks?: LandmarkChoice; faceMeshBase?: string; taskModelUrl?: string | null; maxFaces?: number }): Promise<LandmarkStage>;
+export interface LandmarkStage { where: 'main' | 'worker'; backend: string; detect(bitmap: ImageBitmap, tMs: number): Promise<LandmarkOutput>; close(): void; /** why 'auto' fell back to face_mesh */ fallback?: string }
+export declare function createLandmarkStage(opts: { landmarks?: LandmarkChoice; faceMeshBase?: string; taskModelUrl?: string | null; maxFaces?: number; landmarkWorkerUrl?: string; landmarkModelBase?: string; tfjsWasmBase?: string }): Promise<LandmarkStage>;
 export interface Percentiles { p50: number | null; p95: number | null; count: number }
 export interface LoopTimings {
   capture: number; landmarks: number; wait: number; worker: number; geometry: number; eyePatch: number; model: number;

@@ -27,6 +27,7 @@ import { createWorkerLandmarkStage } from '../landmarks/worker_stage.js';
  * @property {string} backend  e.g. 'face_mesh' | 'cpu' | 'tasks-vision'
  * @property {(bitmap: ImageBitmap, tMs: number) => Promise<LandmarkOutput>} detect
  * @property {() => void} close
+ * @property {string} [fallback]  why 'auto' fell back to face_mesh (the CPU path did not start)
  *
  * @typedef {'auto' | 'face_mesh' | 'cpu'} LandmarkChoice
  *
@@ -88,13 +89,24 @@ export function resolveLandmarkChoice(choice) {
  * @returns {Promise<LandmarkStage>}
  */
 export async function createLandmarkStage(opts) {
-  const which = resolveLandmarkChoice(opts.landmarks ?? 'auto');
+  const choice = opts.landmarks ?? 'auto';
+  const which = resolveLandmarkChoice(choice);
   if (which === 'face_mesh') return createMainThreadLandmarkStage(opts);
-  return createWorkerLandmarkStage({
+  const cpu = () => createWorkerLandmarkStage({
     landmarkWorkerUrl: opts.landmarkWorkerUrl ?? '/static/landmark_worker.js',
     landmarkModelBase: opts.landmarkModelBase ?? '/assets/landmarks/',
     tfjsWasmBase: opts.tfjsWasmBase ?? '/vendor/tfjs-backend-wasm/',
   });
+  if (choice === 'cpu') return cpu();
+  // 'auto': a CPU path that cannot start (its models or worker not deployed) falls back to
+  // face_mesh, slower here but working; the reason is kept in the stage's `fallback`.
+  try {
+    return await cpu();
+  } catch (err) {
+    console.warn(`WebEyeTrack: the CPU landmark path did not start (${err?.message ?? err}); using face_mesh`);
+    const stage = await createMainThreadLandmarkStage(opts);
+    return { ...stage, fallback: String(err?.message ?? err) };
+  }
 }
 
 /**

@@ -113,6 +113,12 @@ test('the tracker runs on both landmark paths; auto picks the CPU path on softwa
       };
       await tracker.dispose();
     }
+    const gone = '/no-such-landmark-models/';
+    const fell = await WebEyeTrack.create({ modelUrl: '/__test_model__/', landmarks: 'auto', landmarkModelBase: gone });
+    out.missing = { auto: fell.info.landmarks };
+    await fell.dispose();
+    out.missing.cpu = await WebEyeTrack.create({ modelUrl: '/__test_model__/', landmarks: 'cpu', landmarkModelBase: gone })
+      .then((t) => t.dispose().then(() => 'created'), (err) => String(err?.message ?? err));
     return out;
   });
   assert.deepEqual(r.auto.info, { where: 'worker', backend: 'cpu' }, 'headless --disable-gpu has software WebGL: auto = cpu');
@@ -123,8 +129,12 @@ test('the tracker runs on both landmark paths; auto picks the CPU path on softwa
     assert.ok(r[k].timings.latency.count > 0 && Number.isFinite(r[k].timings.latency.p50), `${k}: latency measured`);
   }
   assert.ok(Number.isInteger(r.cpu.landmarkTensors) && r.cpu.landmarkTensors > 0, 'the landmark worker reports its tensors');
+  // models missing: 'auto' falls back to face_mesh and says why; an explicit 'cpu' fails create()
+  assert.equal(r.missing.auto.backend, 'face_mesh');
+  assert.match(r.missing.auto.fallback, /could not load the (detector|mesh) model/);
+  assert.match(r.missing.cpu, /CPU landmarks could not start: .*could not load the (detector|mesh) model .*build-assets/);
   assert.equal(r.face_mesh.landmarkTensors, null);
-  assert.deepEqual(errors, []);
+  assert.deepEqual(errors.filter((e) => !/no-such-landmark-models/.test(e)), []);
   assert.deepEqual(browser.blocked, []);
   await page.close();
 });
