@@ -14,11 +14,11 @@ export const GOLDEN_JSON = path.join(GOLDEN_DIR, 'geometry_vectors.json');
 export const FACE_GEOMETRY_JSON = path.join(REPO_ROOT, 'webeyetrack', 'assets', 'face_geometry.json');
 
 /**
- * tf.io handler for a TF.js LayersModel directory on disk (model.json + weight shards), for
- * `tf.loadLayersModel`; `tf` is the caller's module so that one TF.js instance owns the tensors.
+ * tf.io handler for a TF.js model on disk (`file`, model.json by default, + weight shards), for
+ * `tf.loadLayersModel` or `tf.loadGraphModel`; `tf` is the caller's module so that one TF.js instance owns the tensors.
  */
-export function diskModelHandler(tf, dir) {
-  const json = JSON.parse(readFileSync(path.join(dir, 'model.json'), 'utf8'));
+export function diskModelHandler(tf, dir, file = 'model.json') {
+  const json = JSON.parse(readFileSync(path.join(dir, file), 'utf8'));
   const specs = [];
   const bufs = [];
   for (const group of json.weightsManifest) {

@@ -17,7 +17,7 @@ import { weightedNms } from '../../src/landmarks/detector.js';
 import { REFINEMENTS } from '../../src/landmarks/refinement.js';
 import { normalizeRadians, regionToImageAffine, roiFromBox } from '../../src/landmarks/roi.js';
 import { cropToTensor } from '../../src/landmarks/warp.js';
-import { GOLDEN_DIR, loadGolden, readRGB, REPO_ROOT } from './golden.js';
+import { diskModelHandler, GOLDEN_DIR, loadGolden, readRGB, REPO_ROOT } from './golden.js';
 
 const MODEL_DIR = path.join(REPO_ROOT, 'webeyetrack', 'assets', 'landmarks');
 /** Issue #12's parity bounds: median landmark distance and iris centres (468, 473), pixels. */
@@ -25,21 +25,8 @@ const MEDIAN_PX = 1.0;
 const IRIS_PX = 0.5;
 
 function graphHandler(file) {
-  const p = path.join(MODEL_DIR, file);
-  if (!existsSync(p)) throw new Error(`${p} is missing: run .venv/bin/webeyetrack build-assets`);
-  const json = JSON.parse(readFileSync(p, 'utf8'));
-  const specs = [];
-  const bufs = [];
-  for (const g of json.weightsManifest) {
-    specs.push(...g.weights);
-    for (const f of g.paths) bufs.push(readFileSync(path.join(MODEL_DIR, f)));
-  }
-  const all = Buffer.concat(bufs);
-  return tf.io.fromMemory({
-    modelTopology: json.modelTopology,
-    weightSpecs: specs,
-    weightData: all.buffer.slice(all.byteOffset, all.byteOffset + all.byteLength),
-  });
+  if (!existsSync(path.join(MODEL_DIR, file))) throw new Error(`${path.join(MODEL_DIR, file)} is missing: run .venv/bin/webeyetrack build-assets`);
+  return diskModelHandler(tf, MODEL_DIR, file);
 }
 
 async function landmarker(staticImageMode) {
