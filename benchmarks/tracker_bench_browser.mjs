@@ -2,7 +2,8 @@
 // frame (landmarks: the landmark worker or the main thread; geometry, eye patch and BlazeGaze in the
 // tracker worker),
 // frames per second, personalisation time for 9 calibration points, and memory over the run
-// (worker tensor counts, page JS heap after a forced full GC). Offline: every request outside
+// (worker tensor counts; JS heap of the page and of each worker after a forced full GC, the
+// workers' through the DevTools protocol: worker_heaps.mjs). Offline: every request outside
 // 127.0.0.1 is blocked.
 //
 //   node benchmarks/tracker_bench_browser.mjs [--seconds 60] [--video clip.y4m] [--model DIR]
@@ -11,7 +12,10 @@
 // --model: a BlazeGaze export directory (default models_tfjs/blazegaze/ when it has a model card,
 // otherwise the TEST FIXTURE tests/tracker/fixtures/test_model, random weights: timings are
 // representative of the tiny architecture only, and the script says so). --seconds 600 is the
-// 10-minute memory run. Writes a JSON report and a PNG of memory over time next to it.
+// 10-minute memory run, --seconds 3600 the hour. Writes a JSON report (memory: [{s, numTensors,
+// numBytes, jsHeapBytes, trackerHeapBytes, landmarkHeapBytes, ...}]) and a PNG of memory over time
+// next to it, and prints each heap's post-GC minimum per window (10 minutes, or a sixth of shorter
+// runs): the last window's minimum minus the first's is the growth figure of issue #17.
 
 import { execFileSync } from 'node:child_process';
 import { existsSync, mkdirSync, readFileSync, rmSync, writeFileSync } from 'node:fs';
@@ -20,6 +24,7 @@ import { parseArgs } from 'node:util';
 
 import { build } from '../web/build.mjs';
 import { REPO_ROOT, launchBrowser, makeFakeWebcam, startServer, tempDir } from '../web/test/browser/harness.js';
+import { watchWorkerHeaps } from './worker_heaps.mjs';
 
 const { values: args } = parseArgs({
   options: {
@@ -51,6 +56,8 @@ try {
   // each memory sample, so the heap series is what stays reachable, not the GC sawtooth
   const cdp = await browser.context.newCDPSession(page);
   await page.exposeFunction('__collectGarbage', () => cdp.send('HeapProfiler.collectGarbage'));
+  const heaps = await watchWorkerHeaps(browser.context, page);
+  await page.exposeFunction('__workerHeaps', () => heaps.sample());
   await page.route('**/__bench_model__/**', (route) => {
     const rel = decodeURIComponent(new URL(route.request().url()).pathname.replace(/^\/__bench_model__\//, ''));
     const file = path.join(modelDir, rel);
@@ -63,16 +70,18 @@ try {
     const t0 = performance.now();
     const tracker = await WebEyeTrack.create({ modelUrl: '/__bench_model__/', backend, landmarks, calibration: { maxHeadSpeedCmS: 20, maxHeadRotDegS: 40 } });
     const createMs = performance.now() - t0;
-    // per-frame timings for the stage statistics: a bounded window (the last 3000 frames), so that
-    // the benchmark itself keeps no per-frame memory in the page whose heap it measures
+    // per-frame timings for the stage statistics: the last 3000 frames in typed arrays allocated
+    // here, so that the benchmark itself keeps no per-frame memory in the page whose heap it measures
     const TIMINGS_MAX = 3000;
-    const timings = [];
+    const KEYS = ['landmarks', 'geometry', 'eyePatch', 'model', 'worker', 'total'];
+    const timings = Object.fromEntries(KEYS.map((k) => [k, new Float64Array(TIMINGS_MAX).fill(NaN)]));
     let seen = 0;
     tracker.onGaze(() => {
       seen++;
       if (seen <= 20) return; // warm-up
-      if (timings.length >= TIMINGS_MAX) timings.shift();
-      timings.push({ ...tracker.lastTimings });
+      const i = (seen - 21) % TIMINGS_MAX;
+      const lt = tracker.lastTimings;
+      for (const k of KEYS) timings[k][i] = Number.isFinite(lt[k]) ? lt[k] : NaN;
     });
     await tracker.start();
     const frames = (n) => new Promise((resolve) => { const target = tracker.frames + n; const off = tracker.onGaze(() => { if (tracker.frames >= target) { off(); resolve(); } }); });
@@ -89,25 +98,28 @@ try {
     const calibrationMs = performance.now() - c0;
     const memory = [];
     const start = performance.now();
+    const record = async (m) => {
+      const w = await window.__workerHeaps();
+      return { s: (performance.now() - start) / 1000, numTensors: m.numTensors, numBytes: m.numBytes, jsHeapBytes: m.jsHeapBytes, frames: tracker.frames, landmarkTensors: m.landmarks?.numTensors ?? null, landmarkBytes: m.landmarks?.numBytes ?? null, trackerHeapBytes: w['webeyetrack-tracker'] ?? null, landmarkHeapBytes: w['webeyetrack-landmarks'] ?? null };
+    };
     const f0 = tracker.frames;
     const d0 = tracker.dropped;
     while (performance.now() - start < seconds * 1000) {
       await window.__collectGarbage();
       const m = await tracker.memory();
-      memory.push({ s: (performance.now() - start) / 1000, numTensors: m.numTensors, numBytes: m.numBytes, jsHeapBytes: m.jsHeapBytes, frames: tracker.frames, landmarkTensors: m.landmarks?.numTensors ?? null, landmarkBytes: m.landmarks?.numBytes ?? null, landmarkHeapBytes: m.landmarks?.jsHeapBytes ?? null });
+      memory.push(await record(m));
       await new Promise((r) => setTimeout(r, Math.min(10000, (seconds * 1000) / 20)));
     }
     await window.__collectGarbage();
     const m = await tracker.memory();
-    memory.push({ s: (performance.now() - start) / 1000, numTensors: m.numTensors, numBytes: m.numBytes, jsHeapBytes: m.jsHeapBytes, frames: tracker.frames, landmarkTensors: m.landmarks?.numTensors ?? null, landmarkBytes: m.landmarks?.numBytes ?? null, landmarkHeapBytes: m.landmarks?.jsHeapBytes ?? null });
+    memory.push(await record(m));
     const fps = ((tracker.frames - f0) * 1000) / (performance.now() - start);
     const states = {};
     const info = tracker.info;
     await tracker.dispose();
     const stats = {};
-    const run = timings;
-    for (const k of ['landmarks', 'geometry', 'eyePatch', 'model', 'worker', 'total']) {
-      const v = run.map((x) => x[k]).filter(Number.isFinite).sort((a, b) => a - b);
+    for (const k of KEYS) {
+      const v = Array.from(timings[k]).filter(Number.isFinite).sort((a, b) => a - b);
       stats[k] = { median: v[Math.floor(v.length / 2)], p90: v[Math.floor(v.length * 0.9)], mean: v.reduce((s, x) => s + x, 0) / v.length };
     }
     return { info, createMs, fps, framesProcessed: tracker.frames - f0, framesSkipped: tracker.dropped - d0, stats, adapt, calibrationMs, memory, states };
@@ -131,9 +143,24 @@ console.log(`9-point personalisation: ${report.adapt.samples} samples, ${report.
 const m0 = report.memory[0], m1 = report.memory[report.memory.length - 1];
 console.log(`memory over ${m1.s.toFixed(0)} s: tensors ${m0.numTensors} -> ${m1.numTensors}, TF bytes ${m0.numBytes} -> ${m1.numBytes}, JS heap ${(m0.jsHeapBytes / 1e6).toFixed(1)} -> ${(m1.jsHeapBytes / 1e6).toFixed(1)} MB`);
 if (m0.landmarkTensors !== null) {
-  const mb = (x) => (x === null ? '-' : (x / 1e6).toFixed(1));
-  console.log(`landmark worker: tensors ${m0.landmarkTensors} -> ${m1.landmarkTensors}, TF bytes ${m0.landmarkBytes} -> ${m1.landmarkBytes}, JS heap ${mb(m0.landmarkHeapBytes)} -> ${mb(m1.landmarkHeapBytes)} MB`);
+  console.log(`landmark worker: tensors ${m0.landmarkTensors} -> ${m1.landmarkTensors}, TF bytes ${m0.landmarkBytes} -> ${m1.landmarkBytes}`);
 }
+// post-GC heap minimum per window: what stays reachable, without the GC sawtooth
+const windowS = report.seconds >= 1200 ? 600 : report.seconds / 6;
+const heapSeries = { page: 'jsHeapBytes', 'tracker worker': 'trackerHeapBytes', 'landmark worker': 'landmarkHeapBytes' };
+report.heapWindows = { windowS, series: {} };
+for (const [label, key] of Object.entries(heapSeries)) {
+  if (!report.memory.some((p) => Number.isFinite(p[key]))) continue;
+  const mins = [];
+  for (let w0 = 0; w0 < report.seconds - 1e-6; w0 += windowS) {
+    const v = report.memory.filter((p) => p.s >= w0 && p.s < w0 + windowS && Number.isFinite(p[key])).map((p) => p[key]);
+    if (v.length) mins.push(Math.min(...v));
+  }
+  const growth = mins.length >= 2 ? mins[mins.length - 1] - mins[0] : null;
+  report.heapWindows.series[label] = { minBytes: mins, lastMinusFirstBytes: growth };
+  console.log(`${label} JS heap, post-GC minimum per ${(windowS / 60).toFixed(1)} min: ${mins.map((b) => (b / 1e6).toFixed(2)).join(', ')} MB; last - first ${growth === null ? '-' : (growth / 1e6).toFixed(2)} MB`);
+}
+writeFileSync(args.out, JSON.stringify(report, null, 2));
 console.log(`requests outside 127.0.0.1: ${report.blocked.length}`);
 const png = args.out.replace(/\.json$/, '') + '_memory.png';
 const py = `
@@ -145,7 +172,10 @@ fig, ax = plt.subplots(1, 2, figsize=(10, 3.5))
 ax[0].plot([p["s"] for p in m], [p["numTensors"] for p in m], marker="o", label="tracker worker")
 if m[0].get("landmarkTensors") is not None: ax[0].plot([p["s"] for p in m], [p["landmarkTensors"] for p in m], marker="s", label="landmark worker")
 ax[0].legend(); ax[0].set_xlabel("s"); ax[0].set_ylabel("TF.js tensors")
-ax[1].plot([p["s"] for p in m], [(p["jsHeapBytes"] or 0) / 1e6 for p in m], marker="o"); ax[1].set_xlabel("s"); ax[1].set_ylabel("page JS heap after GC (MB)")
+for key, label, mk in (("jsHeapBytes", "page", "o"), ("trackerHeapBytes", "tracker worker", "^"), ("landmarkHeapBytes", "landmark worker", "s")):
+    pts = [(p["s"], p[key] / 1e6) for p in m if p.get(key) is not None]
+    if pts: ax[1].plot([a for a, _ in pts], [b for _, b in pts], marker=mk, markersize=3, label=label)
+ax[1].legend(); ax[1].set_xlabel("s"); ax[1].set_ylabel("JS heap after GC (MB)"); ax[1].set_ylim(bottom=0)
 fig.suptitle(f"tracker memory, {r['model']['name']}, {r['fps']:.1f} fps"); fig.tight_layout(); fig.savefig(sys.argv[2], dpi=110)
 `;
 execFileSync(path.join(REPO_ROOT, '.venv', 'bin', 'python'), ['-c', py, args.out, png]);

@@ -1,5 +1,21 @@
 // The recent GazeSamples the tracker keeps for validationReport(): bounded by age AND by count, so a
 // long session at a high frame rate (or a clock that never advances) cannot grow it without limit.
+//
+// Stored as a ring of typed arrays allocated once at construction (t, x, y, state, distance: 33
+// bytes a sample), not as the GazeSample objects themselves (about 600 bytes each with the head
+// pose): memory is the same in the first minute of a session as in its last, and nothing per frame
+// is left for the garbage collector. `between()` rebuilds the fields validationMetrics() reads.
+
+import { GAZE_STATES } from './sample.js';
+
+/**
+ * @typedef {Object} HistorySample  what the history keeps of a GazeSample
+ * @property {number} t  ms
+ * @property {number | null} x  normalised (null unless state 'ok')
+ * @property {number | null} y
+ * @property {import('./sample.js').GazeState} state
+ * @property {number | null} faceDistanceCm
+ */
 
 export class SampleHistory {
   /**
@@ -10,30 +26,68 @@ export class SampleHistory {
     if (!(maxCount >= 1)) throw new RangeError(`maxCount must be >= 1, got ${maxCount}`);
     this.maxAgeMs = maxAgeMs;
     this.maxCount = Math.floor(maxCount);
-    /** @type {import('./sample.js').GazeSample[]} */
-    this.samples = [];
+    const n = this.maxCount;
+    this._t = new Float64Array(n);
+    this._x = new Float64Array(n); // NaN = null
+    this._y = new Float64Array(n);
+    this._d = new Float64Array(n);
+    this._state = new Uint8Array(n); // index into GAZE_STATES
+    this._start = 0; // ring index of the oldest kept sample
+    this._count = 0;
   }
 
-  /** @param {import('./sample.js').GazeSample} s */
+  /** @param {{t: number, x?: number | null, y?: number | null, state?: string, faceDistanceCm?: number | null}} s */
   push(s) {
-    const a = this.samples;
-    a.push(s);
+    const n = this.maxCount;
+    if (this._count === n) { // full: the oldest goes
+      this._start = (this._start + 1) % n;
+      this._count--;
+    }
+    const i = (this._start + this._count) % n;
+    this._t[i] = s.t;
+    this._x[i] = s.x ?? NaN;
+    this._y[i] = s.y ?? NaN;
+    this._d[i] = s.faceDistanceCm ?? NaN;
+    const k = GAZE_STATES.indexOf(/** @type {any} */ (s.state ?? 'noFace'));
+    this._state[i] = k < 0 ? GAZE_STATES.indexOf('noFace') : k;
+    this._count++;
     const cutoff = s.t - this.maxAgeMs;
-    let drop = Math.max(0, a.length - this.maxCount);
-    while (drop < a.length && a[drop].t < cutoff) drop++;
-    if (drop) a.splice(0, drop);
+    while (this._count > 1 && this._t[this._start] < cutoff) {
+      this._start = (this._start + 1) % n;
+      this._count--;
+    }
   }
 
-  /** Samples with fromMs <= t <= toMs. */
+  /** @param {number} k  0 = oldest kept @returns {HistorySample} */
+  _at(k) {
+    const i = (this._start + k) % this.maxCount;
+    const nul = (v) => (Number.isNaN(v) ? null : v);
+    return { t: this._t[i], x: nul(this._x[i]), y: nul(this._y[i]), state: GAZE_STATES[this._state[i]], faceDistanceCm: nul(this._d[i]) };
+  }
+
+  /** The kept samples, oldest first. @returns {HistorySample[]} */
+  get samples() {
+    const out = [];
+    for (let k = 0; k < this._count; k++) out.push(this._at(k));
+    return out;
+  }
+
+  /** Samples with fromMs <= t <= toMs, oldest first. @returns {HistorySample[]} */
   between(fromMs, toMs) {
-    return this.samples.filter((s) => s.t >= fromMs && s.t <= toMs);
+    const out = [];
+    for (let k = 0; k < this._count; k++) {
+      const t = this._t[(this._start + k) % this.maxCount];
+      if (t >= fromMs && t <= toMs) out.push(this._at(k));
+    }
+    return out;
   }
 
   get length() {
-    return this.samples.length;
+    return this._count;
   }
 
   clear() {
-    this.samples.length = 0;
+    this._start = 0;
+    this._count = 0;
   }
 }

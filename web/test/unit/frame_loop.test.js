@@ -212,6 +212,24 @@ test('SampleHistory is bounded by age and by count', () => {
   assert.deepEqual(h.between(2400, 3000).map((s) => s.t), [2500, 3000]);
 });
 
+test('SampleHistory keeps what validation reads, in a ring allocated once', () => {
+  const h = new SampleHistory({ maxAgeMs: 1e9, maxCount: 4 });
+  const states = ['ok', 'blink', 'noFace', 'uncalibrated', 'ok', 'ok'];
+  states.forEach((state, t) => h.push({ t, state, x: state === 'ok' ? t / 10 : null, y: state === 'ok' ? -t / 10 : null, faceDistanceCm: state === 'noFace' ? null : 50 + t, headPose: { yawDeg: 1 } }));
+  // the ring wrapped: the 4 newest, oldest first, nulls and states as pushed
+  assert.deepEqual(h.samples, [
+    { t: 2, x: null, y: null, state: 'noFace', faceDistanceCm: null },
+    { t: 3, x: null, y: null, state: 'uncalibrated', faceDistanceCm: 53 },
+    { t: 4, x: 0.4, y: -0.4, state: 'ok', faceDistanceCm: 54 },
+    { t: 5, x: 0.5, y: -0.5, state: 'ok', faceDistanceCm: 55 },
+  ]);
+  assert.deepEqual(h.between(3, 4).map((s) => s.t), [3, 4]);
+  const buffer = h._t.buffer;
+  for (let t = 6; t < 1000; t++) h.push({ t, state: 'ok', x: 0, y: 0 });
+  assert.equal(h._t.buffer, buffer, 'no reallocation');
+  assert.deepEqual(h.samples.map((s) => s.t), [996, 997, 998, 999]);
+});
+
 test('RateMeter: events per second over the last full second', () => {
   let t = 0;
   const m = new RateMeter(() => t);
