@@ -5,7 +5,7 @@
 
 import { loadGazeSource, sampleState, targetGrid } from './gaze_source.js';
 import { CARD_HEIGHT_CM, CARD_WIDTH_CM, NOMINAL_PX_PER_CM, areaCm, pxPerCmFromCard } from './screen_size.js';
-import { IndexedDBStore, MemoryStore, UploadQueue, httpSender } from './upload_queue.js';
+import { IndexedDBStore, MemoryStore, UploadQueue, backoffMs, httpSender } from './upload_queue.js';
 
 const $ = (id) => document.getElementById(id);
 const sleep = (ms) => new Promise((r) => setTimeout(r, ms));
@@ -32,6 +32,29 @@ async function postJSON(url, body, token) {
     throw err;
   }
   return r.status === 204 ? null : r.json();
+}
+
+/**
+ * Fetch the study's uploaded images once, at the start of the session, so that a network cut later
+ * (or a server restart) cannot leave a stimulus blank: retried with backoff until they arrive.
+ * @returns {Promise<Map<number, string>>} stimulus id -> blob URL (revoked after it was shown)
+ */
+async function preloadImages(stimuli, token) {
+  const urls = new Map();
+  for (const st of stimuli) {
+    if (st.kind !== 'image') continue;
+    for (let attempt = 0; ; attempt += 1) {
+      try {
+        const r = await fetch(`/api/participant/stimuli/${st.id}/image`, { headers: { Authorization: `Bearer ${token}` } });
+        if (r.ok) { urls.set(st.id, URL.createObjectURL(await r.blob())); break; }
+        if (r.status < 500 && r.status !== 429) throw new Error(`stimulus ${st.id}: HTTP ${r.status}`);
+      } catch (err) {
+        if (String(err.message).startsWith('stimulus ')) throw err; // refused: retrying cannot help
+      }
+      await sleep(backoffMs(attempt, 500, 15000));
+    }
+  }
+  return urls;
 }
 
 function waitClick(id) { return new Promise((resolve) => $(id).addEventListener('click', resolve, { once: true })); }
@@ -188,6 +211,8 @@ async function main() {
     onState: (s) => { $('queue-status').textContent = `uploaded ${s.acked}, waiting ${s.pending}${s.lastError ? ` (${s.lastError})` : ''}`; },
   }).init();
   queue.start();
+  const images = preloadImages(created.stimuli, token);
+  images.catch(() => {}); // awaited (and reported) before the stimuli
   const marker = (kind, extra = {}) => queue.addMarker({ t_ms: now(), kind, ...extra });
   source.onGaze((s) => {
     const t = s.t_ms - t0;
@@ -235,11 +260,12 @@ async function main() {
   $('stage').hidden = false;
   const img = $('stimulus-image');
   const frame = $('stimulus-frame');
+  let imageUrls;
+  try { imageUrls = await images; } catch (err) { fail(`Could not load the study's images (${err.message}). Please tell the researchers.`); return; }
   for (const st of created.stimuli) {
     let blobUrl = null;
     if (st.kind === 'image') {
-      const r = await fetch(`/api/participant/stimuli/${st.id}/image`, { headers: { Authorization: `Bearer ${token}` } });
-      blobUrl = URL.createObjectURL(await r.blob());
+      blobUrl = imageUrls.get(st.id);
       img.src = blobUrl;
       await img.decode().catch(() => {});
       img.hidden = false;

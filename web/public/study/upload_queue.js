@@ -53,6 +53,8 @@ export class MemoryStore {
     return [...this.batches.entries()].filter(([k]) => k.startsWith(`${session}\u0000`))
       .map(([, b]) => structuredClone(b)).sort((a, b) => a.seq - b.seq);
   }
+  async firstBatch(session) { return (await this.listBatches(session))[0] ?? null; }
+  async countBatches(session) { return (await this.listBatches(session)).length; }
 }
 
 /** Durable store in IndexedDB: object stores `batches` (key [session, seq]) and `meta` (key session). */
@@ -106,11 +108,25 @@ export class IndexedDBStore {
   async deleteBatch(session, seq) {
     return this._tx(['batches'], 'readwrite', (tx) => tx.objectStore('batches').delete([session, seq]));
   }
+  static _range(session) { return IDBKeyRange.bound([session, 0], [session, Number.MAX_SAFE_INTEGER]); }
   async listBatches(session) {
     return this._tx(['batches'], 'readonly', (tx, done) => {
-      const range = IDBKeyRange.bound([session, 0], [session, Number.MAX_SAFE_INTEGER]);
-      const req = tx.objectStore('batches').getAll(range);
+      const req = tx.objectStore('batches').getAll(IndexedDBStore._range(session));
       req.onsuccess = () => done(req.result.map(({ session: _s, ...b }) => b).sort((a, b) => a.seq - b.seq));
+    });
+  }
+  /** The oldest stored batch only (keys [session, seq] sort by seq): the sender reads one batch
+   * per send, so a long outage's backlog is not read back whole for every acknowledgement. */
+  async firstBatch(session) {
+    return this._tx(['batches'], 'readonly', (tx, done) => {
+      const req = tx.objectStore('batches').getAll(IndexedDBStore._range(session), 1);
+      req.onsuccess = () => done(req.result.length ? (({ session: _s, ...b }) => b)(req.result[0]) : null);
+    });
+  }
+  async countBatches(session) {
+    return this._tx(['batches'], 'readonly', (tx, done) => {
+      const req = tx.objectStore('batches').count(IndexedDBStore._range(session));
+      req.onsuccess = () => done(req.result);
     });
   }
 }
@@ -172,7 +188,7 @@ export class UploadQueue {
   /** Load the sequence counter and any batches left over from a previous page load. */
   async init() {
     this.meta = (await this.store.getMeta(this.session)) ?? { nextSeq: 0 };
-    this._pending = (await this.store.listBatches(this.session)).length;
+    this._pending = await this.store.countBatches(this.session);
     return this;
   }
 
@@ -259,7 +275,7 @@ export class UploadQueue {
   async _sendLoop() {
     let attempt = 0;
     while (this._running) {
-      const [batch] = await this.store.listBatches(this.session);
+      const batch = await this.store.firstBatch(this.session);
       if (!batch) {
         this._pending = 0;
         this._idleWaiters.splice(0).forEach((f) => f());
