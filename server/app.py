@@ -7,8 +7,9 @@ the study pages and the static assets (``static_assets.mount_static``).
 
 from __future__ import annotations
 
+import asyncio
 import logging
-from contextlib import asynccontextmanager
+from contextlib import asynccontextmanager, suppress
 
 from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
@@ -18,7 +19,16 @@ from webeyetrack.server import migrate
 from webeyetrack.server.api_docs import mount_docs
 from webeyetrack.server.db import database_from_settings
 from webeyetrack.server.ingest import GroupWriter
-from webeyetrack.server.routers import dashboard, pages, participant, researchers, sessions, studies
+from webeyetrack.server.recordings import purge_expired
+from webeyetrack.server.routers import (
+    dashboard,
+    pages,
+    participant,
+    recordings,
+    researchers,
+    sessions,
+    studies,
+)
 from webeyetrack.server.security import BodySizeLimit, SecurityHeaders, SessionCache, make_rate_limiter
 from webeyetrack.server.settings import Settings
 from webeyetrack.server.static_assets import mount_static
@@ -28,7 +38,9 @@ from webeyetrack import __version__
 log = logging.getLogger("webeyetrack.server")
 
 DESCRIPTION = """Study server: researchers create studies and participant links; participants' browsers
-upload gaze samples and markers (never images or video); researchers get quality reports and exports.
+upload gaze samples and markers; researchers get quality reports and exports. Images and video never
+leave the participant's device, except in a study's consented recording mode (off by default; its own
+consent text, docs/study/recording.md).
 
 Auth: `Authorization: Bearer wet_r_...` (researcher, from `webeyetrack admin create-researcher`) or
 `Bearer wet_s_...` (a participant session, returned by `POST /api/participant/sessions`)."""
@@ -41,9 +53,22 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         migrate.upgrade(db.engine)
     log.info("database: %s", db.engine.url.render_as_string(hide_password=True))
 
+    async def retention():
+        """Recording retention (each study's ``retention_days``): at start-up, then every interval."""
+        while True:
+            try:
+                await asyncio.to_thread(purge_expired, db, settings.data_dir)
+            except Exception:  # pragma: no cover - logged; the next run tries again
+                log.exception("recording retention run failed")
+            await asyncio.sleep(settings.recording_purge_interval_s)
+
     @asynccontextmanager
     async def lifespan(_app: FastAPI):
+        purger = asyncio.create_task(retention())
         yield
+        purger.cancel()
+        with suppress(asyncio.CancelledError):
+            await purger
         app.state.ingest_writer.close()
         db.dispose()
 
@@ -75,14 +100,17 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         return JSONResponse({"detail": "internal server error"}, 500)
 
     mount_docs(app)
-    for r in (participant.router, researchers.router, studies.router, sessions.router, dashboard.router,
-              pages.router):  # hot path first
+    # hot path first; recordings before sessions (its /export/dataset would otherwise meet /export/{fmt})
+    for r in (participant.router, recordings.participant_router, recordings.router, researchers.router,
+              studies.router, sessions.router, dashboard.router, pages.router):
         app.include_router(r)
     if settings.cors_origins:
         app.add_middleware(CORSMiddleware, allow_origins=settings.cors_origins, allow_credentials=False,
-                           allow_methods=["GET", "POST", "PATCH", "DELETE"],
-                           allow_headers=["Authorization", "Content-Type"])
-    app.add_middleware(BodySizeLimit, limit=settings.max_request_bytes, upload_limit=settings.max_upload_bytes)
+                           allow_methods=["GET", "POST", "PUT", "PATCH", "DELETE"],
+                           allow_headers=["Authorization", "Content-Type", "X-Content-Sha256"])
+    app.add_middleware(BodySizeLimit, limit=settings.max_request_bytes, upload_limit=settings.max_upload_bytes,
+                       path_limits=((recordings.CHUNK_PATH, settings.max_recording_chunk_bytes),
+                                    (recordings.COMPLETE_PATH, settings.max_recording_complete_bytes)))
     app.add_middleware(SecurityHeaders)
     mount_static(app)
     return app

@@ -4,6 +4,7 @@
     webeyetrack admin list-researchers
     webeyetrack admin revoke-researcher NAME
     webeyetrack admin migrate                    # apply Alembic migrations (also done at startup)
+    webeyetrack admin purge-recordings [--dry-run]   # delete recordings past their study's retention
 
 The database is the server's: ``--data-dir`` / ``--database-url`` or the same environment
 variables as ``webeyetrack serve`` (``WEBEYETRACK_DATA_DIR``, ``DATABASE_URL``).
@@ -29,6 +30,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     r.set_defaults(func=_revoke)
     m = asub.add_parser("migrate", help="apply database migrations")
     m.set_defaults(func=_migrate)
+    pr = asub.add_parser("purge-recordings",
+                         help="delete webcam recordings older than their study's retention_days (audited); "
+                              "`webeyetrack serve` also does this at start-up and hourly")
+    pr.add_argument("--dry-run", action="store_true", help="only say what would be deleted")
+    pr.set_defaults(func=_purge_recordings)
 
 
 def database_errors() -> tuple[type[BaseException], ...]:
@@ -73,13 +79,17 @@ def open_database(settings):
     return db
 
 
-def _database(args: argparse.Namespace):
+def _settings(args: argparse.Namespace):
     overrides = {}
     if args.data_dir:
         overrides["data_dir"] = args.data_dir
     if args.database_url:
         overrides["database_url"] = args.database_url
-    return open_database(load_settings(**overrides))
+    return load_settings(**overrides)
+
+
+def _database(args: argparse.Namespace):
+    return open_database(_settings(args))
 
 
 def create_researcher(db, name: str) -> str:
@@ -142,4 +152,20 @@ def _migrate(args: argparse.Namespace) -> int:
 
     db = _database(args)
     print(f"database at revision {current_revision(db.engine)}")
+    return 0
+
+
+def _purge_recordings(args: argparse.Namespace) -> int:
+    from webeyetrack.server.recordings import purge_expired
+
+    settings = _settings(args)
+    db = open_database(settings)
+    try:
+        r = purge_expired(db, settings.data_dir, dry_run=args.dry_run)
+    finally:
+        db.dispose()
+    verb = "would delete" if args.dry_run else "deleted"
+    size = "" if args.dry_run else f" ({r['bytes']} bytes)"
+    print(f"{verb} {r['recordings']} recording(s) of {r['sessions']} session(s) past their study's retention"
+          f"{size}, and {r['orphan_dirs']} orphaned recording folder(s)")
     return 0

@@ -62,6 +62,8 @@ class Study(Base):
     recruitment: Mapped[dict[str, Any]] = mapped_column(JSON, default=dict)
     #: dashboard exclusion thresholds (schemas.ExclusionSettings)
     exclusion: Mapped[dict[str, Any]] = mapped_column(JSON, default=dict)
+    #: the consented webcam-recording mode (schemas.RecordingSettings); {} = the defaults (off)
+    recording: Mapped[dict[str, Any]] = mapped_column(JSON, default=dict)
     created_at: Mapped[dt.datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
     researcher: Mapped[Researcher] = relationship(back_populates="studies")
     stimuli: Mapped[list[Stimulus]] = relationship(
@@ -221,3 +223,61 @@ class RateLimit(Base):
     __tablename__ = "rate_limits"
     key: Mapped[str] = mapped_column(String(100), primary_key=True)  # "<limit>:<session hash or client IP>"
     tat: Mapped[float] = mapped_column(Float)  # Unix time, s
+
+
+class Recording(Base):
+    """One consented webcam recording of a session (issue #16). The video lives on disk under
+    ``<data_dir>/recordings/<study_id>/<session_id>/<uid>/`` (one file per chunk, see
+    ``server/recordings.py``), never in the database; this row says which chunks are stored."""
+
+    __tablename__ = "recordings"
+    __table_args__ = (UniqueConstraint("session_id", "uid", name="uq_recording_session_uid"),)
+    id: Mapped[int] = mapped_column(Integer, primary_key=True)
+    study_id: Mapped[int] = mapped_column(ForeignKey("studies.id", ondelete="CASCADE"), index=True)
+    session_id: Mapped[int] = mapped_column(ForeignKey("sessions.id", ondelete="CASCADE"), index=True)
+    uid: Mapped[str] = mapped_column(String(64))  # the client's id (schemas.RecordingUid): a directory name
+    state: Mapped[str] = mapped_column(String(16), default="uploading")  # uploading|complete
+    bytes: Mapped[int] = mapped_column(BigInteger, default=0)  # of the stored chunks
+    n_chunks: Mapped[int] = mapped_column(Integer, default=0)  # stored chunks
+    mime_type: Mapped[str] = mapped_column(String(100))
+    #: {text, text_sha256, accepted, accepted_at_ms}: the exact text the participant accepted
+    consent: Mapped[dict[str, Any]] = mapped_column(JSON)
+    screen: Mapped[dict[str, Any]] = mapped_column(JSON)  # schemas.RecordingScreen
+    device: Mapped[dict[str, Any]] = mapped_column(JSON)  # schemas.RecordingDevice
+    sha256: Mapped[str | None] = mapped_column(String(64), nullable=True)  # of the whole video, once complete
+    n_frames: Mapped[int | None] = mapped_column(Integer, nullable=True)  # timeline frames, once complete
+    #: the timeline (schemas.RecordingTimeline) is a JSON file in the recording's directory
+    timeline_file: Mapped[str | None] = mapped_column(String(100), nullable=True)
+    created_at: Mapped[dt.datetime] = mapped_column(DateTime(timezone=True), default=utcnow, index=True)
+    completed_at: Mapped[dt.datetime | None] = mapped_column(DateTime(timezone=True), nullable=True)
+
+
+class RecordingChunk(Base):
+    """One stored chunk. The unique (recording, index) pair makes chunk upload exactly-once; the
+    file is named by index and content hash, so concurrent retries never overwrite each other."""
+
+    __tablename__ = "recording_chunks"
+    __table_args__ = (UniqueConstraint("recording_id", "index", name="uq_chunk_recording_index"),)
+    id: Mapped[int] = mapped_column(BigIntPK, primary_key=True)
+    recording_id: Mapped[int] = mapped_column(ForeignKey("recordings.id", ondelete="CASCADE"))
+    index: Mapped[int] = mapped_column(Integer)
+    sha256: Mapped[str] = mapped_column(String(64))
+    bytes: Mapped[int] = mapped_column(Integer)
+    received_at: Mapped[dt.datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
+
+
+class RecordingDeletion(Base):
+    """Audit of deleted recordings: a withdrawal (the session deleted), a deletion on request (only
+    the recordings), or the retention period. No foreign keys, so the record outlives the data."""
+
+    __tablename__ = "recording_deletions"
+    id: Mapped[int] = mapped_column(Integer, primary_key=True)
+    study_id: Mapped[int] = mapped_column(Integer, index=True)
+    session_id: Mapped[int] = mapped_column(Integer)
+    cause: Mapped[str] = mapped_column(String(20))  # withdrawal|request|retention
+    researcher_id: Mapped[int | None] = mapped_column(Integer, nullable=True)  # None: retention
+    researcher_name: Mapped[str] = mapped_column(String(100), default="")
+    deleted_at: Mapped[dt.datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
+    reason: Mapped[str] = mapped_column(String(500), default="")
+    n_recordings: Mapped[int] = mapped_column(Integer, default=0)
+    bytes: Mapped[int] = mapped_column(BigInteger, default=0)

@@ -121,6 +121,36 @@ class RecruitmentSettings(StrictModel):
         return self
 
 
+#: The dot tasks of the recording mode (issue #16): a calibration-style grid, smooth pursuit, and
+#: dots after asked head movements (lean in, lean back, move left/right).
+RecordingTask = Literal["grid", "pursuit", "head"]
+#: A recording's client-chosen id (a uuid or similar): also a directory name on the server.
+RecordingUid = Annotated[str, Field(pattern=r"^[A-Za-z0-9_-]{8,64}$")]
+Sha256Hex = Annotated[str, Field(pattern=r"^[0-9a-fA-F]{64}$", description="SHA-256, hex")]
+
+
+class RecordingSettings(StrictModel):
+    """The consented webcam-recording mode (docs/study/recording.md). Off by default; when on, the
+    participant page shows ``consent_text`` before the camera starts, and video leaves the device
+    only after the participant accepts exactly that text."""
+
+    enabled: bool = False
+    consent_text: str = Field(default="", max_length=50_000, description="shown before recording; required when enabled")
+    retention_days: int = Field(default=30, ge=1, le=3650, description="recordings older than this are deleted")
+    max_bytes_per_study: int = Field(default=2_000_000_000, ge=1, le=10**13,
+                                     description="all of the study's recordings together, bytes")
+    tasks: list[RecordingTask] = Field(default_factory=lambda: ["grid", "pursuit", "head"], min_length=1,
+                                       max_length=3)
+
+    @model_validator(mode="after")
+    def _consent_when_enabled(self):
+        if self.enabled and not self.consent_text:
+            raise ValueError("recording.enabled needs a recording.consent_text (shown before the camera starts)")
+        if len(set(self.tasks)) != len(self.tasks):
+            raise ValueError("recording.tasks lists a task twice")
+        return self
+
+
 class StudyCreate(StrictModel):
     name: str = Field(min_length=1, max_length=200)
     description: str = Field(default="", max_length=10_000)
@@ -129,6 +159,7 @@ class StudyCreate(StrictModel):
     calibration: CalibrationSettings = Field(default_factory=CalibrationSettings)
     recruitment: RecruitmentSettings = Field(default_factory=RecruitmentSettings)
     exclusion: ExclusionSettings = Field(default_factory=ExclusionSettings)
+    recording: RecordingSettings = Field(default_factory=RecordingSettings)
 
 
 class StudyUpdate(StrictModel):
@@ -139,6 +170,7 @@ class StudyUpdate(StrictModel):
     calibration: CalibrationSettings | None = None
     recruitment: RecruitmentSettings | None = None
     exclusion: ExclusionSettings | None = None
+    recording: RecordingSettings | None = None
 
 
 class StimulusOut(BaseModel):
@@ -162,6 +194,7 @@ class StudyOut(BaseModel):
     calibration: CalibrationSettings
     recruitment: RecruitmentSettings
     exclusion: ExclusionSettings
+    recording: RecordingSettings = Field(default_factory=RecordingSettings)
     created_at: dt.datetime
     stimuli: list[StimulusOut]
     n_sessions: int = 0
@@ -209,6 +242,14 @@ class LinkToken(StrictModel):
     link_token: str = Field(min_length=16, max_length=100)
 
 
+class PublicRecording(BaseModel):
+    """The recording mode as the participant page sees it (no limits)."""
+
+    enabled: bool = False
+    consent_text: str = ""
+    tasks: list[RecordingTask] = Field(default_factory=list)
+
+
 class PublicStudy(BaseModel):
     """What a participant link reveals before consent: nothing but the study's own texts."""
 
@@ -218,6 +259,7 @@ class PublicStudy(BaseModel):
     screen: ScreenSettings
     calibration: CalibrationSettings
     url_params: list[str] = Field(default_factory=list, description="URL parameters the page sends at session start")
+    recording: PublicRecording = Field(default_factory=PublicRecording)
 
 
 class DeviceInfo(StrictModel):
@@ -391,6 +433,122 @@ class ValidationSummary(BaseModel):
     points: list[PointError]
 
 
+# ---------------------------------------------------------------- recordings (participant side)
+
+MAX_TIMELINE_FRAMES = 200_000  # ~1.9 h at 30 frames/s
+MAX_TIMELINE_EVENTS = 10_000
+
+
+class RecordingConsentIn(StrictModel):
+    """The participant's answer to the study's recording consent text."""
+
+    text_sha256: Sha256Hex = Field(description="SHA-256 (hex) of the UTF-8 recording consent text shown")
+    accepted: bool
+    accepted_at_ms: float = Field(ge=0, le=1e14, description="when it was accepted, ms (the page's clock)")
+
+
+class RecordingScreen(StrictModel):
+    """The screen as measured by the participant page: size in cm and CSS px, and where the camera
+    is: relative to the screen's top-centre, cm, +x right, +y down (a webcam above the screen has
+    y < 0)."""
+
+    width_cm: float = Field(gt=0, le=500)
+    height_cm: float = Field(gt=0, le=500)
+    width_px: int = Field(ge=1, le=16384)
+    height_px: int = Field(ge=1, le=16384)
+    camera_offset_cm: list[Annotated[float, Field(ge=-500, le=500)]] = Field(
+        min_length=2, max_length=2, description="[x, y] of the camera from the screen's top-centre, cm")
+
+
+class RecordingDevice(StrictModel):
+    user_agent: str = Field(default="", max_length=500)
+    hardware_concurrency: int | None = Field(default=None, ge=0, le=1024)
+    video_width: int | None = Field(default=None, ge=1, le=16384, description="recorded video, px")
+    video_height: int | None = Field(default=None, ge=1, le=16384)
+    frame_rate: float | None = Field(default=None, gt=0, le=1000, description="the camera track's, frames/s")
+
+
+class RecordingCreate(StrictModel):
+    uid: RecordingUid = Field(description="chosen by the client (a uuid): the same uid again resumes")
+    consent: RecordingConsentIn
+    mime_type: str = Field(max_length=100, pattern=r'^video/(webm|x-matroska|mp4)(;[ ]*codecs="?[A-Za-z0-9.,_-]+"?)?$',
+                           description="MediaRecorder's mimeType, e.g. video/webm;codecs=vp8")
+    screen: RecordingScreen
+    device: RecordingDevice = Field(default_factory=RecordingDevice)
+
+
+class RecordingState(BaseModel):
+    """What the server holds of one recording: the chunk indices stored, their bytes, whether complete."""
+
+    uid: str
+    chunks: list[int]
+    bytes: int
+    complete: bool
+
+
+class ChunkAck(BaseModel):
+    uid: str
+    index: int
+    bytes: int
+    duplicate: bool = Field(description="true when this chunk had been stored before (a retry)")
+
+
+class GazePrediction(StrictModel):
+    """The tracker's own GazeSample for a video frame (normalised screen coordinates)."""
+
+    state: SampleState
+    x: Norm | None = None
+    y: Norm | None = None
+
+    _legacy_state = field_validator("state", mode="before")(_state_in)
+
+
+class TimelineFrame(StrictModel):
+    """One displayed video frame: its index in the recording and its media time, and what the
+    participant was shown while it was captured."""
+
+    i: int = Field(ge=0, le=100_000_000, description="0-based index of the frame in the recording")
+    media_time_ms: float = Field(ge=0, le=1e9, description="ms from the recording's first frame")
+    task: RecordingTask | None = None
+    target: list[Norm] | None = Field(default=None, min_length=2, max_length=2,
+                                      description="[x, y] of the dot, normalised (+x right, +y down)")
+    instruction: str | None = Field(default=None, max_length=50, description="e.g. lean_in")
+    prediction: GazePrediction | None = None
+
+
+class TimelineEvent(StrictModel):
+    t_ms: float = Field(ge=0, le=1e9, description="ms from the recording's first frame")
+    kind: str = Field(min_length=1, max_length=50)
+    label: str = Field(default="", max_length=200)
+
+
+class RecordingTimeline(StrictModel):
+    frames: list[TimelineFrame] = Field(max_length=MAX_TIMELINE_FRAMES)
+    events: list[TimelineEvent] = Field(default_factory=list, max_length=MAX_TIMELINE_EVENTS)
+
+    @model_validator(mode="after")
+    def _ordered(self):
+        for a, b in zip(self.frames, self.frames[1:], strict=False):
+            if b.i <= a.i:
+                raise ValueError(f"timeline.frames: frame index {b.i} after {a.i} (indices must increase)")
+            if b.media_time_ms < a.media_time_ms:
+                raise ValueError(f"timeline.frames: frame {b.i} has media_time_ms before frame {a.i}'s")
+        return self
+
+
+class RecordingComplete(StrictModel):
+    chunk_count: int = Field(ge=1, le=1_000_000, description="chunks 0..chunk_count-1 make the recording")
+    sha256: Sha256Hex = Field(description="SHA-256 (hex) of the chunks concatenated in order")
+    timeline: RecordingTimeline
+
+
+class RecordingCompleted(BaseModel):
+    uid: str
+    complete: bool
+    bytes: int
+    frames: int
+
+
 # ---------------------------------------------------------------- researcher views
 
 
@@ -457,6 +615,35 @@ class WithdrawalOut(BaseModel):
     n_samples: int
     n_markers: int
     n_fixations: int
+
+
+class RecordingOut(BaseModel):
+    """One recording in the researcher's list (its data come with ``GET /api/studies/{id}/export/dataset``)."""
+
+    session_id: int
+    participant: str = Field(description="the participant's directory name in the dataset export")
+    uid: str
+    bytes: int
+    chunks: int
+    complete: bool
+    frames: int | None
+    mime_type: str
+    created_at: dt.datetime
+    completed_at: dt.datetime | None
+
+
+class RecordingDeletionOut(BaseModel):
+    """Audit record of deleted recordings (withdrawal, deletion on request, or retention)."""
+
+    id: int
+    study_id: int
+    session_id: int
+    cause: Literal["withdrawal", "request", "retention"]
+    researcher_name: str
+    deleted_at: dt.datetime
+    reason: str
+    n_recordings: int
+    bytes: int
 
 
 class StudyDashboard(BaseModel):

@@ -18,6 +18,7 @@ from __future__ import annotations
 import hashlib
 import ipaddress
 import itertools
+import re
 import secrets
 import threading
 import time
@@ -259,17 +260,27 @@ def make_rate_limiter(settings, db, namespace: str, rate: float, burst: int):
 class BodySizeLimit:
     """ASGI middleware: answer 413 to bodies over the limit, whether or not Content-Length is sent.
 
-    Multipart uploads (``/stimuli/upload``) get ``upload_limit``; every other request ``limit``.
+    Multipart uploads (``/stimuli/upload``) get ``upload_limit``; a path matching one of
+    ``path_limits`` (regular expression, limit) gets that limit (recording chunks); every other
+    request ``limit``.
     """
 
-    def __init__(self, app: ASGIApp, limit: int, upload_limit: int):
+    def __init__(self, app: ASGIApp, limit: int, upload_limit: int,
+                 path_limits: tuple[tuple[str, int], ...] = ()):
         self.app, self.limit, self.upload_limit = app, limit, upload_limit
+        self.path_limits = [(re.compile(p), n) for p, n in path_limits]
+
+    def _limit(self, path: str) -> int:
+        for pattern, n in self.path_limits:
+            if pattern.match(path):
+                return n
+        return self.upload_limit if path.endswith("/upload") else self.limit
 
     async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
         if scope["type"] != "http":
             await self.app(scope, receive, send)
             return
-        limit = self.upload_limit if scope["path"].endswith("/upload") else self.limit
+        limit = self._limit(scope["path"])
         has_length = False
         for name, value in scope.get("headers", []):
             if name == b"content-length":

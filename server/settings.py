@@ -39,6 +39,13 @@ class Settings(BaseSettings):
     max_upload_bytes: int = Field(default=8_000_000, gt=0, description="multipart body of an image upload")
     max_image_bytes: int = Field(default=5_000_000, gt=0, description="one uploaded stimulus image")
     max_image_pixels: int = Field(default=4096 * 4096, gt=0, description="width*height of a stimulus image")
+    max_recording_chunk_bytes: int = Field(default=8 * 1024 * 1024, gt=0, description="one recording chunk (8 MiB)")
+    max_recording_complete_bytes: int = Field(
+        default=32_000_000, gt=0, description="the JSON body completing a recording (it carries the timeline)")
+    max_recordings_per_session: int = Field(default=10, gt=0, description="recordings one session may start")
+
+    # Recording retention (each study's retention_days) is applied at start-up and then this often
+    recording_purge_interval_s: float = Field(default=3600.0, gt=0, description="seconds between retention runs")
 
     # Rate limits (token buckets)
     ingest_rate_per_s: float = Field(default=20.0, gt=0, description="requests per participant session")
@@ -95,3 +102,8 @@ class Settings(BaseSettings):
     @property
     def stimuli_dir(self) -> Path:
         return Path(self.data_dir) / "stimuli"
+
+    @property
+    def recordings_dir(self) -> Path:
+        """Consented webcam recordings (``server/recordings.py``), outside the database."""
+        return Path(self.data_dir) / "recordings"

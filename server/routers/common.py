@@ -62,5 +62,6 @@ def study_out(s: Session, study: models.Study) -> schemas.StudyOut:
         id=study.id, name=study.name, description=study.description, consent_text=study.consent_text,
         screen=schemas.ScreenSettings(**study.screen), calibration=schemas.CalibrationSettings(**study.calibration),
         recruitment=recruitment(study), exclusion=schemas.ExclusionSettings(**(study.exclusion or {})),
+        recording=schemas.RecordingSettings(**(study.recording or {})),
         created_at=study.created_at, stimuli=[stimulus_out(x) for x in study.stimuli], n_sessions=n,
     )

@@ -49,7 +49,14 @@ def _public(study: models.Study) -> schemas.PublicStudy:
     return schemas.PublicStudy(name=study.name, description=study.description, consent_text=study.consent_text,
                                screen=schemas.ScreenSettings(**study.screen),
                                calibration=schemas.CalibrationSettings(**study.calibration),
-                               url_params=recruitment(study).url_params)
+                               url_params=recruitment(study).url_params,
+                               recording=_public_recording(study))
+
+
+def _public_recording(study: models.Study) -> schemas.PublicRecording:
+    cfg = schemas.RecordingSettings(**(study.recording or {}))
+    return schemas.PublicRecording(enabled=cfg.enabled, consent_text=cfg.consent_text if cfg.enabled else "",
+                                   tasks=cfg.tasks if cfg.enabled else [])
 
 
 @router.post("/study", response_model=schemas.PublicStudy)

@@ -7,6 +7,7 @@ from typing import Annotated, Literal
 from fastapi import APIRouter, Depends, HTTPException, Query, Request, Response
 from sqlalchemy import delete, func, select
 from webeyetrack.server import bids, export, models, plots, schemas
+from webeyetrack.server import recordings as recording_store
 from webeyetrack.server.data import (
     fixations_frame,
     markers_frame,
@@ -70,8 +71,9 @@ def get_session(session_id: Id, researcher: Researcher, db: DB):
 def delete_session(session_id: Id, researcher: Researcher, db: DB, request: Request,
                    reason: Annotated[str, Query(max_length=500, description="why (e.g. the participant withdrew)")] = ""):
     """Delete one session and everything recorded in it (samples, markers, fixations, batches,
-    calibration and validation), for a participant who withdraws. The deletion is audited
-    (``GET /api/studies/{id}/withdrawals``); the session's token stops working (401)."""
+    calibration and validation, and its webcam recordings on disk), for a participant who
+    withdraws. The deletion is audited (``GET /api/studies/{id}/withdrawals``, and for recordings
+    ``GET /api/studies/{id}/recording-deletions``); the session's token stops working (401)."""
     with db.write() as s:
         sess = owned_session(s, researcher, session_id)
         counts = {name: s.execute(select(func.count()).select_from(model).where(model.session_id == session_id))
@@ -82,12 +84,15 @@ def delete_session(session_id: Id, researcher: Researcher, db: DB, request: Requ
                                   session_started_at=sess.started_at, deleted_at=models.utcnow(), **counts)
         s.add(audit)
         token_hash = sess.token_hash
+        _, recording_dirs = recording_store.delete_session_recordings(s, session_id, "withdrawal", researcher,
+                                                                      reason)
         for model in (models.GazeSample, models.Marker, models.Fixation, models.IngestBatch):
             s.execute(delete(model).where(model.session_id == session_id))
         s.delete(sess)
         s.flush()
         out = dashboard.withdrawal_out(audit)
     request.app.state.session_cache.drop(token_hash)
+    recording_store.remove_dirs(request.app.state.settings.recordings_dir, recording_dirs)  # after the commit
     return out
 
 

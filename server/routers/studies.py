@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import io
 import secrets
+import shutil
 from typing import Annotated
 
 from fastapi import APIRouter, Depends, File, Form, HTTPException, Request, Response, UploadFile
@@ -42,7 +43,7 @@ def create_study(body: schemas.StudyCreate, researcher: Researcher, db: DB):
             researcher_id=researcher.id, name=body.name, description=body.description,
             consent_text=body.consent_text, screen=body.screen.model_dump(),
             calibration=body.calibration.model_dump(), recruitment=body.recruitment.model_dump(),
-            exclusion=body.exclusion.model_dump(),
+            exclusion=body.exclusion.model_dump(), recording=body.recording.model_dump(),
         )
         s.add(study)
         s.flush()
@@ -73,6 +74,8 @@ def update_study(study_id: Id, body: schemas.StudyUpdate, researcher: Researcher
             study.recruitment = body.recruitment.model_dump()
         if body.exclusion is not None:
             study.exclusion = body.exclusion.model_dump()
+        if body.recording is not None:
+            study.recording = body.recording.model_dump()
     with db.read() as s:
         return study_out(s, owned_study(s, researcher, study_id))
 
@@ -86,6 +89,7 @@ def delete_study(study_id: Id, researcher: Researcher, db: DB, request: Request)
     request.app.state.session_cache.clear()  # its sessions' tokens must stop authenticating
     for name in files:
         (request.app.state.settings.stimuli_dir / name).unlink(missing_ok=True)
+    shutil.rmtree(request.app.state.settings.recordings_dir / str(study_id), ignore_errors=True)  # its videos
     return Response(status_code=204)
 
 
