@@ -131,3 +131,18 @@ test('fixations travel in the batches with the samples; batches without them car
   assert.deepEqual(b1.fixations, [{ fixation_id: 4, onset_ms: 0, duration_ms: 120, x: 0.1, y: -0.1, n_samples: 4 }]);
   assert.equal(b0.samples[0].head_yaw_deg, 3);
 });
+
+test('a transient error is cleared from the status once a batch goes through again', async () => {
+  let fail = 2;
+  const send = async () => (fail-- > 0 ? { ok: false, status: 0 } : { ok: true, status: 201 });
+  const states = [];
+  const fast = { setTimeout: (f) => setTimeout(f, 0), clearTimeout };
+  const q = await new UploadQueue({ session: 's-clear', send, store: new MemoryStore(), timers: fast, baseMs: 1, onState: (s) => states.push(s) }).init();
+  q.start();
+  q.addSample({ t_ms: 1, x: 0, y: 0 });
+  assert.equal(await q.flush(5000), true);
+  await q.stop();
+  assert.ok(states.some((s) => s.lastError === 'HTTP network error'), JSON.stringify(states));
+  assert.equal(states.at(-1).lastError, null);
+  assert.equal(q.stats.retries, 2);
+});

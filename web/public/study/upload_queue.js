@@ -293,7 +293,10 @@ export class UploadQueue {
         continue;
       }
       attempt = 0;
-      if (verdict === 'ack') this.stats.acked += 1;
+      if (verdict === 'ack') {
+        this.stats.acked += 1;
+        if (this.stats.lastError?.startsWith('HTTP ')) this.stats.lastError = null; // a transient error is over
+      }
       else if (DROP_STATUSES.has(r.status)) {
         // the server will never accept this batch (invalid, too large, or seq taken by other content)
         this.stats.rejected += 1;
