@@ -342,3 +342,24 @@ def test_purge_recordings_cli(env, capsys):
     assert "deleted 1 recording(s) of 1 session(s) past their study's retention (10 bytes)" in capsys.readouterr().out
     with env.app.state.db.read() as s:
         assert s.query(models.Recording).count() == 0
+
+
+def test_a_file_left_without_its_row_is_not_counted_and_a_retry_stores_the_chunk(rec_env):
+    """A crash between a chunk file's rename and its row's commit leaves a file no row names: it
+    is not a stored chunk (GET does not list it), and the retry stores the chunk."""
+    e, study, h, sid = rec_env
+    uid = "rec-crash-001"
+    e.client.post(BASE, json=start_body(uid), headers=h)
+    data = b"chunk zero" * 100
+    d = e.settings.data_dir / "recordings" / str(study["id"]) / str(sid) / uid
+    d.mkdir(parents=True)
+    (d / f"000000-{sha(data)}.chunk").write_bytes(data[:7])  # what a broken write could have left
+    (d / ".000000-x.chunk.abc.tmp").write_bytes(b"partial")
+    assert e.client.get(f"{BASE}/{uid}", headers=h).json()["chunks"] == []
+    r = put(e, h, uid, 0, data)
+    assert r.status_code == 201 and r.json()["duplicate"] is False
+    assert (d / f"000000-{sha(data)}.chunk").read_bytes() == data
+    assert e.client.post(f"{BASE}/{uid}/complete", json={"chunk_count": 1, "sha256": sha(data),
+                                                         "timeline": timeline()}, headers=h).status_code == 200
+    assert sorted(p.name for p in d.iterdir()) == [f"000000-{sha(data)}.chunk", "timeline.json"]
+    assert _dataset(e, study["id"]).read(f"sub-{sid}/video.webm") == data
