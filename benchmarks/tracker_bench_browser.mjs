@@ -7,7 +7,8 @@
 // 127.0.0.1 is blocked.
 //
 //   node benchmarks/tracker_bench_browser.mjs [--seconds 60] [--video clip.y4m] [--model DIR]
-//        [--backend wasm|webgl|cpu] [--landmarks auto|cpu|face_mesh] [--out build/bench/tracker_bench.json]
+//        [--backend wasm|webgl|cpu] [--landmarks auto|cpu|face_mesh] [--snapshots]
+//        [--out build/bench/tracker_bench.json]
 //
 // --model: a BlazeGaze export directory (default models_tfjs/blazegaze/ when it has a model card,
 // otherwise the TEST FIXTURE tests/tracker/fixtures/test_model, random weights: timings are
@@ -16,6 +17,8 @@
 // numBytes, jsHeapBytes, trackerHeapBytes, landmarkHeapBytes, ...}]) and a PNG of memory over time
 // next to it, and prints each heap's post-GC minimum per window (10 minutes, or a sixth of shorter
 // runs): the last window's minimum minus the first's is the growth figure of issue #17.
+// --snapshots: V8 heap snapshots of the page and of each worker once warmed up (at a quarter of the
+// run, at most 60 s in) and at the end; prints what grew between them, by constructor.
 
 import { execFileSync } from 'node:child_process';
 import { existsSync, mkdirSync, readFileSync, rmSync, writeFileSync } from 'node:fs';
@@ -24,7 +27,7 @@ import { parseArgs } from 'node:util';
 
 import { build } from '../web/build.mjs';
 import { REPO_ROOT, launchBrowser, makeFakeWebcam, startServer, tempDir } from '../web/test/browser/harness.js';
-import { watchWorkerHeaps } from './worker_heaps.mjs';
+import { diffSummaries, watchWorkerHeaps } from './worker_heaps.mjs';
 
 const { values: args } = parseArgs({
   options: {
@@ -33,6 +36,7 @@ const { values: args } = parseArgs({
     model: { type: 'string' },
     backend: { type: 'string', default: 'wasm' },
     landmarks: { type: 'string', default: 'auto' },
+    snapshots: { type: 'boolean', default: false },
     out: { type: 'string', default: path.join(REPO_ROOT, 'build', 'bench', 'tracker_bench.json') },
   },
 });
@@ -58,6 +62,14 @@ try {
   await page.exposeFunction('__collectGarbage', () => cdp.send('HeapProfiler.collectGarbage'));
   const heaps = await watchWorkerHeaps(browser.context, page);
   await page.exposeFunction('__workerHeaps', () => heaps.sample());
+  /** @type {Record<string, Map<string, {count: number, bytes: number}>>[]} */
+  const snaps = [];
+  await page.exposeFunction('__snapshots', async () => {
+    if (!args.snapshots) return;
+    const one = {};
+    for (const which of ['page', ...heaps.workers()]) one[which] = await heaps.snapshot(which);
+    snaps.push(one);
+  });
   await page.route('**/__bench_model__/**', (route) => {
     const rel = decodeURIComponent(new URL(route.request().url()).pathname.replace(/^\/__bench_model__\//, ''));
     const file = path.join(modelDir, rel);
@@ -104,16 +116,19 @@ try {
     };
     const f0 = tracker.frames;
     const d0 = tracker.dropped;
+    let snapped = false;
     while (performance.now() - start < seconds * 1000) {
       await window.__collectGarbage();
       const m = await tracker.memory();
       memory.push(await record(m));
+      if (!snapped && memory.at(-1).s >= Math.min(60, seconds / 4)) { snapped = true; await window.__snapshots(); }
       await new Promise((r) => setTimeout(r, Math.min(10000, (seconds * 1000) / 20)));
     }
     await window.__collectGarbage();
     const m = await tracker.memory();
     memory.push(await record(m));
     const fps = ((tracker.frames - f0) * 1000) / (performance.now() - start);
+    await window.__snapshots();
     const states = {};
     const info = tracker.info;
     await tracker.dispose();
@@ -124,6 +139,13 @@ try {
     }
     return { info, createMs, fps, framesProcessed: tracker.frames - f0, framesSkipped: tracker.dropped - d0, stats, adapt, calibrationMs, memory, states };
   }, { seconds, backend: args.backend, landmarks: args.landmarks });
+  if (snaps.length === 2) {
+    report.snapshotGrowth = {};
+    for (const which of Object.keys(snaps[1])) {
+      if (!snaps[0][which]) continue;
+      report.snapshotGrowth[which] = diffSummaries(snaps[0][which], snaps[1][which]);
+    }
+  }
 } finally {
   await browser.close();
   await server.stop();
@@ -159,6 +181,11 @@ for (const [label, key] of Object.entries(heapSeries)) {
   const growth = mins.length >= 2 ? mins[mins.length - 1] - mins[0] : null;
   report.heapWindows.series[label] = { minBytes: mins, lastMinusFirstBytes: growth };
   console.log(`${label} JS heap, post-GC minimum per ${(windowS / 60).toFixed(1)} min: ${mins.map((b) => (b / 1e6).toFixed(2)).join(', ')} MB; last - first ${growth === null ? '-' : (growth / 1e6).toFixed(2)} MB`);
+}
+if (report.snapshotGrowth) {
+  for (const [which, rows] of Object.entries(report.snapshotGrowth)) {
+    console.log(`heap snapshot growth, ${which} (warm -> end): ${rows.slice(0, 8).map((r) => `${r.key} ${r.count >= 0 ? '+' : ''}${r.count} (${(r.bytes / 1e3).toFixed(1)} kB)`).join('; ')}`);
+  }
 }
 writeFileSync(args.out, JSON.stringify(report, null, 2));
 console.log(`requests outside 127.0.0.1: ${report.blocked.length}`);

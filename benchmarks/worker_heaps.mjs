@@ -7,6 +7,8 @@
 //
 //   const heaps = await watchWorkerHeaps(context, page);   // before the page opens its workers
 //   await heaps.sample()  ->  {'webeyetrack-tracker': 812345, 'webeyetrack-landmarks': 2345678}
+//   await heaps.snapshot('page' | worker name)  ->  objects by constructor (heapSummary), after a GC
+//   diffSummaries(a, b)  ->  what grew between two snapshots, largest first
 
 /**
  * @param {import('playwright-core').BrowserContext} context
@@ -28,8 +30,11 @@ export async function watchWorkerHeaps(context, page) {
       reject(e);
     });
   });
+  /** @type {Map<string, string[]>} sessionId -> heap snapshot chunks being received */
+  const chunks = new Map();
   cdp.on('Target.receivedMessageFromTarget', (e) => {
     const m = JSON.parse(e.message);
+    if (m.method === 'HeapProfiler.addHeapSnapshotChunk') { chunks.get(e.sessionId)?.push(m.params.chunk); return; }
     const p = pending.get(m.id);
     if (!p) return;
     pending.delete(m.id);
@@ -46,8 +51,27 @@ export async function watchWorkerHeaps(context, page) {
   });
   cdp.on('Target.detachedFromTarget', (e) => workers.delete(e.sessionId));
   await cdp.send('Target.setAutoAttach', { autoAttach: true, waitForDebuggerOnStart: false, flatten: false });
+  const pageChunks = [];
+  cdp.on('HeapProfiler.addHeapSnapshotChunk', (e) => pageChunks.push(e.chunk));
   return {
     workers: () => [...workers.values()],
+    /** @param {string} which  'page' or a worker's name @returns {Promise<Map<string, {count: number, bytes: number}>>} */
+    async snapshot(which) {
+      if (which === 'page') {
+        pageChunks.length = 0;
+        await cdp.send('HeapProfiler.collectGarbage');
+        await cdp.send('HeapProfiler.takeHeapSnapshot', { reportProgress: false });
+        return heapSummary(JSON.parse(pageChunks.splice(0).join('')));
+      }
+      const sessionId = [...workers].find(([, n]) => n === which)?.[0];
+      if (!sessionId) throw new Error(`no worker named ${which} (have ${[...workers.values()].join(', ')})`);
+      chunks.set(sessionId, []);
+      await send(sessionId, 'HeapProfiler.collectGarbage');
+      await send(sessionId, 'HeapProfiler.takeHeapSnapshot', { reportProgress: false });
+      const text = chunks.get(sessionId).join('');
+      chunks.delete(sessionId);
+      return heapSummary(JSON.parse(text));
+    },
     async sample() {
       /** @type {Record<string, number>} */
       const out = {};
@@ -63,4 +87,39 @@ export async function watchWorkerHeaps(context, page) {
       return out;
     },
   };
+}
+
+/**
+ * Objects of a V8 heap snapshot grouped by node type and name (the constructor for objects):
+ * how many and their self size. Written here because the snapshot format is V8's own (no library
+ * on npm reads it without DevTools' front end).
+ * @param {{snapshot: {meta: {node_fields: string[], node_types: any[]}}, nodes: number[], strings: string[]}} snap
+ * @returns {Map<string, {count: number, bytes: number}>}
+ */
+export function heapSummary(snap) {
+  const f = snap.snapshot.meta.node_fields;
+  const types = snap.snapshot.meta.node_types[0];
+  const width = f.length, iType = f.indexOf('type'), iName = f.indexOf('name'), iSize = f.indexOf('self_size');
+  const out = new Map();
+  for (let i = 0; i < snap.nodes.length; i += width) {
+    const type = types[snap.nodes[i + iType]];
+    const name = type === 'object' || type === 'closure' || type === 'native' ? snap.strings[snap.nodes[i + iName]] : '';
+    const key = `${type}${name ? ` ${name}` : ''}`;
+    const e = out.get(key) ?? { count: 0, bytes: 0 };
+    e.count++;
+    e.bytes += snap.nodes[i + iSize];
+    out.set(key, e);
+  }
+  return out;
+}
+
+/**
+ * What grew from snapshot a to snapshot b, by self size, largest first.
+ * @param {Map<string, {count: number, bytes: number}>} a @param {Map<string, {count: number, bytes: number}>} b
+ * @returns {{key: string, count: number, bytes: number}[]}
+ */
+export function diffSummaries(a, b, top = 12) {
+  const keys = new Set([...a.keys(), ...b.keys()]);
+  return [...keys].map((key) => ({ key, count: (b.get(key)?.count ?? 0) - (a.get(key)?.count ?? 0), bytes: (b.get(key)?.bytes ?? 0) - (a.get(key)?.bytes ?? 0) }))
+    .sort((x, y) => Math.abs(y.bytes) - Math.abs(x.bytes)).slice(0, top);
 }
