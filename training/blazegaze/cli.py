@@ -4,6 +4,7 @@
     webeyetrack export --config training/configs/synth.yaml [--out models_tfjs/blazegaze]
     webeyetrack eval --config training/configs/synth.yaml
     webeyetrack convert-dataset mpiifacegaze /data/MPIIFaceGaze --out data/mpiifacegaze
+    webeyetrack convert-dataset webeyetrack-recordings study-1_dataset.zip --out data/lab
 
 Run ``eval`` before ``export`` so that the model card carries the measured errors.
 
@@ -45,8 +46,10 @@ def register(subparsers) -> None:
     p = subparsers.add_parser(
         "convert-dataset",
         help="preprocess a real gaze dataset (published layout) into training shards, as inference does")
-    p.add_argument("dataset", choices=["mpiifacegaze", "gazecapture", "eyediap", "eyeofthetyper"])
-    p.add_argument("root", help="the dataset's root folder")
+    p.add_argument("dataset", choices=["mpiifacegaze", "gazecapture", "eyediap", "eyeofthetyper",
+                                       "webeyetrack-recordings"])
+    p.add_argument("root", help="the dataset's root folder (webeyetrack-recordings: the study server's "
+                                "dataset export, a .zip or its unpacked folder)")
     p.add_argument("--out", required=True, help="output shard directory")
     p.add_argument("--limit", type=int, default=0, help="stop after this many frames (0 = all)")
     p.add_argument("--shard-size", type=int, default=1000)
@@ -158,17 +161,34 @@ def _eval_compare(args) -> int:
 
 
 def _convert(args) -> int:
+    from pathlib import Path
+
     from webeyetrack.cli import CLIError
 
-    from ..datasets import eye_of_the_typer, eyediap, gazecapture, mpiifacegaze
-    from ..datasets.common import convert_to_shards
+    from ..datasets import eye_of_the_typer, eyediap, gazecapture, mpiifacegaze, webeyetrack_recordings
+    from ..datasets.common import convert_to_shards, read_frame
 
     loaders = {"mpiifacegaze": mpiifacegaze.load, "gazecapture": gazecapture.load, "eyediap": eyediap.load,
                "eyeofthetyper": eye_of_the_typer.load}
+    stats = None
+    reader = read_frame
+    if args.dataset == "webeyetrack-recordings":
+        stats = webeyetrack_recordings.MatchStats()
+        reader = webeyetrack_recordings.SequentialFrames()
+        samples = webeyetrack_recordings.load(args.root, stats)
+    else:
+        samples = loaders[args.dataset](args.root)
     try:
-        res = convert_to_shards(loaders[args.dataset](args.root), args.out, shard_size=args.shard_size,
-                                limit=args.limit)
+        res = convert_to_shards(samples, args.out, shard_size=args.shard_size, limit=args.limit, frame_reader=reader)
     except (FileNotFoundError, ValueError) as exc:
         raise CLIError(str(exc)) from exc
+    finally:
+        if stats is not None:
+            reader.close()
     print(f"wrote {res['written']} frames to {args.out}; dropped {res['dropped']}")
+    if stats is not None:
+        (Path(args.out) / "recordings_match.json").write_text(json.dumps(stats.as_dict(), indent=2))
+        print(f"video frames: {stats.decoded} decoded, {stats.matched} matched to a frames.csv row with a target; "
+              f"skipped {stats.no_row} without a row within half a frame, {stats.row_taken} whose row a closer "
+              f"frame took, {stats.no_target} without a target (in {Path(args.out) / 'recordings_match.json'})")
     return 0
