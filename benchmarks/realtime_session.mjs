@@ -42,6 +42,7 @@ import path from 'node:path';
 import { parseArgs } from 'node:util';
 
 import { build } from '../web/build.mjs';
+import { FRAME_CODE as CODE, codeReaderSource, stampFrameCodes } from '../web/test/browser/frame_code.js';
 import { REPO_ROOT, launchBrowser, startServer } from '../web/test/browser/harness.js';
 import { dotWindows, readSession, renderSession, scoreWindows, trackPython } from '../web/test/browser/session_compare.js';
 
@@ -76,7 +77,6 @@ const OFFSETS = [
 const VALIDATION_TARGETS = [[0, 0], [-0.25, -0.25], [0.25, -0.25], [-0.25, 0.25], [0.25, 0.25]];
 const CLICKS_PER_DOT = 5;
 const WG_DIR = path.join(REPO_ROOT, 'node_modules', 'webgazer');
-const CODE = { bits: 16, block: 8 }; // frame code: 16 blocks of 8 x 8 px, bottom-right
 const modelDir = path.resolve(args.model);
 
 function sessionScript(i) {
@@ -108,32 +108,7 @@ function prepareSession(i) {
   renderSession(script, dir);
   writeFileSync(path.join(dir, 'script.json'), want);
   const coded = path.join(dir, 'coded.y4m');
-  if (!existsSync(coded)) {
-    const py = `
-import sys, numpy as np
-src, dst, bits, block = sys.argv[1], sys.argv[2], int(sys.argv[3]), int(sys.argv[4])
-data = open(src, "rb").read()
-head_end = data.index(b"\\n") + 1
-header = data[:head_end].decode()
-w = int([t[1:] for t in header.split() if t.startswith("W")][0]); h = int([t[1:] for t in header.split() if t.startswith("H")][0])
-frame_len = w * h * 3 // 2
-out = bytearray(data[:head_end]); pos = head_end; k = 0
-while pos < len(data):
-    fh_end = data.index(b"\\n", pos) + 1
-    out += data[pos:fh_end]
-    f = np.frombuffer(data[fh_end:fh_end + frame_len], np.uint8).copy()
-    y = f[: w * h].reshape(h, w); u = f[w * h: w * h + w * h // 4].reshape(h // 2, w // 2); v = f[w * h + w * h // 4:].reshape(h // 2, w // 2)
-    x0, y0 = w - bits * block, h - block
-    for b in range(bits):
-        y[y0:h, x0 + b * block: x0 + (b + 1) * block] = 235 if (k >> b) & 1 else 16
-    u[y0 // 2:, x0 // 2:] = 128; v[y0 // 2:, x0 // 2:] = 128
-    out += f.tobytes(); pos = fh_end + frame_len; k += 1
-open(dst, "wb").write(out)
-print(k)
-`;
-    const n = execFileSync(path.join(REPO_ROOT, '.venv', 'bin', 'python'), ['-c', py, path.join(dir, 'session.y4m'), coded, String(CODE.bits), String(CODE.block)]).toString().trim();
-    console.log(`  stamped ${n} frames`);
-  }
+  if (!existsSync(coded)) console.log(`  stamped ${stampFrameCodes(path.join(dir, 'session.y4m'), coded, CODE)} frames`);
   const s = readSession(dir);
   s.name = name;
   s.coded = coded;
@@ -144,21 +119,6 @@ print(k)
   s.final = val.filter((w) => w.phaseIndex === phases[1]);
   if (s.calib.length !== 9 || s.initial.length !== 5 || s.final.length !== 5) throw new Error(`${name}: expected 9 + 5 + 5 dots`);
   return s;
-}
-
-/** Page-side: read the frame code from a canvas region (the caller draws the frame's corner into it). */
-function codeReaderSource() {
-  return `
-    window.__readCode = (ctx, w, h, bits, block) => {
-      const d = ctx.getImageData(w - bits * block, h - block, bits * block, block).data;
-      let k = 0;
-      for (let b = 0; b < bits; b++) {
-        let sum = 0;
-        for (let yy = 2; yy < block - 2; yy++) for (let xx = 2; xx < block - 2; xx++) sum += d[4 * (yy * bits * block + b * block + xx)];
-        if (sum / ((block - 4) * (block - 4)) > 128) k |= 1 << b;
-      }
-      return k;
-    };`;
 }
 
 /** Frame windows of a session in frame indices. */
