@@ -21,6 +21,8 @@ RESEARCHER_ROUTES = [
     ("GET", "/api/sessions/{session}/export/csv"), ("GET", "/api/studies/{study}/export/bids"),
     ("DELETE", "/api/sessions/{session}"), ("GET", "/api/studies/{study}/dashboard"),
     ("GET", "/api/studies/{study}/plots/heatmap.png"), ("GET", "/api/studies/{study}/withdrawals"),
+    ("GET", "/api/studies/{study}/recordings"), ("DELETE", "/api/sessions/{session}/recordings"),
+    ("GET", "/api/studies/{study}/recording-deletions"), ("GET", "/api/studies/{study}/export/dataset"),
 ]
 
 
@@ -110,7 +112,12 @@ def test_participant_token_only_appends_to_its_own_session(env, recorded):
     for path, ops in env.app.openapi()["paths"].items():
         if path.startswith("/api/participant"):
             assert "session_id" not in path
-            assert set(ops) <= {"post"} or path == "/api/participant/stimuli/{stimulus_id}/image"
+            # besides POSTs: an image stimulus of its study, and its own recording's chunk PUTs and
+            # upload state (which chunk indices are stored; never the video)
+            assert set(ops) <= {"post"} or (path, tuple(sorted(ops))) in {
+                ("/api/participant/stimuli/{stimulus_id}/image", ("get",)),
+                ("/api/participant/session/recordings/{uid}/chunks/{index}", ("put",)),
+                ("/api/participant/session/recordings/{uid}", ("get",))}, path
     # link tokens and researcher tokens are not session tokens
     link = env.link(study["id"])
     for tok in (link["token"], env.token, "wet_s_forged"):
