@@ -497,8 +497,9 @@ class GazePrediction(StrictModel):
     """The tracker's own GazeSample for a video frame (normalised screen coordinates)."""
 
     state: SampleState
-    x: Norm | None = None
-    y: Norm | None = None
+    #: wider than ``Norm``: a model's answer far off the screen is still what it answered
+    x: Annotated[float, Field(ge=-100.0, le=100.0)] | None = None
+    y: Annotated[float, Field(ge=-100.0, le=100.0)] | None = None
 
     _legacy_state = field_validator("state", mode="before")(_state_in)
 

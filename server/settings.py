@@ -41,7 +41,7 @@ class Settings(BaseSettings):
     max_image_pixels: int = Field(default=4096 * 4096, gt=0, description="width*height of a stimulus image")
     max_recording_chunk_bytes: int = Field(default=8 * 1024 * 1024, gt=0, description="one recording chunk (8 MiB)")
     max_recording_complete_bytes: int = Field(
-        default=32_000_000, gt=0, description="the JSON body completing a recording (it carries the timeline)")
+        default=64_000_000, gt=0, description="the JSON body completing a recording (it carries the timeline)")
     max_recordings_per_session: int = Field(default=10, gt=0, description="recordings one session may start")
 
     # Recording retention (each study's retention_days) is applied at start-up and then this often

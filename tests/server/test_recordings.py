@@ -363,3 +363,50 @@ def test_a_file_left_without_its_row_is_not_counted_and_a_retry_stores_the_chunk
                                                          "timeline": timeline()}, headers=h).status_code == 200
     assert sorted(p.name for p in d.iterdir()) == [f"000000-{sha(data)}.chunk", "timeline.json"]
     assert _dataset(e, study["id"]).read(f"sub-{sid}/video.webm") == data
+
+
+def test_a_long_timeline_is_accepted_beyond_the_json_limit(rec_env):
+    """A 20-minute recording's timeline (36,000 frames, ~6 MB of JSON) passes the 2 MB limit that
+    every other JSON body has; predictions far off the screen are kept as the tracker gave them."""
+    e, study, h, sid = rec_env
+    n = 36_000
+    frames = [{"i": i, "media_time_ms": i * 1000 / 30, "task": "pursuit", "target": [0.25, -0.125],
+               "instruction": None, "prediction": {"state": "ok", "x": 3.5, "y": -0.25}} for i in range(n)]
+    body = {"chunk_count": 1, "sha256": sha(b"v" * 10), "timeline": {"frames": frames, "events": []}}
+    assert len(json.dumps(body)) > e.settings.max_request_bytes
+    _upload(e, h, "rec-long-0001", [b"v" * 10], tl=body["timeline"])
+    rows = _dataset(e, study["id"]).read(f"sub-{sid}/frames.csv").decode().splitlines()
+    assert len(rows) == 1 + n and rows[-1].split(",")[-2:] == ["3.5", "-0.25"]
+
+
+def test_the_server_purges_at_start_up_and_then_every_interval(env):
+    import time
+
+    from fastapi.testclient import TestClient
+    from webeyetrack.server.app import create_app
+
+    study = env.study(recording=recording_on(env, retention_days=1))
+    for k in range(2):
+        _upload(env, bearer(env.session(env.link(study["id"])["token"])), f"rec-serve-{k:04d}", [b"x" * 10])
+
+    def age(uid):
+        with env.app.state.db.write() as s:
+            r = s.query(models.Recording).filter_by(uid=uid).one()
+            r.created_at = models.utcnow() - dt.timedelta(days=2)
+
+    def uids():
+        with env.app.state.db.read() as s:
+            return sorted(r.uid for r in s.query(models.Recording).all())
+
+    age("rec-serve-0000")
+    settings = env.settings.model_copy(update={"recording_purge_interval_s": 0.2})
+    with TestClient(create_app(settings)):  # start-up (the lifespan) runs the first purge
+        deadline = time.monotonic() + 10
+        while uids() != ["rec-serve-0001"] and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert uids() == ["rec-serve-0001"]
+        age("rec-serve-0001")  # the next run, one interval later, takes it
+        deadline = time.monotonic() + 10
+        while uids() and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert uids() == []
