@@ -146,13 +146,14 @@ def test_convert_then_eval_on_the_recordings(exported, tmp_path, capsys):
         rows = {int(r["i"]): r for r in csv.DictReader(io.StringIO(zf.read(f"{p['participant']}/frames.csv").decode()))}
         sel = f["subject"] == f"webeyetrack-recordings-{p['participant']}"
         n_expected += sum(1 for r in rows.values() if r["target_x"])
-        assert sel.sum() >= 0.9 * sum(1 for r in rows.values() if r["target_x"])  # a face in (nearly) every frame
+        # every row with a dot comes back once (the face is found in every frame of this video)
+        assert sorted(f["frame_id"][sel].tolist()) == sorted(i for i, r in rows.items() if r["target_x"])
         for fid, tn, tc in zip(f["frame_id"][sel], f["target_norm"][sel], f["target_cm"][sel], strict=True):
             r = rows[int(fid)]
             np.testing.assert_allclose(tn, [float(r["target_x"]), float(r["target_y"])], atol=1e-6)
             np.testing.assert_allclose(tc, [float(r["target_x_cm"]) + 34.5 / 2, float(r["target_y_cm"]) + 19.4 / 2],
                                        atol=1e-4)  # shards: cm from the top-left
-    assert len(f["frame_id"]) <= n_expected
+    assert len(f["frame_id"]) == n_expected == 2 * (N_FRAMES - len(NO_ROW) - len(NO_TARGET))
     # eval on the recordings: train a tiny model on toy subjects, hold the two recorded people out
     from webeyetrack.training.blazegaze.data import write_shard_dir
 
