@@ -410,3 +410,40 @@ def test_the_server_purges_at_start_up_and_then_every_interval(env):
         while uids() and time.monotonic() < deadline:
             time.sleep(0.05)
         assert uids() == []
+
+
+
+def test_concurrent_retries_of_one_chunk_store_it_once(rec_backend_env):
+    """Many requests for the same index at once (a sender retrying while its first try is still
+    in flight; a second tab): identical bytes give one 201 and 200s; other bytes lose with 409, and
+    the file on disk is always the stored chunk's."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    from webeyetrack.server.routers.recordings import _Error, _store_chunk
+    from webeyetrack.server.security import CurrentSession, hash_token
+
+    e, study, h, sid = rec_backend_env
+    uid = "rec-race-0001"
+    e.client.post(BASE, json=start_body(uid), headers=h)
+    me = CurrentSession(id=sid, study_id=study["id"], token_hash=hash_token(h["Authorization"][7:]))
+    root = e.settings.recordings_dir
+
+    def store(index, data):
+        try:
+            return _store_chunk(e.app.state.db, root, me, uid, index, data, sha(data))[1]
+        except _Error as err:
+            return err.status
+
+    def race(index, contents):
+        with ThreadPoolExecutor(len(contents)) as pool:
+            return sorted(pool.map(lambda d: store(index, d), contents))
+
+    assert race(0, [b"same bytes" * 1000] * 8) == [200] * 7 + [201]
+    assert race(1, [bytes([k]) * 5000 for k in range(8)]) == [201] + [409] * 7  # one of eight contents wins
+    with e.app.state.db.read() as s:
+        rows = s.query(models.RecordingChunk).order_by(models.RecordingChunk.index).all()
+        rec = s.query(models.Recording).one()
+    assert [r.index for r in rows] == [0, 1] and rec.n_chunks == 2 and rec.bytes == 10_000 + 5000
+    d = root / str(study["id"]) / str(sid) / uid
+    assert sorted(p.name for p in d.iterdir()) == sorted(f"{r.index:06d}-{r.sha256}.chunk" for r in rows)
+    assert sha((d / f"000001-{rows[1].sha256}.chunk").read_bytes()) == rows[1].sha256
