@@ -81,18 +81,20 @@ def _start(db: Database, me: CurrentSession, body: schemas.RecordingCreate, max_
         study = s.get(models.Study, me.study_id)
         if study is None or s.get(models.StudySession, me.id) is None:
             raise _Error(410, "this session no longer exists")
+        if not body.consent.accepted:
+            raise _Error(403, "the recording consent was not accepted: nothing may be recorded")
+        rec = s.execute(select(models.Recording).where(models.Recording.session_id == me.id,
+                                                       models.Recording.uid == body.uid)).scalar_one_or_none()
+        if rec is not None:  # resuming: the text this recording was consented with counts, even if changed since
+            if body.consent.text_sha256.lower() != rec.consent["text_sha256"]:
+                raise _Error(403, "consent.text_sha256 is not the one this recording was started with")
+            return _state(s, rec), 200
         cfg = store.settings_of(study)
         if not cfg.enabled:
             raise _Error(403, "this study does not record video")
-        if not body.consent.accepted:
-            raise _Error(403, "the recording consent was not accepted: nothing may be recorded")
         if body.consent.text_sha256.lower() != store.consent_sha256(cfg.consent_text):
             raise _Error(403, "consent.text_sha256 is not the SHA-256 of this study's recording consent text "
                               "(it changed, or another text was shown): show the current text and ask again")
-        rec = s.execute(select(models.Recording).where(models.Recording.session_id == me.id,
-                                                       models.Recording.uid == body.uid)).scalar_one_or_none()
-        if rec is not None:
-            return _state(s, rec), 200
         n = s.execute(select(func.count()).select_from(models.Recording)
                       .where(models.Recording.session_id == me.id)).scalar_one()
         if n >= max_per_session:
@@ -154,7 +156,10 @@ def _store_chunk(db: Database, root, me: CurrentSession, uid: str, index: int, d
     except IntegrityError:  # a concurrent retry of the same index won the race
         with db.read() as s:
             old = s.execute(select(models.RecordingChunk).where(models.RecordingChunk.recording_id == rec_id,
-                                                                models.RecordingChunk.index == index)).scalar_one()
+                                                                models.RecordingChunk.index == index)).scalar_one_or_none()
+        if old is None:  # not a duplicate index: the recording was deleted meanwhile (foreign key)
+            path.unlink(missing_ok=True)
+            raise _Error(410, "this recording was deleted") from None
         if old.sha256 != digest:
             path.unlink(missing_ok=True)  # ours is an orphan (another name than the stored chunk's)
         return _same_or_conflict(old, uid, index, digest)

@@ -447,3 +447,23 @@ def test_concurrent_retries_of_one_chunk_store_it_once(rec_backend_env):
     d = root / str(study["id"]) / str(sid) / uid
     assert sorted(p.name for p in d.iterdir()) == sorted(f"{r.index:06d}-{r.sha256}.chunk" for r in rows)
     assert sha((d / f"000001-{rows[1].sha256}.chunk").read_bytes()) == rows[1].sha256
+
+
+def test_a_started_recording_resumes_after_the_consent_text_changed(rec_env):
+    """The participant agreed to the text shown then; a later edit of the text does not strand
+    the upload (the stored record keeps the text agreed to), but a new recording needs the new text."""
+    e, study, h, sid = rec_env
+    uid = "rec-edit-0001"
+    assert e.client.post(BASE, json=start_body(uid), headers=h).status_code == 201
+    put(e, h, uid, 0, b"first")
+    new_text = CONSENT + " Updated."
+    e.client.patch(f"/api/studies/{study['id']}", json={"recording": recording_on(e, consent_text=new_text)},
+                   headers=e.auth)
+    r = e.client.post(BASE, json=start_body(uid), headers=h)  # the reloaded page resumes
+    assert r.status_code == 200 and r.json()["chunks"] == [0]
+    assert e.client.post(BASE, json=start_body(uid, text=new_text), headers=h).status_code == 403
+    assert e.client.post(BASE, json=start_body("rec-edit-0002"), headers=h).status_code == 403
+    assert e.client.post(BASE, json=start_body("rec-edit-0002", text=new_text), headers=h).status_code == 201
+    _upload(e, h, uid, [b"first"])
+    consent = json.loads(_dataset(e, study["id"]).read(f"sub-{sid}/consent.json"))
+    assert consent["text"] == CONSENT  # what this participant agreed to
