@@ -6,6 +6,7 @@
 import { loadGazeSource, sampleState, targetGrid } from './gaze_source.js';
 import { CARD_HEIGHT_CM, CARD_WIDTH_CM, NOMINAL_PX_PER_CM, areaCm, pxPerCmFromCard } from './screen_size.js';
 import { IndexedDBStore, MemoryStore, UploadQueue, backoffMs, httpSender } from './upload_queue.js';
+import { askRecordingConsent, leftoverRecordings, recordingPace, runRecordingTask, waitForRecordingUploads } from './recording_task.js';
 
 const $ = (id) => document.getElementById(id);
 const sleep = (ms) => new Promise((r) => setTimeout(r, ms));
@@ -103,6 +104,14 @@ async function main() {
     sessionStorage.setItem('wet-link', linkToken);
     history.replaceState(null, '', location.pathname + location.search); // drop the token from the address bar
   }
+  // Video recordings an earlier load of this page left unfinished (a reload or crash mid-upload)
+  // are uploaded first, whether or not the page has a link now.
+  const leftover = await leftoverRecordings();
+  if (!linkToken && leftover.length) {
+    show('thanks');
+    await waitForRecordingUploads(leftover, (text) => { $('upload-status').textContent = text; });
+    return;
+  }
   if (!linkToken) return fail('This page needs a participant link from the researchers.');
 
   let study;
@@ -114,15 +123,23 @@ async function main() {
   $('study-name').textContent = study.name;
   $('study-description').textContent = study.description;
   $('consent-text').textContent = study.consent_text;
+  const recordingOn = study.recording?.enabled === true;
+  if (recordingOn) {
+    $('consent-video-note').textContent = 'Gaze coordinates, timing markers and data-quality figures are sent to the researchers. '
+      + 'Camera images and video leave this device only if you also agree to the video recording you will be asked about next.';
+  }
   show('consent');
   const agreed = await Promise.race([waitClick('consent-yes').then(() => true), waitClick('consent-no').then(() => false)]);
   if (!agreed) { sessionStorage.removeItem('wet-link'); return show('declined'); }
+  // The recording's own consent, before the camera opens: declining leaves the study as it is.
+  const pace = recordingPace(params);
+  const recConsent = recordingOn ? await askRecordingConsent(study.recording, show, { pace }) : { accepted: false };
 
   // Camera check: the stream is shown locally and handed to the gaze source, never uploaded.
   show('camera');
   const pilot = params.get('source') === 'pointer';
   let stream = null;
-  if (!pilot) {
+  if (!pilot || recConsent.accepted) { // a pilot with the recording opens the camera for the video only
     try {
       stream = await navigator.mediaDevices.getUserMedia({ video: { width: 640, height: 480, facingMode: 'user' }, audio: false });
       $('camera-preview').srcObject = stream;
@@ -131,8 +148,9 @@ async function main() {
     } catch (e) {
       return fail(`The camera could not be opened (${e.name}). The study needs a webcam.`);
     }
-  } else {
-    $('camera-status').textContent = 'Pilot mode: the mouse pointer stands in for gaze (no camera used).';
+  }
+  if (pilot) {
+    $('camera-status').textContent = `Pilot mode: the mouse pointer stands in for gaze${stream ? ' (the camera is used only for the video recording)' : ' (no camera used)'}.`;
   }
   const minW = study.screen.min_width_px;
   const minH = study.screen.min_height_px;
@@ -256,6 +274,28 @@ async function main() {
     $('instructions-text').textContent = 'The calibration was not accurate enough. Sit still, keep your face lit, and look at each dot again.';
   }
 
+  // The consented recording task: dots while the webcam is recorded (its upload goes on meanwhile)
+  let recordingRun = null;
+  if (recConsent.accepted) {
+    $('instructions-title').textContent = 'Video recording';
+    $('instructions-text').textContent = 'Follow the dot with your eyes wherever it goes. Some steps first ask you to move your head: '
+      + 'do so, stay there, and follow the dots.';
+    show('instructions');
+    await waitClick('instructions-go');
+    show('none');
+    const pxcm = pxPerCm ?? NOMINAL_PX_PER_CM;
+    const r = await runRecordingTask({
+      stream, recording: study.recording, consent: recConsent.consent, token, source, pace,
+      // the stimulus window; a webcam centred 1 cm above the screen's top edge unless measured
+      screen: { width_cm: innerWidth / pxcm, height_cm: innerHeight / pxcm, width_px: innerWidth, height_px: innerHeight, camera_offset_cm: [0, -1] },
+      assumed: [...(pxPerCm ? [] : ['screen_size']), 'camera_offset'],
+      onState: (st) => { $('queue-status').textContent = `video: ${st.sent}/${st.stored} part(s) sent${st.lastError ? ` (${st.lastError})` : ''}`; },
+    });
+    $('stage').hidden = true;
+    if (r.skipped) console.warn(`recording skipped: ${r.skipped}`);
+    else recordingRun = r;
+  }
+
   // Stimuli
   $('stage').hidden = false;
   const img = $('stimulus-image');
@@ -300,6 +340,8 @@ async function main() {
     $('upload-status').textContent = `The upload was refused (${queue.stats.lastError}). Please tell the researchers.`;
     return;
   }
+  const videos = [...leftover, ...(recordingRun ? [recordingRun.upload] : [])];
+  if (videos.length && !(await waitForRecordingUploads(videos, (text) => { $('upload-status').textContent = text; }))) return;
   await postJSON('/api/participant/session/finish', { status: 'completed' }, token).catch(() => {});
   await queue.stop();
   $('leave').hidden = true;
