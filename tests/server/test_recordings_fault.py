@@ -22,7 +22,7 @@ def _sha(b: bytes) -> str:
     return hashlib.sha256(b).hexdigest()
 
 
-def _put(client, base, h, uid, i, data, retries=50):
+def _put(client, base, h, uid, i, data, retries=100, errors=None):
     """The browser's sender: retry on network errors and 5xx until a 2xx."""
     for _ in range(retries):
         try:
@@ -31,8 +31,9 @@ def _put(client, base, h, uid, i, data, retries=50):
             if r.status_code < 500:
                 return r
         except httpx.TransportError:
-            pass
-        time.sleep(0.2)
+            if errors is not None:
+                errors.append(i)
+        time.sleep(0.1)
     raise AssertionError(f"chunk {i} never acknowledged")
 
 
@@ -94,20 +95,28 @@ def test_kill_9_mid_chunk_upload_then_resume_gives_a_byte_identical_video(tmp_pa
             for i in range(3, 6):
                 assert _put(c, server.url, h, uid, i, chunks[i]).status_code == 201
 
-            # then two more kills at moments nobody chooses, while 2 MB chunks stream (mid-body,
-            # mid-write, between the file's rename and the row's commit, or after it)
+            # then two more kills at random moments while 2 MB chunks stream (mid-body, mid-write,
+            # between the file's rename and the row's commit, or just after it)
+            sending = {i: threading.Event() for i in range(6, 12)}
+
             def killer():
-                for delay in (0.15, 0.9):
-                    time.sleep(delay)
+                for i in (7, 10):
+                    sending[i].wait(30)
+                    time.sleep(float(rng.uniform(0, 0.03)))
                     server.kill()
                     time.sleep(0.2)
                     server.start()
 
             k = threading.Thread(target=killer)
             k.start()
-            codes = [_put(c, server.url, h, uid, i, chunks[i]).status_code for i in range(6, 12)]
+            errors: list[int] = []
+            codes = []
+            for i in range(6, 12):
+                sending[i].set()
+                codes.append(_put(c, server.url, h, uid, i, chunks[i], errors=errors).status_code)
             k.join()
             assert set(codes) <= {200, 201}  # 200: a retry of a chunk the server had stored before dying
+            assert len(errors) >= 2, "each kill should have cut a request off or refused the next one"
             state = c.get(f"{server.url}/api/participant/session/recordings/{uid}", headers=h).json()
             assert state["chunks"] == list(range(12)) and state["bytes"] == sum(map(len, chunks))
             frames = [{"i": i, "media_time_ms": i * 1000 / 30, "task": "grid", "target": [0.0, 0.0]} for i in range(10)]
