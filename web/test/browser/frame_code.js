@@ -94,3 +94,52 @@ export function codeReaderSource() {
       return k;
     };`;
 }
+
+/**
+ * Page-side source for page.addInitScript: the clip's own clock for the camera. Chromium's fake
+ * camera stamps each frame with the time it delivered it, and on a busy machine it delivers a clip
+ * unevenly (stalls of a few hundred ms, spans at 13 instead of 15 frames/s), so a page timed by
+ * those stamps drifts against the clip. This wraps HTMLVideoElement.prototype
+ * .requestVideoFrameCallback so that for a <video> showing a MediaStream the callback's
+ * `metadata.mediaTime` is the frame's time in the clip, (pass * frames + code) / fps s, as a real
+ * camera's timestamps are its capture times. The metadata also gets `clipFrame` (the code),
+ * `clipPass` (0, 1, ... as the device loops the clip) and `deviceMediaTime` (the device's own
+ * stamp). The code is read once per frame and video. `window.__clipClock.anomalies` lists frames
+ * whose clip time did not increase (a misread code).
+ * @param {{frames: number, fps: number, code?: {bits: number, block: number}}} clip
+ * @returns {string}
+ */
+export function clipClockSource({ frames, fps, code = FRAME_CODE }) {
+  if (!(frames > 0 && fps > 0)) throw new RangeError('clipClockSource: frames and fps must be positive');
+  return `${codeReaderSource()}\n(${installClipClock.toString()})(${JSON.stringify({ frames, fps, bits: code.bits, block: code.block })});`;
+}
+
+/** Serialised into the page by clipClockSource (self-contained). */
+function installClipClock({ frames, fps, bits, block }) {
+  const proto = HTMLVideoElement.prototype;
+  const original = proto.requestVideoFrameCallback;
+  if (!original) return;
+  const cw = bits * block;
+  const state = new WeakMap(); // video -> {deviceMediaTime, k, pass, clipMs}
+  const clock = { anomalies: [] };
+  window.__clipClock = clock;
+  let ctx = null;
+  proto.requestVideoFrameCallback = function requestVideoFrameCallback(cb) {
+    const video = this;
+    return original.call(video, (now, md) => {
+      if (!(video.srcObject instanceof MediaStream)) return cb(now, md);
+      let s = state.get(video);
+      if (!s || s.deviceMediaTime !== md.mediaTime) {
+        ctx ??= new OffscreenCanvas(cw, block).getContext('2d', { willReadFrequently: true });
+        ctx.drawImage(video, video.videoWidth - cw, video.videoHeight - block, cw, block, 0, 0, cw, block);
+        const k = window.__readCode(ctx, cw, block, bits, block);
+        const pass = s ? s.pass + (k < s.k - 5 ? 1 : 0) : 0;
+        const clipMs = ((pass * frames + k) * 1000) / fps;
+        if (s && clipMs <= s.clipMs) clock.anomalies.push({ k, after: s.k, pass });
+        s = { deviceMediaTime: md.mediaTime, k, pass, clipMs };
+        state.set(video, s);
+      }
+      return cb(now, { ...md, mediaTime: s.clipMs / 1000, clipFrame: s.k, clipPass: s.pass, deviceMediaTime: s.deviceMediaTime });
+    });
+  };
+}

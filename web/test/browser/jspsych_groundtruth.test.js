@@ -21,21 +21,27 @@
 //
 // SYNCHRONISATION. The fake camera loops the clip from when the camera opens; the page runs on its
 // own timers. Every frame of the clip carries its index as a 16-bit code (frame_code.js, shared with
-// benchmarks/realtime_session.mjs). A probe in the page reads it on every frame
-// (requestVideoFrameCallback on the tracker's <video>), so each gaze sample has its source frame
-// (the sample's t is that frame's media time) and thus its ground truth. The clip opens with a long
-// look at the centre; the probe clicks the camera page's Continue on clip frame LEAD_MS (on a
-// later pass of the loop if the guide was not 'good' by then) and the reading page's Done when the
-// reading fixations are over. After Continue the page keeps to whole frames: the calibrate plugin
-// waits instructions_ms, then each dot lasts from one sample to the first sample at least dot_ms
-// later (30 frames at 1950 ms and 15 frames/s, one more per frame dropped at its end). The clip's
-// dots start a few frames after the page's and last one frame longer, because the page can only
-// fall behind (dropped frames, a slow personalisation before the validation). settleMs 1200 (the
-// example's query parameter) gives each dot 12 frames (800 ms) of slack. The test does not take
-// the plan on trust: the probe records each dot's first sample, and every calibration and
-// validation window must have the synthetic eyes on its dot in >= MIN_IN_STEP of its frames, else
-// the test fails ("out of step") before it judges the tracker. recalibrations=0: a recalibration
-// would leave the plan.
+// benchmarks/realtime_session.mjs), read in the page on every frame. CLOCK: Chromium stamps each
+// frame with the time it delivered it, and on this shared machine it delivers the clip unevenly
+// (13-15 frames/s over 2 s spans, stalls of 250-340 ms; measured), so a page timed by those
+// stamps drifted by up to 20 frames against the clip within the validation and the test failed
+// out of step. So the page's video frames carry their time in the clip instead (clipClockSource:
+// requestVideoFrameCallback's mediaTime = frame code / fps, as a real camera stamps capture times);
+// the page's own timers stay on the wall clock. Each gaze sample's t is then its frame's time in
+// the clip, which gives it its ground truth.
+// The clip opens with a long look at the centre. A probe clicks the camera page's Continue on clip
+// frame LEAD_MS (on a later pass of the loop if the guide was not 'good' by then) and the reading
+// page's Done when the reading fixations are over. After Continue the page keeps to whole frames:
+// the calibrate plugin waits instructions_ms, then each dot lasts from one sample to the first
+// sample at least dot_ms later (30 frames at 1950 ms and 15 frames/s, one more per frame dropped at
+// its end, or more if the wall clock's dot_ms outlasts them). The clip's dots start a few frames
+// after the page's and last one frame longer, because the page can only fall behind (dropped
+// frames, a slow personalisation before the validation). settleMs 1200 (the example's query
+// parameter) gives each dot 12 frames (800 ms) of slack. The test does not take the plan on trust:
+// the probe records each dot's first sample, and every calibration and validation window must have
+// the synthetic eyes on its dot in >= MIN_IN_STEP of its frames, else the test fails ("out of
+// step") before it judges the tracker (it does with the clip's calibration 1 s early).
+// recalibrations=0: a recalibration would leave the plan.
 //
 // GEOMETRY. The tracker's screen is the example's default 34 x 19 cm (screenCm), the viewport
 // 1280 x 720 CSS px (= window.screen here; 37.6 px/cm across, 37.9 down), the camera 1 cm above the
@@ -61,7 +67,7 @@ import { after, before, test } from 'node:test';
 import { build } from '../../build.mjs';
 import { Screen } from '../../src/geometry/screen.js';
 import { targetGrid, validationMetrics } from '../../src/tracker/metrics.js';
-import { FRAME_CODE, codeReaderSource, stampFrameCodes } from './frame_code.js';
+import { clipClockSource, stampFrameCodes } from './frame_code.js';
 import { REPO_ROOT, launchBrowser, startServer } from './harness.js';
 import { readSession } from './session_compare.js';
 
@@ -81,27 +87,28 @@ const IMAGE_FIX_MS = 1300;
 const LEAD_MS = 8000; // the clip's frame at which Continue is pressed
 const INSTRUCTIONS_MS = 1500; // the calibrate plugin's instructions_ms (its default)
 /**
- * The page's dots in frames: a dot lasts from its first sample to the first sample at least dot_ms
- * later (30 frames at 1950 ms, 15 frames/s, when no frame is dropped; one more per frame dropped
- * at its end). The first calibration dot appears with the sample of the frame on screen
- * instructions_ms after Continue (22 frames), the first validation dot 3 frames after the last
- * calibration dot's end (personalising and saving the head; measured on the idle machine).
+ * The page's dots in clip frames (on the clip clock): a dot lasts from its first sample to the
+ * first sample at least dot_ms later, 30 frames at 1950 ms and 15 frames/s (more when frames are
+ * dropped at its end or the wall clock's dot_ms outlasts them, never fewer). The first calibration
+ * dot appears with the sample of the frame on screen instructions_ms (wall clock) after Continue:
+ * 22 frames; the first validation dot with the last calibration dot's end sample (personalising and
+ * saving take less than a frame on the idle machine): 0 frames.
  */
 const DOT_FRAMES = Math.ceil(PAGE.dotMs / FRAME_MS - 1e-6) + (Number.isInteger(PAGE.dotMs / FRAME_MS) ? 1 : 0);
 const CAL_AFTER_CONTINUE_FRAMES = Math.floor(INSTRUCTIONS_MS / FRAME_MS);
-const VAL_AFTER_CAL_FRAMES = 3;
+const VAL_AFTER_CAL_FRAMES = 0;
 /**
- * The clip's dots against the page's: each starts LAG frames after the page's (on the idle
- * machine) and lasts one frame longer. The page only ever falls behind that plan (a dropped frame
- * at a dot's end, a slow personalisation), and a window (settle .. end) still has the eyes on its
- * dot while the page is behind by at most LAG + (dots so far) + 3 frames (the eyes leave 200 ms
- * after the clip's next dot starts) and ahead by at most settle - 4 - LAG - (dots so far) frames
- * (latency and saccade, 250 ms): with settleMs 1200 (18 frames), behind by 8-12 (calibration) and
- * 12-16 frames (validation, after the personalisation's gap), ahead by 1-9.
+ * The clip's dots last as long as the page's and start LAG frames after them (on the idle
+ * machine). A window (settle .. end) has the eyes on its dot while the clip's dot starts between 3
+ * frames before the page's (the eyes leave 200 ms after the clip's next dot starts) and settle - 4
+ * frames after it (latency and saccade, 250 ms): -3 .. +14 frames at settleMs 1200. The page only
+ * falls behind the plan (dropped frames, a slow personalisation), except by a frame or two at the
+ * start, where the wall clock's instructions_ms may end early on the clip clock when the camera
+ * stalls; so the calibration tolerates the page 12 frames behind and 5 ahead, the validation 14 and 3.
  */
-const CAL_LAG_FRAMES = 5;
-const VAL_LAG_FRAMES = 9;
-const CLIP_DOT_FRAMES = DOT_FRAMES + 1;
+const CAL_LAG_FRAMES = 9;
+const VAL_LAG_FRAMES = 11;
+const CLIP_DOT_FRAMES = DOT_FRAMES;
 /**
  * Allowed error beyond the validation's: each fixation's (mean offset of its samples) beyond the
  * validation's worst dot, all fixations' together beyond the validation's accuracy (the mean over
@@ -179,31 +186,28 @@ function prepareSession() {
 
 /**
  * Page-side probe (serialised: self-contained). On every frame of the tracker's <video>: its code,
- * media time and page time; `__clickAt(selector, code)` clicks an element on the first frame seen
- * with that code (or up to 4 later, when frames were dropped) once the element is enabled; each
- * change of the dot overlay with the code on screen and the tracker's last sample time; every
- * tracker result (t, state, x, y normalised).
+ * pass and times (clip, device; from the clip clock); `__clickAt(selector, code, timeoutMs)` clicks
+ * an element on the first frame seen with that code (or up to 4 later, when frames were dropped)
+ * once the element is enabled; each change of the dot overlay, with the code on screen and the
+ * tracker's last sample time; every tracker result (t, state, x, y normalised, distance).
  */
-function installProbe({ bits, block }) {
+function installProbe() {
   const ext = jsPsych.extensions.webeyetrack; // eslint-disable-line no-undef -- the example's global
   const tracker = ext.tracker;
   const v = tracker.video;
-  const cw = bits * block;
-  const ctx = new OffscreenCanvas(cw, block).getContext('2d', { willReadFrequently: true });
-  const P = { frames: [], dots: [], results: [], code: -1, passes: 1, clicks: [], pending: [] };
+  const P = { frames: [], dots: [], results: [], code: -1, pass: 0, clicks: [], pending: [] };
   window.__gt = P;
   const onFrame = (now, md) => {
-    ctx.drawImage(v, v.videoWidth - cw, v.videoHeight - block, cw, block, 0, 0, cw, block);
-    const k = window.__readCode(ctx, cw, block, bits, block);
-    if (k < P.code - 5) P.passes += 1; // the fake camera looped the clip
+    const k = md.clipFrame;
     P.code = k;
-    P.frames.push([k, md.mediaTime * 1000]);
+    P.pass = md.clipPass;
+    P.frames.push([k, md.mediaTime * 1000, md.deviceMediaTime * 1000]);
     for (const c of [...P.pending]) {
       const el = document.querySelector(c.selector);
       if (k >= c.code && k <= c.code + 4 && el && !el.disabled) {
         el.click();
         P.pending.splice(P.pending.indexOf(c), 1);
-        P.clicks.push({ selector: c.selector, code: k, pass: P.passes });
+        P.clicks.push({ selector: c.selector, code: k, pass: P.pass });
         clearTimeout(c.timer);
         c.resolve(k);
       }
@@ -216,7 +220,7 @@ function installProbe({ bits, block }) {
     c.timer = setTimeout(() => {
       P.pending.splice(P.pending.indexOf(c), 1);
       const el = document.querySelector(selector);
-      reject(new Error(`${selector} not clicked at clip frame ${code} within ${timeoutMs} ms (${el ? (el.disabled ? 'disabled' : 'there') : 'absent'}; frame now ${P.code}, pass ${P.passes})`));
+      reject(new Error(`${selector} not clicked at clip frame ${code} within ${timeoutMs} ms (${el ? (el.disabled ? 'disabled' : 'there') : 'absent'}; frame now ${P.code}, pass ${P.pass})`));
     }, timeoutMs);
     P.pending.push(c);
   });
@@ -258,10 +262,10 @@ test('/examples/jspsych/ on a synthetic session in real time: trial samples at t
   const errors = [];
   page.on('pageerror', (err) => errors.push(String(err)));
   const q = new URLSearchParams(Object.entries(PAGE).map(([k, v]) => [k, String(v)]));
+  await page.addInitScript({ content: clipClockSource({ frames: truth.length, fps: FPS }) });
   await page.goto(`${server.url}/examples/jspsych/?${q}`);
   await page.waitForSelector('#webeyetrack-init-continue', { timeout: 90000 });
-  await page.addScriptTag({ content: codeReaderSource() });
-  const told = await page.evaluate(installProbe, FRAME_CODE);
+  const told = await page.evaluate(installProbe);
   // The screen and camera the tracker assumes are the synthetic session's.
   assert.deepEqual(told.inner, [VIEW.width, VIEW.height]);
   assert.deepEqual(told.screen, { widthCm: SCREEN.widthCm, heightCm: SCREEN.heightCm, widthPx: VIEW.width, heightPx: VIEW.height, cameraOffsetCm: SCREEN.cameraOffsetCm });
@@ -275,7 +279,8 @@ test('/examples/jspsych/ on a synthetic session in real time: trial samples at t
   await page.waitForSelector('#reading-text', { timeout: 90000 });
   const done = await page.evaluate(([c, ms]) => window.__clickAt('#jspsych-html-button-response-btngroup button', c, ms), [p.done, passMs]);
   await page.waitForSelector('body[data-finished="true"]', { timeout: 60000 });
-  const { data, probe } = await page.evaluate(() => ({ data: window.experimentData, probe: window.__gt }));
+  const { data, probe, anomalies } = await page.evaluate(() => ({ data: window.experimentData, probe: window.__gt, anomalies: window.__clipClock.anomalies }));
+  assert.deepEqual(anomalies, [], 'every frame code read, the clip clock always increasing');
   const [c0, c1] = probe.clicks;
   t.diagnostic(`Continue at frame ${clicked} (plan ${p.click}) of pass ${c0.pass}, Done at ${done} (plan ${p.done}) of pass ${c1.pass}; clip ${truth.length} frames at ${FPS} fps`);
   assert.equal(c1.pass, c0.pass, 'the page finished the reading page within the pass of the clip it started the calibration in');
@@ -292,6 +297,14 @@ test('/examples/jspsych/ on a synthetic session in real time: trial samples at t
   const results = probe.results.map((r) => ({ ...r, k: codeOfT.get(Math.round(r.t * 1000)) ?? null }));
   const coded = results.filter((r) => r.k !== null && r.k < truth.length);
   assert.ok(coded.length >= 0.98 * results.length, `${coded.length} of ${results.length} results have a frame code`);
+
+  // How fast the fake camera played the clip (frame codes per second of media time), from Continue to the end.
+  const played = probe.frames.filter(([k]) => k >= clicked);
+  const rateFps = ((played.at(-1)[0] - played[0][0]) * 1000) / (played.at(-1)[2] - played[0][2]);
+  const spans = [];
+  for (let i = 0; i + 30 < played.length; i += 30) spans.push(((played[i + 30][0] - played[i][0]) * 1000) / (played[i + 30][2] - played[i][2]));
+  t.diagnostic(`the fake camera played the clip at ${rateFps.toFixed(2)} frames/s of its own time (${Math.min(...spans).toFixed(1)}-${Math.max(...spans).toFixed(1)} over spans of 30 frames; the clip's: ${FPS}); the page saw ${played.length} of its ${played.at(-1)[0] - played[0][0] + 1} frames`);
+  if (process.env.WEBEYETRACK_GT_DUMP) writeFileSync(process.env.WEBEYETRACK_GT_DUMP, JSON.stringify({ data, probe }));
 
   // In step: each dot window (settle .. the next dot) with the eyes on its dot.
   const dots = probe.dots.map((d) => ({ ...d, frame: codeOfT.get(Math.round(d.lastT * 1000)) ?? d.code }));
