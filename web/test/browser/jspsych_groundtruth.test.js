@@ -48,12 +48,12 @@
 // screen with a 60 deg field of view (the tracker's defaults). The synthetic session uses the same
 // screen, camera offset and field of view, and the test asserts that the tracker was told them.
 //
-// Measured (docs/jspsych/README.md; 2-core machine shared with other runs, load 5-7; 15 frames/s;
-// grace_hopper-v173, a face no training set renders), 5 runs: every dot window in step (0.92-1.00
-// of its frames); validation 2.34-3.15 cm (2.08-2.79 deg), worst dot 3.58-4.13 cm; trial fixations
-// 1.80-2.07 cm pooled, 0.6-4.1 cm per fixation, the worst always the lowest points (the tracker
-// puts downward gaze 3-4 cm too high, as on the validation's lower dots). About 55 s with the
-// clip cached in build/test-sessions/, plus about 1 min to render it.
+// Measured (docs/jspsych/README.md; the 2-core machine shared with other runs, load 6-9; 15
+// frames/s; grace_hopper-v173, a face no training set renders), 4 runs: every dot window in step
+// (1.00); validation 2.14-3.17 cm (1.89-2.79 deg), its dots 0.55-4.34 cm; trial fixations
+// 1.80-2.38 cm pooled, 0.46-3.71 cm per fixation, the worst always on the lower points (the
+// tracker puts downward gaze 2.5-3.5 cm too high, as on the validation's lower dots). About 55 s
+// with the clip cached in build/test-sessions/, about 1 min more to render it.
 //
 // WEBEYETRACK_SCREENSHOTS=DIR saves jspsych_groundtruth.png there: the free-viewing trial's samples
 // over the image, coloured by fixation, with the true points and the validation accuracy's radius.
