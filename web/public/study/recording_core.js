@@ -107,8 +107,10 @@ export function targetAt(step, tMs) {
 
 /**
  * What was on the screen, over time: one entry per change (the page adds an entry in the
- * animation frame that draws it, at that frame's timestamp). `at(t)` is the last entry at or
- * before t (or the initial blank screen).
+ * animation frame that draws it, at that frame's timestamp). `at(t)` is the last entry strictly
+ * before t (or the initial blank screen): what is drawn in the animation frame of time T is painted
+ * at the end of that frame, and a video frame callback of the same rendering step (same time T;
+ * those callbacks run before the animation frame callbacks) saw the previous screen.
  */
 export class DisplayLog {
   constructor() {
@@ -127,7 +129,7 @@ export class DisplayLog {
     let lo = 0, hi = this.entries.length - 1, found = -1;
     while (lo <= hi) {
       const mid = (lo + hi) >> 1;
-      if (this.entries[mid].t <= t) { found = mid; lo = mid + 1; } else hi = mid - 1;
+      if (this.entries[mid].t < t) { found = mid; lo = mid + 1; } else hi = mid - 1;
     }
     return found < 0 ? { t: -Infinity, task: null, target: null, instruction: null } : this.entries[found];
   }
@@ -135,7 +137,7 @@ export class DisplayLog {
   /** Drop entries before t except the one in force at t (keeps the log short). */
   prune(t) {
     let i = 0;
-    while (i + 1 < this.entries.length && this.entries[i + 1].t <= t) i += 1;
+    while (i + 1 < this.entries.length && this.entries[i + 1].t < t) i += 1;
     if (i > 0) this.entries.splice(0, i);
   }
 }
@@ -163,13 +165,12 @@ function median(values) {
  *
  * Alignment (measured in Chromium, docs/study/recording.md "Browser side"): MediaRecorder's WebM
  * timestamps are the track's frame timestamps (rVFC's mediaTime) minus the first recorded frame's,
- * truncated to whole ms; and when start() is called inside a frame callback, the first recorded
- * frame is the next frame the camera delivers. So: `armed(mediaTime)` when start() is called in
- * the callback of that frame; the first later frame is frame 0 of the recording. When the display
- * skipped that frame (the next frame seen is more than 1.5 frame intervals later), the first
- * recorded frame's time is estimated one interval after the armed frame (event
- * 'first_frame_estimated'); `snapTo(webmTimestamps)` then puts every row on the decoded frame's
- * exact timestamp.
+ * truncated to whole ms; and when start() is called inside a frame callback (`armed`), the first
+ * recorded frame is, as a rule, the next frame the camera delivers. While recording, rows are timed
+ * from the first frame presented after the armed one. `snapTo(webmTimestamps)` then settles frame 0
+ * from the recorded file itself: of the candidates (one of the first presented frames is frame 0,
+ * or frame 0 was never presented), the one under which the most presented frames land exactly on a
+ * WebM timestamp; then every row is put on its frame in the file (`i`, `media_time_ms`).
  */
 export class TimelineBuilder {
   constructor() {
@@ -177,12 +178,13 @@ export class TimelineBuilder {
     this.frames = [];
     /** @type {{t: number, kind: string, label: string}[]} events on the performance.now() clock */
     this._events = [];
+    this._mts = []; // each row's media time (s), as the video reported it
     this._preIntervals = [];
     this._lastPreMt = null;
     this._armedMt = null;
     this.mt0 = null; // media time (s) of the recording's first frame
-    this.lookup0 = null; // lookup time (performance.now ms) of the first row: the events' origin
-    this._lastMt = null;
+    this.lookup0 = null; // lookup time (performance.now ms) of frame 0: the events' origin
+    this._lookupFirst = null; // lookup time of the first row
     this._byMt = new Map(); // rounded media time (0.1 ms) -> frame index, for predictions
   }
 
@@ -198,16 +200,16 @@ export class TimelineBuilder {
 
   get started() { return this.mt0 !== null; }
 
-  /** The camera's frame interval (ms), from the frames seen (null if unknown). */
+  /** The camera's frame interval (ms): the median over the frames seen (null if unknown). */
   get intervalMs() {
     const own = [];
-    for (let k = 1; k < Math.min(this.frames.length, 61); k++) own.push(this.frames[k].media_time_ms - this.frames[k - 1].media_time_ms);
+    for (let k = 1; k < Math.min(this._mts.length, 61); k++) own.push((this._mts[k] - this._mts[k - 1]) * 1000);
     return median([...this._preIntervals, ...own]);
   }
 
   /**
-   * A frame presented while recording. Returns the row, or null for a frame before the first
-   * recorded one.
+   * A frame presented while recording. Returns the row, or null for a frame that is not the
+   * recording's (the armed frame and earlier) or one seen already.
    * @param {number} mediaTime rVFC metadata.mediaTime (s)
    * @param {number} lookupT frameLookupTime(now, metadata)
    * @param {{task: string|null, target: [number, number]|null, instruction: string|null}} shown DisplayLog.at(lookupT)
@@ -215,17 +217,13 @@ export class TimelineBuilder {
   frame(mediaTime, lookupT, shown) {
     if (this._armedMt === null) throw new Error('TimelineBuilder.frame before armed()');
     if (mediaTime <= this._armedMt) return null;
-    if (this._lastMt !== null && mediaTime <= this._lastMt) return null; // the same frame again
+    const lastMt = this._mts[this._mts.length - 1];
+    if (lastMt !== undefined && mediaTime <= lastMt) return null; // the same frame again
     if (this.mt0 === null) {
-      const iv = this.intervalMs;
-      const gap = (mediaTime - this._armedMt) * 1000;
-      if (iv && gap > 1.5 * iv) {
-        this.mt0 = this._armedMt + iv / 1000;
-        this.event(lookupT - gap + iv, 'first_frame_estimated', `the display skipped ${Math.round(gap / iv) - 1} frame(s) after start(); frame 0 placed ${iv.toFixed(1)} ms after the armed frame`);
-      } else this.mt0 = mediaTime;
-      this.lookup0 = lookupT - (mediaTime - this.mt0) * 1000;
+      this.mt0 = mediaTime;
+      this.lookup0 = lookupT;
+      this._lookupFirst = lookupT;
     }
-    this._lastMt = mediaTime;
     const row = {
       i: this.frames.length,
       media_time_ms: Math.round((mediaTime - this.mt0) * 1e6) / 1000,
@@ -235,6 +233,7 @@ export class TimelineBuilder {
       prediction: null,
     };
     this.frames.push(row);
+    this._mts.push(mediaTime);
     this._byMt.set(Math.round(mediaTime * 1e4), row.i);
     return row;
   }
@@ -280,30 +279,63 @@ export class TimelineBuilder {
   }
 
   /**
-   * Put each row on its frame in the recorded file: the nearest WebM frame timestamp (ms, as a
-   * decoder reports them) within half a frame interval; the row's `i` becomes that frame's index
-   * in the file. Rows with no frame there (presented after the recorder's last frame) are dropped.
-   * Returns {snapped, dropped, maxAbsDeltaMs, webmFrames, unlisted} (unlisted: frames of the file
-   * without a row: recorded but never presented).
+   * Settle frame 0 from the recorded file and put each row on its frame there: `i` becomes the
+   * frame's index in the file, `media_time_ms` its WebM timestamp (the nearest within half a frame
+   * interval; of two frames with the same timestamp, the later: the display shows the newest of
+   * frames that arrive together). Rows with no frame there (presented after the recorder's last
+   * frame) are dropped. Returns {snapped, dropped, maxAbsDeltaMs, webmFrames, unlisted, frame0}
+   * (unlisted: frames of the file without a row, recorded but never presented; frame0: which
+   * candidate was frame 0, 'presented+N' = the Nth presented frame after the armed one, 'unseen-N' = never presented).
    * @param {number[]} webmMs sorted frame timestamps of the recorded file
    */
   snapTo(webmMs) {
+    if (this._mts.length !== this.frames.length) {
+      // rows without their media times (stored parts of a cut-off recording): their own times
+      this._mts = this.frames.map((f) => f.media_time_ms / 1000);
+      this.mt0 = 0;
+    }
+    const frame0 = this._settleFrame0(webmMs);
     const iv = this.intervalMs ?? 1000 / 30;
     let j = 0, maxAbs = 0;
     const kept = [];
     const used = new Set();
-    for (const f of this.frames) {
-      while (j + 1 < webmMs.length && Math.abs(webmMs[j + 1] - f.media_time_ms) <= Math.abs(webmMs[j] - f.media_time_ms)) j += 1;
-      const d = webmMs.length ? webmMs[j] - f.media_time_ms : Infinity;
-      if (Math.abs(d) > iv / 2 || used.has(j)) continue;
+    this.frames.forEach((f, k) => {
+      const t = (this._mts[k] - this.mt0) * 1000;
+      while (j + 1 < webmMs.length && Math.abs(webmMs[j + 1] - t) <= Math.abs(webmMs[j] - t)) j += 1;
+      const d = webmMs.length ? webmMs[j] - t : Infinity;
+      if (Math.abs(d) > iv / 2 || used.has(j)) return;
       maxAbs = Math.max(maxAbs, Math.abs(d));
       used.add(j);
       kept.push({ ...f, i: j, media_time_ms: webmMs[j] });
-    }
+    });
     const dropped = this.frames.length - kept.length;
     this.frames = kept;
+    this._mts = [];
     this._byMt.clear();
-    return { snapped: kept.length, dropped, maxAbsDeltaMs: Math.round(maxAbs * 1000) / 1000, webmFrames: webmMs.length, unlisted: webmMs.length - used.size };
+    return { snapped: kept.length, dropped, maxAbsDeltaMs: Math.round(maxAbs * 1000) / 1000, webmFrames: webmMs.length, unlisted: webmMs.length - used.size, frame0 };
+  }
+
+  /** Choose frame 0's media time (sets mt0, lookup0); returns the chosen candidate's name. */
+  _settleFrame0(webmMs) {
+    if (!webmMs.length || !this._mts.length) return 'presented+0';
+    const have = new Set(webmMs.map((t) => Math.round(t * 1000)));
+    const floorMs = (x) => Math.round(Math.floor(x * 1000 + 1e-6) * 1000); // WebM truncates to whole ms
+    const candidates = [];
+    for (let a = 0; a < Math.min(4, this._mts.length); a++) candidates.push({ name: `presented+${a}`, mt0: this._mts[a] });
+    for (let m = 1; m < Math.min(4, webmMs.length); m++) candidates.push({ name: `unseen-${m}`, mt0: this._mts[0] - (webmMs[m] + 0.5) / 1000 });
+    let best = null;
+    for (const c of candidates) {
+      if (this._armedMt !== null && c.mt0 <= this._armedMt) continue;
+      let score = 0;
+      for (const mt of this._mts) if (have.has(floorMs(mt - c.mt0))) score += 1;
+      if (!best || score > best.score) best = { ...c, score };
+    }
+    if (!best) return 'presented+0';
+    const shift = (best.mt0 - this.mt0) * 1000;
+    this.mt0 = best.mt0;
+    if (this._lookupFirst !== null) this.lookup0 = this._lookupFirst - (this._mts[0] - this.mt0) * 1000;
+    if (best.name !== 'presented+0') this.event(this.lookup0 ?? 0, 'frame0_settled', `${best.name}: ${best.score} of ${this._mts.length} presented frames on the file's timestamps; rows moved ${(-shift).toFixed(1)} ms`);
+    return best.name;
   }
 
   /** The contract's timeline object. */

@@ -314,7 +314,8 @@ export async function runRecordingTask({ stream, recording, consent, token, sour
   }
   tl.event(performance.now(), 'aligned', Object.entries(alignment).map(([k, v]) => `${k}=${v}`).join(' '));
   for (const e of errors) tl.event(performance.now(), 'error', e);
-  const summary = { uid, mimeType, frames: tl.frames.length, predictions, chunks: stored.length, bytes: stored.reduce((a, c) => a + c.bytes.byteLength, 0), alignment, errors };
+  const summary = { uid, mimeType, frames: tl.frames.length, predictions: tl.frames.filter((f) => f.prediction).length, samplesMatched: predictions, chunks: stored.length, bytes: stored.reduce((a, c) => a + c.bytes.byteLength, 0), alignment, errors };
+  globalThis.webeyetrackRecording = summary; // what was recorded, for the researcher's pilots and the tests (no video)
   upload.finish(tl.toJSON()).catch(() => {}); // awaited by the page through upload.done()
   return { uid, upload, summary };
 }

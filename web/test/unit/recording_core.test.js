@@ -84,8 +84,9 @@ test('DisplayLog: the entry in force at a time; time may not go back', () => {
   log.add(20, { task: 'grid', target: [0.4, 0.4], instruction: null });
   log.add(30, { task: null, target: null, instruction: null });
   assert.equal(log.at(9.99).task, null);
-  assert.deepEqual(log.at(10).target, [0, 0]);
-  assert.deepEqual(log.at(19.9).target, [0, 0]);
+  assert.equal(log.at(10).task, null, 'a frame callback at the drawing frame\'s time saw the screen before it');
+  assert.deepEqual(log.at(10.01).target, [0, 0]);
+  assert.deepEqual(log.at(20).target, [0, 0]);
   assert.deepEqual(log.at(25).target, [0.4, 0.4]);
   assert.equal(log.at(31).target, null);
   assert.throws(() => log.add(29, { task: null, target: null }), /time went back/);
@@ -130,18 +131,49 @@ test('timeline: frame 0 is the first frame after the armed one; rows carry the d
   assert.deepEqual(tl.frames.map((f) => f.i), [...Array(30).keys()]);
 });
 
-test('timeline: when the display skipped the first recorded frame, frame 0 is placed one interval after the armed frame', () => {
-  const tl = new TimelineBuilder();
-  const mts = camera(3, 20);
-  for (const mt of mts.slice(0, 8)) tl.preFrame(mt);
-  tl.armed(mts[7]);
-  const shown = { task: null, target: null, instruction: null };
-  tl.frame(mts[9], 5000, shown); // frame 8 (the recording's first) was never presented
-  tl.frame(mts[10], 5033, shown);
-  assert.ok(Math.abs(tl.mt0 - mts[8]) < 1e-6, `${tl.mt0} vs ${mts[8]}`);
-  assert.ok(Math.abs(tl.frames[0].media_time_ms - 33.333) < 0.01, String(tl.frames[0].media_time_ms));
-  assert.equal(tl.events[0].kind, 'first_frame_estimated');
-  assert.match(tl.events[0].label, /skipped 1 frame/);
+/** A camera with irregular frame times (a real webcam, or a busy machine): intervals 40-140 ms. */
+function jitteryCamera(from, n, seed = 1) {
+  let x = seed, t = from;
+  const out = [];
+  for (let k = 0; k < n; k++) {
+    out.push(Math.round(t * 1e6) / 1e6);
+    x = (x * 16807) % 2147483647;
+    t += 0.04 + 0.1 * (x / 2147483647);
+  }
+  return out;
+}
+/** The file MediaRecorder writes from frame `first` on: ms from it, truncated. */
+const webmOf = (mts, first, last = mts.length) => mts.slice(first, last).map((mt) => Math.floor((mt - mts[first]) * 1000 + 1e-6));
+const blank = { task: null, target: null, instruction: null };
+
+test('timeline: frame 0 settles from the file: first presented, never presented, or a late recorder', () => {
+  const mts = jitteryCamera(4, 60);
+  const run = (presented, webm) => {
+    const tl = new TimelineBuilder();
+    for (const k of [0, 1, 2, 3, 4]) tl.preFrame(mts[k]);
+    tl.armed(mts[4]);
+    for (const k of presented) tl.frame(mts[k], 1000 + k * 70, blank);
+    return { tl, r: tl.snapTo(webm) };
+  };
+  const all = [...Array(55).keys()].map((k) => k + 5);
+  // (a) the usual case: the first frame after the armed one is frame 0 (irregular intervals: no gap rule may fire)
+  let { tl, r } = run(all, webmOf(mts, 5));
+  assert.equal(r.frame0, 'presented+0');
+  assert.deepEqual([r.snapped, r.dropped, r.unlisted], [55, 0, 0]);
+  assert.ok(r.maxAbsDeltaMs < 1);
+  tl.frames.forEach((f, k) => assert.equal(f.i, k));
+  // (b) the display skipped frame 0 (and frame 9): rows are put on file frames 1, 2, ...
+  ({ tl, r } = run(all.filter((k) => k !== 5 && k !== 9), webmOf(mts, 5)));
+  assert.equal(r.frame0, 'unseen-1');
+  assert.deepEqual([r.snapped, r.dropped, r.unlisted], [53, 0, 2]);
+  assert.deepEqual(tl.frames.slice(0, 4).map((f) => f.i), [1, 2, 3, 5]);
+  assert.equal(tl.events.find((e) => e.kind === 'frame0_settled').t_ms, 0);
+  // (c) the recorder connected late: the file starts one frame after the first presented one
+  ({ tl, r } = run(all, webmOf(mts, 6, 58)));
+  assert.equal(r.frame0, 'presented+1');
+  assert.deepEqual([r.snapped, r.dropped, r.unlisted], [52, 3, 0]);
+  tl.frames.forEach((f) => assert.equal(f.media_time_ms, webmOf(mts, 6)[f.i]));
+  assert.throws(() => new TimelineBuilder().frame(1, 1, {}), /before armed/);
 });
 
 test('timeline: predictions by media time (the tracker) or by clock (other sources); events on the recording clock', () => {
@@ -177,7 +209,7 @@ test('timeline: snapTo puts rows on the file\'s frames, drops rows the file does
   // the file: frames 5..37 (the recorder stopped before 38), timestamps truncated to ms as MediaRecorder writes them
   const webm = mts.slice(5, 38).map((mt) => Math.floor((mt - mts[5]) * 1000 + 1e-6));
   const r = tl.snapTo(webm);
-  assert.deepEqual(r, { snapped: 32, dropped: 2, maxAbsDeltaMs: r.maxAbsDeltaMs, webmFrames: 33, unlisted: 1 });
+  assert.deepEqual(r, { snapped: 32, dropped: 2, maxAbsDeltaMs: r.maxAbsDeltaMs, webmFrames: 33, unlisted: 1, frame0: 'presented+0' });
   assert.ok(r.maxAbsDeltaMs < 1, String(r.maxAbsDeltaMs));
   tl.frames.forEach((f) => assert.equal(f.media_time_ms, webm[f.i]));
   assert.ok(!tl.frames.some((f) => f.i === 15), 'no row for the frame never presented');
