@@ -53,7 +53,7 @@
 // frames/s; grace_hopper-v173, a face no training set renders), 4 runs: every dot window in step
 // (1.00); validation 2.18-2.94 cm (1.90-2.58 deg), its dots 0.78-3.67 cm; trial fixations
 // 1.93-2.31 cm pooled, 0.8-4.6 cm per fixation, the worst always the lower-centre reading point
-// (the tracker puts downward gaze 110-170 px too high, as on the validation's lower dots). About
+// (the tracker puts downward gaze up to 170 px too high, as on the validation's lower dots). About
 // 55-60 s with the clip cached in build/test-sessions/, 70-100 s when it renders the clip.
 //
 // WEBEYETRACK_SCREENSHOTS=DIR saves jspsych_groundtruth.png there: the free-viewing trial's samples
@@ -386,6 +386,7 @@ test('/examples/jspsych/ on a synthetic session in real time: trial samples at t
   for (const fix of trials) {
     const c = [mean(fix.flatMap((f) => f.samples.map((s) => s.x))), mean(fix.flatMap((f) => f.samples.map((s) => s.y)))];
     const constCm = Math.max(...fix.map((f) => cmOf(c[0] - f.truePx[0], c[1] - f.truePx[1])));
+    t.diagnostic(`${fix[0].task}: a constant answer at the trial's mean gaze would be ${f2(constCm)} cm off at worst`);
     assert.ok(constCm > tolCm, `${fix[0].task}: a constant answer would be ${f2(constCm)} cm off at worst, the bound is ${f2(tolCm)} cm`);
   }
   // Separate: each fixation's mean gaze is nearest its own point among its trial's fixation points.
