@@ -159,6 +159,9 @@ function median(values) {
   return v.length ? v[Math.floor(v.length / 2)] : null;
 }
 
+/** How far (ms) a row may be from the WebM timestamp of its frame: truncation to ms, plus float noise. */
+export const SNAP_TOLERANCE_MS = 1.5;
+
 /**
  * The per-frame timeline of one recording, built from requestVideoFrameCallback calls on a video
  * that plays the recorded track.
@@ -280,10 +283,11 @@ export class TimelineBuilder {
 
   /**
    * Settle frame 0 from the recorded file and put each row on its frame there: `i` becomes the
-   * frame's index in the file, `media_time_ms` its WebM timestamp (the nearest within half a frame
-   * interval; of two frames with the same timestamp, the later: the display shows the newest of
-   * frames that arrive together). Rows with no frame there (presented after the recorder's last
-   * frame) are dropped. Returns {snapped, dropped, maxAbsDeltaMs, webmFrames, unlisted, frame0}
+   * frame's index in the file, `media_time_ms` its WebM timestamp (the nearest within
+   * SNAP_TOLERANCE_MS: a frame's WebM timestamp is its time truncated to whole ms, so its own is
+   * less than 1 ms away and any other a frame interval; of two frames with the same timestamp, the
+   * later: the display shows the newest of frames that arrive together). Rows with no frame there
+   * (presented after the recorder's last frame) are dropped. Returns {snapped, dropped, maxAbsDeltaMs, webmFrames, unlisted, frame0}
    * (unlisted: frames of the file without a row, recorded but never presented; frame0: which
    * candidate was frame 0, 'presented+N' = the Nth presented frame after the armed one, 'unseen-N' = never presented).
    * @param {number[]} webmMs sorted frame timestamps of the recorded file
@@ -295,7 +299,6 @@ export class TimelineBuilder {
       this.mt0 = 0;
     }
     const frame0 = this._settleFrame0(webmMs);
-    const iv = this.intervalMs ?? 1000 / 30;
     let j = 0, maxAbs = 0;
     const kept = [];
     const used = new Set();
@@ -303,7 +306,7 @@ export class TimelineBuilder {
       const t = (this._mts[k] - this.mt0) * 1000;
       while (j + 1 < webmMs.length && Math.abs(webmMs[j + 1] - t) <= Math.abs(webmMs[j] - t)) j += 1;
       const d = webmMs.length ? webmMs[j] - t : Infinity;
-      if (Math.abs(d) > iv / 2 || used.has(j)) return;
+      if (Math.abs(d) > SNAP_TOLERANCE_MS || used.has(j)) return;
       maxAbs = Math.max(maxAbs, Math.abs(d));
       used.add(j);
       kept.push({ ...f, i: j, media_time_ms: webmMs[j] });

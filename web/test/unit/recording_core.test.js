@@ -10,7 +10,7 @@ import { test } from 'node:test';
 
 import { targetGrid } from '../../public/study/gaze_source.js';
 import {
-  DisplayLog, GRID_TARGETS, HEAD_INSTRUCTIONS, MemoryRecordingStore, PURSUIT_AMPLITUDE, RECORDING_TASKS, RecordingUpload,
+  DisplayLog, GRID_TARGETS, SNAP_TOLERANCE_MS, HEAD_INSTRUCTIONS, MemoryRecordingStore, PURSUIT_AMPLITUDE, RECORDING_TASKS, RecordingUpload,
   TimelineBuilder, UploadRefused, buildSchedule, concatBytes, frameLookupTime, newRecordingUid, recordingApi, scheduleMs,
   sha256Hex, sha256Text, targetAt, timelineFromParts, webmFrameTimestamps, UID_RE,
 } from '../../public/study/recording_core.js';
@@ -210,10 +210,19 @@ test('timeline: snapTo puts rows on the file\'s frames, drops rows the file does
   const webm = mts.slice(5, 38).map((mt) => Math.floor((mt - mts[5]) * 1000 + 1e-6));
   const r = tl.snapTo(webm);
   assert.deepEqual(r, { snapped: 32, dropped: 2, maxAbsDeltaMs: r.maxAbsDeltaMs, webmFrames: 33, unlisted: 1, frame0: 'presented+0' });
-  assert.ok(r.maxAbsDeltaMs < 1, String(r.maxAbsDeltaMs));
+  assert.ok(r.maxAbsDeltaMs < 1 && SNAP_TOLERANCE_MS < 1000 / 30 / 2, String(r.maxAbsDeltaMs));
   tl.frames.forEach((f) => assert.equal(f.media_time_ms, webm[f.i]));
   assert.ok(!tl.frames.some((f) => f.i === 15), 'no row for the frame never presented');
   assert.equal(tl.frames[tl.frames.length - 1].i, 32);
+  // a frame presented 25 ms after the file's last one (a busy camera's next frame, not recorded)
+  // is not put on it: a row's own WebM timestamp is less than 1 ms away
+  const tl2 = new TimelineBuilder();
+  tl2.preFrame(1);
+  tl2.armed(1);
+  for (const mt of [1.1, 1.15, 1.175]) tl2.frame(mt, 0, shown);
+  const r2 = tl2.snapTo([0, 50]);
+  assert.deepEqual([r2.snapped, r2.dropped], [2, 1]);
+  assert.deepEqual(tl2.frames.map((f) => f.i), [0, 1]);
 });
 
 // ------------------------------------------------------------------------------ WebM reader
