@@ -13,7 +13,9 @@
 // video is decoded with OpenCV; each decoded frame's code says which camera frame it is, and its
 // target in frames.csv, and in the converted shards, must equal that truth EXACTLY (1e-6, the CSV's
 // rounding). Frames the display never presented have no row (counted; their codes are checked to
-// be absent from the presented ones).
+// be absent from the presented ones). Not checked, counted and bounded: frames captured within
+// CHANGE_WINDOW_MS of a dot change (either dot is right), and a clip frame the busy fake camera
+// delivered twice (two camera frames with one code).
 
 import assert from 'node:assert/strict';
 import { execFileSync } from 'node:child_process';
@@ -32,6 +34,9 @@ const FPS = 15;
 const CLIP_S = 32; // longer than the recording: every frame code in it is unique
 const PACE = 0.35; // the schedule at 35 % of its duration (~18 s)
 const OFFLINE_AT_MS = 4000, OFFLINE_MS = 4000; // after the recorder started
+// A frame captured this close to a dot change (the page's and the probe's animation-frame clocks
+// may differ by their timer rounding) is not checked: either dot is right (counted, bounded).
+const CHANGE_WINDOW_MS = 0.2;
 const CONSENT = 'I agree that a video of my face is recorded while I follow dots, and sent to the researchers of this study.';
 const SCRIPT = {
   seed: 16, subject: 'grace_hopper-v173', fps: FPS, width: 640, height: 480, hfov_deg: 60,
@@ -333,8 +338,8 @@ test('recording task -> upload with a network cut -> export -> convert -> eval; 
       timeMism.push({ j, code: k, webm: ms3(tMs), media: Math.round(expectMs * 1000) / 1000, prev: decoded[j - 1]?.slice(), row: row ? row.media_time_ms : null });
     }
     const { target: want, byTime } = dotFor(truth.dots, f);
-    // by capture time, a dot change within 0.5 ms of it: either answer is right (counted)
-    if (byTime && truth.dots.some((d) => Math.abs(d.t - f.ct) < 0.5)) { atChange += 1; continue; }
+    // by capture time, a dot change within CHANGE_WINDOW_MS of it: either answer is right (counted)
+    if (byTime && truth.dots.some((d) => Math.abs(d.t - f.ct) < CHANGE_WINDOW_MS)) { atChange += 1; continue; }
     if (byTime) byCapture += 1;
     const got = row.target_x === '' ? null : [Number(row.target_x), Number(row.target_y)];
     const same = (want === null && got === null) || (want && got && Math.abs(want[0] - got[0]) < 1e-6 && Math.abs(want[1] - got[1]) < 1e-6);
@@ -349,7 +354,8 @@ test('recording task -> upload with a network cut -> export -> convert -> eval; 
   assert.deepEqual(timeMism, [], 'every WebM timestamp is the media time of its frame, from frame 0, truncated to ms');
   assert.deepEqual(mism.slice(0, 5), [], `${mism.length} frames with another target than the one shown`);
   assert.ok(withTarget >= 0.5 * decoded.length, `${withTarget} frames with a dot of ${decoded.length}`);
-  assert.ok(atChange <= 2, `${atChange} frames within 0.5 ms of a dot change by capture time`);
+  // the pursuit dot moves every display frame (16.7 ms), so ~2.4 % of its frames fall in the window by chance
+  assert.ok(atChange <= Math.max(2, 0.05 * decoded.length), `${atChange} frames within ${CHANGE_WINDOW_MS} ms of a dot change by capture time`);
   assert.ok(noRow <= 0.1 * decoded.length, `${noRow} frames never presented`);
   assert.ok(twice <= 2, `${twice} frames of clip frames delivered twice`);
   // all three tasks and the head instructions are in the rows
@@ -364,7 +370,7 @@ test('recording task -> upload with a network cut -> export -> convert -> eval; 
     if (repeated.has(codeOf.get(fid))) continue;
     const f = presented.get(codeOf.get(fid));
     const { target: want, byTime } = dotFor(truth.dots, f);
-    if (byTime && truth.dots.some((d) => Math.abs(d.t - f.ct) < 0.5)) continue;
+    if (byTime && truth.dots.some((d) => Math.abs(d.t - f.ct) < CHANGE_WINDOW_MS)) continue;
     assert.ok(want && Math.abs(want[0] - tx) < 1e-5 && Math.abs(want[1] - ty) < 1e-5, `shard frame ${fid}: ${tx},${ty} vs ${JSON.stringify(want)}`);
     shardChecked += 1;
   }
