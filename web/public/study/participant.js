@@ -109,7 +109,10 @@ async function main() {
   const leftover = await leftoverRecordings();
   if (!linkToken && leftover.length) {
     show('thanks');
-    await waitForRecordingUploads(leftover, (text) => { $('upload-status').textContent = text; });
+    if (await waitForRecordingUploads(leftover, (text) => { $('upload-status').textContent = text; })) {
+      $('upload-status').textContent = 'The video recording is uploaded. You can close this page now.';
+      document.body.dataset.done = 'true';
+    }
     return;
   }
   if (!linkToken) return fail('This page needs a participant link from the researchers.');

@@ -62,10 +62,11 @@ export function installMediaSpy() {
 /**
  * Take the participant page from the study consent to the end. `recording`: 'accept' | 'decline'
  * (answer of the recording consent step; it must appear) or null (it must not appear).
- * `beforeRecordingAnswer(page)`: called while the recording consent step waits for an answer.
+ * `beforeRecordingAnswer(page)`: called while the recording consent step waits for an answer;
+ * `stopWhen(page)`: checked on every turn, the drive stops (unfinished) once it resolves true.
  * Resolves with {done, steps} (steps: the ids of the steps seen, in order).
  */
-export async function driveParticipant(page, { recording = null, beforeRecordingAnswer = null, timeoutMs = 240000 } = {}) {
+export async function driveParticipant(page, { recording = null, beforeRecordingAnswer = null, stopWhen = null, timeoutMs = 240000 } = {}) {
   const steps = [];
   const seen = async () => {
     const id = await page.evaluate(() => document.querySelector('.step.active')?.id ?? null);
@@ -91,6 +92,7 @@ export async function driveParticipant(page, { recording = null, beforeRecording
   while (Date.now() < deadline) {
     const id = await seen();
     if (await page.evaluate(() => document.body.dataset.done === 'true')) return { done: true, steps };
+    if (stopWhen && await stopWhen(page)) return { done: false, stopped: true, steps };
     if (id === 'step-error') throw new Error(`page error: ${await page.textContent('#error-text')}`);
     if (id === 'step-recording-consent') throw new Error('the recording consent step came back');
     const box = await page.evaluate(() => {
