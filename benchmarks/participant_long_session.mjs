@@ -81,7 +81,7 @@ try {
   // every batch on the wire (retries included): seq -> its samples' t_ms
   /** @type {Map<number, number[]>} */
   const sent = new Map();
-  let posts = 0, failedPosts = 0;
+  let posts = 0, failedPosts = 0, wireSamples = 0;
   const statuses = {};
   page.on('request', (req) => {
     if (req.method() !== 'POST' || !req.url().endsWith('/api/participant/session/batches')) return;
@@ -90,6 +90,7 @@ try {
     const t = (b.samples ?? []).map((s) => s.t_ms);
     const prev = sent.get(b.seq);
     if (prev && JSON.stringify(prev) !== JSON.stringify(t)) report.errors.push(`batch ${b.seq} sent twice with different samples`);
+    if (!prev) wireSamples += t.length;
     sent.set(b.seq, t);
   });
   page.on('requestfailed', (req) => { if (req.url().endsWith('/session/batches')) failedPosts++; });
@@ -148,7 +149,7 @@ try {
     const heap = await cdp.send('Runtime.getHeapUsage');
     const w = await workers.sample();
     const st = await phase();
-    const entry = { s, jsHeapBytes: heap.usedSize, trackerHeapBytes: w['webeyetrack-tracker'] ?? null, landmarkHeapBytes: w['webeyetrack-landmarks'] ?? null, pendingBatches: await pendingInIdb(), batchesSeen: sent.size, offline, queue: st.queue };
+    const entry = { s, jsHeapBytes: heap.usedSize, trackerHeapBytes: w['webeyetrack-tracker'] ?? null, landmarkHeapBytes: w['webeyetrack-landmarks'] ?? null, pendingBatches: await pendingInIdb(), batchesSeen: sent.size, samplesSeen: wireSamples, offline, queue: st.queue };
     report.memory.push(entry);
     if (report.memory.length % 15 === 1) log(`${(s / 60).toFixed(1)} min: page heap ${(entry.jsHeapBytes / 1e6).toFixed(2)} MB, workers ${((entry.trackerHeapBytes ?? 0) / 1e6).toFixed(2)} / ${((entry.landmarkHeapBytes ?? 0) / 1e6).toFixed(2)} MB, ${entry.pendingBatches} batches waiting; ${st.queue}`);
     if (st.error) throw new Error(`page error: ${st.error}`);
@@ -157,6 +158,7 @@ try {
     await page.waitForTimeout(everyS * 1000);
   }
   report.wallS = (Date.now() - t0) / 1000;
+
   report.finalQueue = (await phase()).queue;
   report.pendingAtEnd = await pendingInIdb();
   report.wire = { posts, failedPosts, statuses, distinctBatches: sent.size };
@@ -167,6 +169,14 @@ try {
   const lines = csv.trim().split('\n');
   const col = lines[0].split(',').indexOf('t_ms');
   const stored = lines.slice(1).map((l) => Number(l.split(',')[col]));
+  // the tracker's delivered rate over the stimuli: stored samples (one per processed frame) between
+  // the first stimulus onset and the last offset (the session's markers), per second
+  const mcsv = (await api('GET', `/api/sessions/${sess.id}/export/csv?table=markers`, undefined, true)).trim().split('\n');
+  const mh = mcsv[0].split(',');
+  const mk = mcsv.slice(1).map((l) => l.split(',')).map((c) => ({ t: Number(c[mh.indexOf('t_ms')]), kind: c[mh.indexOf('kind')] }));
+  const on = Math.min(...mk.filter((m) => m.kind === 'stimulus_onset').map((m) => m.t));
+  const off = Math.max(...mk.filter((m) => m.kind === 'stimulus_offset').map((m) => m.t));
+  report.samplesPerSecond = stored.filter((t) => t >= on && t <= off).length / ((off - on) / 1000);
   const seqs = [...sent.keys()].sort((a, b) => a - b);
   const wireT = seqs.flatMap((q) => sent.get(q));
   const sortNum = (a) => [...a].sort((x, y) => x - y);
@@ -203,6 +213,7 @@ mkdirSync(path.dirname(args.out), { recursive: true });
 writeFileSync(args.out, JSON.stringify(report, null, 2));
 const sv = report.server;
 log(`session ${sv.status}; ${sv.exportRows} samples stored, ${sv.uniqueT} distinct t_ms; ${sv.wireSamples} samples in ${report.wire.distinctBatches} distinct batches on the wire (seq 0..${sv.maxSeq}, contiguous ${sv.seqContiguous}); stored == sent: ${sv.identical}`);
+log(`tracker rate over the stimuli: ${report.samplesPerSecond.toFixed(2)} samples/s`);
 log(`wire: ${report.wire.posts} POSTs, ${report.wire.failedPosts} failed (network), statuses ${JSON.stringify(report.wire.statuses)}; waiting at the end: ${report.pendingAtEnd}; "${report.finalQueue}"`);
 log(`page errors: ${report.errors.length}; requests outside 127.0.0.1: ${report.blocked.length}`);
 const plot = args.out.replace(/\.json$/, '') + '.png';
