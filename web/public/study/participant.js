@@ -287,14 +287,17 @@ async function main() {
     await waitClick('instructions-go');
     show('none');
     const pxcm = pxPerCm ?? NOMINAL_PX_PER_CM;
+    // a failure of the recording never ends the study: it goes on without (or with what was stored)
     const r = await runRecordingTask({
       stream, recording: study.recording, consent: recConsent.consent, token, source, pace,
       // the stimulus window; a webcam centred 1 cm above the screen's top edge unless measured
       screen: { width_cm: innerWidth / pxcm, height_cm: innerHeight / pxcm, width_px: innerWidth, height_px: innerHeight, camera_offset_cm: [0, -1] },
       assumed: [...(pxPerCm ? [] : ['screen_size']), 'camera_offset'],
       onState: (st) => { $('queue-status').textContent = `video: ${st.sent}/${st.stored} part(s) sent${st.lastError ? ` (${st.lastError})` : ''}`; },
-    });
+    }).catch((err) => ({ skipped: `the recording failed: ${err.message}` }));
     $('stage').hidden = true;
+    $('target').classList.remove('visible');
+    $('recording-instruction').hidden = true;
     if (r.skipped) console.warn(`recording skipped: ${r.skipped}`);
     else recordingRun = r;
   }

@@ -167,6 +167,7 @@ export async function runRecordingTask({ stream, recording, consent, token, sour
   if (!track) return { skipped: 'no camera track to record' };
   const mimeType = pickMimeType();
   if (!mimeType) return { skipped: 'this browser cannot record WebM video' };
+  if (typeof HTMLVideoElement.prototype.requestVideoFrameCallback !== 'function') return { skipped: 'this browser gives no video frame times (requestVideoFrameCallback)' };
   const steps = buildSchedule(recording.tasks ?? [], { pace });
   if (!steps.length) return { skipped: 'the study lists no recording tasks' };
   const settings = track.getSettings();
