@@ -92,6 +92,14 @@ def test_calibration_collection():
     for _ in range(3100):
         d.add_frame(FrameRecord(0, True, (0.0, 0.0, 60.0), (0.0, 0.0, 0.0)))
     assert len(d.frames) == 3000
+    # window points are bounded too: a session that adds drift-check points without resetting
+    w = CalibrationCollector(CalibrationOptions(max_points=3))
+    for t in range(0, 1001, 100):
+        w.add_frame(FrameRecord(t, True, (0.0, 0.0, 60.0), (0.0, 0.0, 0.0)))
+    for i in range(5):
+        w.add_calibration_point((i / 10, 0), 0, 1000)
+    assert [p.target[0] for p in w.points] == [0.2, 0.3, 0.4]
+    assert CalibrationOptions().max_points == 64
 
 
 def test_shared_vectors_match_python():

@@ -23,6 +23,9 @@ class CalibrationOptions:
     click_window_ms: float = 500.0
     click_ttl_ms: float = 60000.0
     click_cap: int = 20
+    #: at most this many window points (the oldest go first): a long session that adds points for
+    #: drift checks without resetting keeps a bounded set (and a bounded personalisation cost)
+    max_points: int = 64
     max_iris_deviation: float = 0.06
 
 
@@ -118,6 +121,8 @@ class CalibrationCollector:
         p = CalibrationPoint((float(target[0]), float(target[1])), self.samples_in(from_ms, to_ms), "window", to_ms)
         if p.records:
             self.points.append(p)
+            if len(self.points) > self.options.max_points:
+                del self.points[: len(self.points) - self.options.max_points]
         return p
 
     def add_click(self, target, t_ms: float) -> CalibrationPoint:

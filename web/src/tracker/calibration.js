@@ -23,6 +23,8 @@
  * @property {number} [clickWindowMs=500]  frames this long before a click are its samples
  * @property {number} [clickTtlMs=60000]  click points older than this are dropped
  * @property {number} [clickCap=20]  at most this many click points (the oldest go first)
+ * @property {number} [maxPoints=64]  at most this many window points (the oldest go first): a long
+ *   session that adds points for drift checks without resetting keeps a bounded set
  * @property {number} [maxIrisDeviation=0.06]  fixation: largest |iris - window median| (eye widths)
  *
  * @typedef {Object} FrameRecord
@@ -40,7 +42,7 @@
 /** @type {Required<CalibrationOptions>} */
 export const CALIBRATION_DEFAULTS = Object.freeze({
   bufferMs: 10000, maxBufferFrames: 3000, maxHeadSpeedCmS: 6, maxHeadRotDegS: 25, maxSamplesPerPoint: 10,
-  clickWindowMs: 500, clickTtlMs: 60000, clickCap: 20, maxIrisDeviation: 0.06,
+  clickWindowMs: 500, clickTtlMs: 60000, clickCap: 20, maxIrisDeviation: 0.06, maxPoints: 64,
 });
 
 /** Mean of the two eyes' iris offsets of FrameFeatures.eyeFeatures (null when absent). */
@@ -128,7 +130,10 @@ export class CalibrationCollector {
    */
   addCalibrationPoint(target, fromMs, toMs) {
     const p = { target: /** @type {[number, number]} */ ([target[0], target[1]]), records: this.samplesIn(fromMs, toMs), source: /** @type {'window'} */ ('window'), t: toMs };
-    if (p.records.length) this.points.push(p);
+    if (p.records.length) {
+      this.points.push(p);
+      if (this.points.length > this.options.maxPoints) this.points.splice(0, this.points.length - this.options.maxPoints);
+    }
     return p;
   }
 

@@ -32,7 +32,7 @@ import { LANDMARK_CHOICES } from './landmark_stage.js';
  * @property {import('./one_euro.js').OneEuroOptions | false} [smoothing]  One Euro [minCutoffHz 1, beta 3, dCutoffHz 1, resetAfterMs 250]; false: off
  * @property {import('./fixation.js').FixationOptions} [fixation]  I-VT [30 deg/s, minDurationMs 60, maxGapMs 75]
  * @property {import('./calibration.js').CalibrationOptions} [calibration]  sample collection [bufferMs 10000, maxBufferFrames 3000, maxHeadSpeedCmS 6,
- *   maxHeadRotDegS 25, maxSamplesPerPoint 10, clickWindowMs 500, clickTtlMs 60000, clickCap 20,
+ *   maxHeadRotDegS 25, maxSamplesPerPoint 10, clickWindowMs 500, clickTtlMs 60000, clickCap 20, maxPoints 64,
  *   maxIrisDeviation 0.06]
  * @property {boolean} [clickstream=false]  clicks on the page add calibration points (with time-to-live and cap)
  * @property {number} [earThreshold=0.2]  eye aspect ratio below which an eye counts as closed

@@ -63,6 +63,14 @@ test('clickstream: time-to-live and cap', () => {
   assert.deepEqual(c.activePoints(3100), []);
 });
 
+test('window points are bounded: the oldest go first (the Python twin alike)', () => {
+  const c = new CalibrationCollector({ maxPoints: 3 });
+  for (let t = 0; t <= 1000; t += 100) c.addFrame(frame(t));
+  for (let i = 0; i < 5; i++) c.addCalibrationPoint([i / 10, 0], 0, 1000);
+  assert.deepEqual(c.points.map((p) => p.target[0]), [0.2, 0.3, 0.4]);
+  assert.equal(new CalibrationCollector().options.maxPoints, 64);
+});
+
 test('evenly spaced selection', () => {
   assert.deepEqual(evenlySpaced([1, 2, 3, 4, 5, 6], 3), [2, 4, 6], "indices floor((i + 0.5) * 6 / 3) = 1, 3, 5");
   assert.deepEqual(evenlySpaced([1, 2], 3), [1, 2]);
