@@ -20,7 +20,14 @@
 //   webeyetrack_targets    {selector: {x, y, width, height, top, right, bottom, left}}  the elements named in
 //                          the trial's `targets` param (when each first appears with a size; looked at
 //                          on every change of the display element, at on_load and at the trial's end)
-//   webeyetrack_viewport   {width, height}
+//   webeyetrack_viewport   {width, height, fills_screen}
+//
+// Positions: the tracker measures gaze on the physical screen (normalised to its width and height)
+// and the extension maps it onto the viewport as if the viewport were the whole screen, which holds
+// when the experiment runs fullscreen (jsPsych's plugin-fullscreen before the camera trial; the
+// calibration dots are drawn in the same viewport, so personalisation absorbs small offsets).
+// `fills_screen` says whether the viewport was the screen's size during the trial; analyses should
+// treat trials without it with care (a windowed browser shifts and scales every position).
 //
 // Upload (optional): with `upload: {linkToken}` (or a participant link's #token in the page URL and
 // `upload: true`), the extension starts a study-server session (/api/participant/sessions) and sends
@@ -34,6 +41,13 @@ import { WebEyeTrack } from '../tracker/web_eye_track.js';
 import { adviceFor, FacePreview, pagePoint } from './page.js';
 
 export const VERSION = '0.1.0';
+
+/** Whether the viewport is the whole screen (fullscreen, or a window the screen's size), 2 px slack. */
+function fillsScreen() {
+  if (globalThis.document?.fullscreenElement) return true;
+  const sc = globalThis.screen;
+  return Boolean(sc && Math.abs(innerWidth - sc.width) <= 2 && Math.abs(innerHeight - sc.height) <= 2);
+}
 
 /** jsPsych's ParameterType values (jspsych/dist/index.d.ts); not imported, so that the page's jsPsych is the only copy. */
 const P = { BOOL: 0, STRING: 1, INT: 2, FLOAT: 3, FUNCTION: 4, SELECT: 7, HTML_STRING: 8, OBJECT: 12, COMPLEX: 13 };
@@ -307,7 +321,7 @@ export class WebEyeTrackExtension {
       webeyetrack_samples: tr.samples,
       webeyetrack_fixations: tr.fixations,
       webeyetrack_targets: tr.targets,
-      webeyetrack_viewport: { width: innerWidth, height: innerHeight },
+      webeyetrack_viewport: { width: innerWidth, height: innerHeight, fills_screen: fillsScreen() },
     };
   }
 
