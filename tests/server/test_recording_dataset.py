@@ -106,8 +106,11 @@ def test_reader_matches_decoded_frames_to_rows_by_media_time(exported, tmp_path)
         assert all(s.video_frame == s.frame_id for s in mine)  # row i is decoded frame i
         for s in mine:
             np.testing.assert_allclose(s.target_norm, _target(s.frame_id))
-        assert stats.participants[name] == {"decoded": N_FRAMES, "matched": len(want), "no_row": len(NO_ROW),
-                                            "row_taken": 0, "no_target": len(NO_TARGET), "rows_unmatched": 0}
+        got = dict(stats.participants[name])
+        # the fixture's media times carry +-8 ms of jitter, so most rows match by time, not by index
+        assert 0 <= got.pop("by_index") <= len(want) + len(NO_TARGET)
+        assert got == {"decoded": N_FRAMES, "matched": len(want), "no_row": len(NO_ROW),
+                       "row_taken": 0, "no_target": len(NO_TARGET), "rows_unmatched": 0}
     # target in the camera frame: screen 34.5 x 19.4 cm, camera 1 cm above the top-centre
     s = samples[0]
     x_cm, y_cm = s.target_norm[0] * 34.5, (s.target_norm[1] + 0.5) * 19.4
@@ -174,3 +177,19 @@ def test_convert_then_eval_on_the_recordings(exported, tmp_path, capsys):
     assert sorted(res["subjects"]) == subjects
     for m in ("blazegaze", "webgazer", "geometry_ridge"):
         assert np.isfinite(res["mean"][m]["0"]["cm"]) and res["mean"][m]["0"]["cm"] > 0
+
+
+def test_rows_with_the_files_frame_index_match_exactly_even_on_equal_timestamps():
+    # a busy camera gave frames 2 and 3 the same millisecond: by time alone row 3 would be ambiguous;
+    # the page writes each row's index in the file it read back, and the reader trusts it
+    times = [0.0, 33.0, 66.0, 66.0, 100.0, 133.0]
+    rows = [{"i": str(i), "_t": t} for i, t in enumerate(times) if i != 4]  # frame 4 was never displayed
+    stats = wr.MatchStats()
+    pairs = wr.match_frames(times, rows, 16.5, stats)
+    assert [(k, int(r["i"])) for k, r in pairs] == [(0, 0), (1, 1), (2, 2), (3, 3), (5, 5)]
+    assert stats.by_index == 5 and stats.no_row == 1 and stats.rows_unmatched == 0
+    # rows without a usable index (another tool's file) fall back to the nearest time
+    rows = [{"i": "", "_t": 33.4}, {"i": "99", "_t": 100.2}]
+    stats = wr.MatchStats()
+    assert [(k, r["_t"]) for k, r in wr.match_frames(times, rows, 16.5, stats)] == [(1, 33.4), (4, 100.2)]
+    assert stats.by_index == 0

@@ -8,9 +8,12 @@
     ROOT/sub-<id>/screen.json         width_cm, height_cm, width_px, height_px, camera_offset_cm [x, y]
     ROOT/sub-<id>/device.json         ..., frame_rate
 
-Each video is decoded with OpenCV; a decoded frame is matched to the ``frames.csv`` row with the
-nearest ``media_time_ms`` (the decoded frame's time from the video's first frame), within half a
-frame interval (``device.json``'s ``frame_rate``, else the median interval of the decoded frames).
+Each video is decoded with OpenCV. A row whose ``i`` names a decoded frame whose time is the row's
+``media_time_ms`` (within 1.5 ms: the participant page writes ``i`` as the frame's index in the file
+it read back) is that frame, exactly, even when a busy camera gave two frames the same millisecond;
+any other decoded frame is matched to the row with the nearest ``media_time_ms`` (the decoded
+frame's time from the video's first frame), within half a frame interval (``device.json``'s
+``frame_rate``, else the median interval of the decoded frames).
 Decoded frames without a row, rows matched by a closer frame already, and rows without a target are
 skipped and counted (:class:`MatchStats`). ``target_norm`` is the frame's dot (normalised, +x right,
 +y down), ``screen_cm`` the measured screen, ``target_camera_cm`` the dot in the camera frame
@@ -38,6 +41,7 @@ DATASET = "webeyetrack-recordings"
 LAYOUT_VERSION = 1
 TASK_GROUPS = {"grid": 0, "pursuit": 1, "head": 2, "": 3}
 REQUIRED_COLUMNS = ("i", "media_time_ms", "task", "target_x", "target_y")
+INDEX_TOLERANCE_MS = 1.5  #: a row's ``i`` is trusted when that frame's time is this close to the row's
 
 
 @dataclass
@@ -46,6 +50,7 @@ class MatchStats:
 
     decoded: int = 0
     matched: int = 0
+    by_index: int = 0  # rows matched through their ``i`` (the rest by nearest time)
     no_row: int = 0  # decoded frames with no row within half a frame
     row_taken: int = 0  # decoded frames whose nearest row a closer frame had matched
     no_target: int = 0  # matched, but no dot was shown (skipped: no label)
@@ -88,11 +93,25 @@ def read_rows(path: Path) -> list[dict]:
 
 
 def match_frames(times: list[float], rows: list[dict], tolerance_ms: float, stats: MatchStats) -> list[tuple[int, dict]]:
-    """(decoded frame index, row) pairs: each decoded frame to the nearest row within
-    ``tolerance_ms``, one frame per row (the closer one wins)."""
-    keys = [r["_t"] for r in rows]
+    """(decoded frame index, row) pairs: a row whose ``i`` names a decoded frame of its time (within
+    INDEX_TOLERANCE_MS) is that frame; every other decoded frame goes to the nearest row not matched
+    yet within ``tolerance_ms``, one frame per row (the closer one wins)."""
     best: dict[int, tuple[float, int]] = {}  # row index -> (|dt|, frame)
+    taken: set[int] = set()
+    for c, r in enumerate(rows):
+        try:
+            i = int(r["i"])
+        except (TypeError, ValueError):
+            continue
+        if 0 <= i < len(times) and i not in taken and abs(times[i] - r["_t"]) <= INDEX_TOLERANCE_MS:
+            best[c] = (0.0, i)
+            taken.add(i)
+    stats.by_index += len(best)
+    rest = [c for c in range(len(rows)) if c not in best]
+    keys = [rows[c]["_t"] for c in rest]
     for k, t in enumerate(times):
+        if k in taken:
+            continue
         j = bisect.bisect_left(keys, t)
         cands = [c for c in (j - 1, j) if 0 <= c < len(keys)]
         if not cands:
@@ -100,6 +119,7 @@ def match_frames(times: list[float], rows: list[dict], tolerance_ms: float, stat
             continue
         c = min(cands, key=lambda c: abs(keys[c] - t))
         d = abs(keys[c] - t)
+        c = rest[c]
         if d > tolerance_ms:
             stats.no_row += 1
             continue
