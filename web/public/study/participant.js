@@ -6,7 +6,7 @@
 import { loadGazeSource, sampleState, targetGrid } from './gaze_source.js';
 import { CARD_HEIGHT_CM, CARD_WIDTH_CM, NOMINAL_PX_PER_CM, areaCm, pxPerCmFromCard } from './screen_size.js';
 import { IndexedDBStore, MemoryStore, UploadQueue, backoffMs, httpSender } from './upload_queue.js';
-import { askRecordingConsent, leftoverRecordings, recordingPace, runRecordingTask, waitForRecordingUploads } from './recording_task.js';
+import { askRecordingConsent, leftoverRecordings, recordingPace, recordingUnsupported, runRecordingTask, waitForRecordingUploads } from './recording_task.js';
 
 const $ = (id) => document.getElementById(id);
 const sleep = (ms) => new Promise((r) => setTimeout(r, ms));
@@ -56,6 +56,17 @@ async function preloadImages(stimuli, token) {
     }
   }
   return urls;
+}
+
+/** A message on the instructions step, confirmed with its button (the step's own texts come back after). */
+async function notice(title, text) {
+  const t = $('instructions-title'), p = $('instructions-text');
+  const saved = [t.textContent, p.textContent];
+  t.textContent = title;
+  p.textContent = text;
+  show('instructions');
+  await waitClick('instructions-go');
+  [t.textContent, p.textContent] = saved;
 }
 
 function waitClick(id) { return new Promise((resolve) => $(id).addEventListener('click', resolve, { once: true })); }
@@ -136,7 +147,10 @@ async function main() {
   if (!agreed) { sessionStorage.removeItem('wet-link'); return show('declined'); }
   // The recording's own consent, before the camera opens: declining leaves the study as it is.
   const pace = recordingPace(params);
-  const recConsent = recordingOn ? await askRecordingConsent(study.recording, show, { pace }) : { accepted: false };
+  // A browser that cannot record is not asked for a consent it cannot use; the participant is told.
+  const unsupported = recordingOn ? recordingUnsupported() : null;
+  if (unsupported) await notice('No video recording', `This browser ${unsupported}, so the study goes on without the video recording.`);
+  const recConsent = recordingOn && !unsupported ? await askRecordingConsent(study.recording, show, { pace }) : { accepted: false };
 
   // Camera check: the stream is shown locally and handed to the gaze source, never uploaded.
   show('camera');
@@ -209,9 +223,18 @@ async function main() {
   // Leaving early: the session is closed as aborted and the participant goes to the study's abort URL
   const leave = $('leave');
   leave.hidden = false;
+  /** @type {AbortController | null} */
+  let recordingAbort = null;
+  /** @type {Promise<any> | null} */
+  let recordingTask = null;
   leave.addEventListener('click', async () => {
     if (!confirm('Leave the study now? What was recorded so far is kept unless you ask the researchers to delete it.')) return;
     leave.disabled = true;
+    if (recordingAbort) { // the video recording stops at once; what it recorded is sent for a few seconds
+      recordingAbort.abort();
+      const run = await Promise.race([recordingTask, sleep(3000)]);
+      if (run?.upload) await Promise.race([run.upload.done(), sleep(5000)]).catch(() => {});
+    }
     await queue.flush(5000).catch(() => {});
     await postJSON('/api/participant/session/finish', { status: 'aborted' }, token).catch(() => {});
     source.stop().catch(() => {});
@@ -288,18 +311,25 @@ async function main() {
     show('none');
     const pxcm = pxPerCm ?? NOMINAL_PX_PER_CM;
     // a failure of the recording never ends the study: it goes on without (or with what was stored)
-    const r = await runRecordingTask({
+    recordingAbort = new AbortController();
+    recordingTask = runRecordingTask({
       stream, recording: study.recording, consent: recConsent.consent, token, source, pace,
       // the stimulus window; a webcam centred 1 cm above the screen's top edge unless measured
       screen: { width_cm: innerWidth / pxcm, height_cm: innerHeight / pxcm, width_px: innerWidth, height_px: innerHeight, camera_offset_cm: [0, -1] },
       assumed: [...(pxPerCm ? [] : ['screen_size']), 'camera_offset'],
       onState: (st) => { $('queue-status').textContent = `video: ${st.sent}/${st.stored} part(s) sent${st.lastError ? ` (${st.lastError})` : ''}`; },
+      signal: recordingAbort.signal,
     }).catch((err) => ({ skipped: `the recording failed: ${err.message}` }));
+    const r = await recordingTask;
+    if (recordingAbort.signal.aborted) return; // the participant left (the leave handler took over)
+    recordingAbort = null;
     $('stage').hidden = true;
     $('target').classList.remove('visible');
     $('recording-instruction').hidden = true;
-    if (r.skipped) console.warn(`recording skipped: ${r.skipped}`);
-    else recordingRun = r;
+    if (r.skipped) {
+      console.warn(`recording skipped: ${r.skipped}`);
+      await notice('No video recording', `The video recording could not be made (${r.skipped}). The study goes on without it.`);
+    } else recordingRun = r;
   }
 
   // Stimuli

@@ -30,6 +30,13 @@ export const VIDEO_BITS_PER_SECOND = 2_500_000;
 /** WebM types in order of preference (VP8 first: every OpenCV/FFmpeg build decodes it). */
 export const MIME_TYPES = ['video/webm;codecs=vp8', 'video/webm;codecs=vp9', 'video/webm'];
 
+/** Why this browser cannot run the recording task (a sentence's end), or null when it can. */
+export function recordingUnsupported() {
+  if (!pickMimeType()) return 'cannot record WebM video';
+  if (typeof globalThis.HTMLVideoElement?.prototype?.requestVideoFrameCallback !== 'function') return 'gives no video frame times (requestVideoFrameCallback)';
+  return null;
+}
+
 /** The first WebM type this browser's MediaRecorder supports, or null. */
 export function pickMimeType(MR = globalThis.MediaRecorder) {
   if (typeof MR !== 'function') return null;
@@ -160,9 +167,11 @@ export async function resumeStoredRecordings({ store, onState = () => {}, fetchI
  * @param {number} [o.pace] schedule pace (1: participants)
  * @param {string[]} [o.assumed] screen figures not measured ('screen_size', 'camera_offset'): events in the timeline
  * @param {(s: object) => void} [o.onState] upload progress
+ * @param {AbortSignal | null} [o.signal] the participant left: the recording stops at once, and what was
+ *   recorded is kept and uploaded as an interrupted recording (as after a reload mid-recording)
  * @returns {Promise<{skipped: string} | {uid: string, upload: RecordingUpload, summary: object}>}
  */
-export async function runRecordingTask({ stream, recording, consent, token, source, screen, store = null, pace = 1, assumed = [], onState = () => {}, apiBase = '' }) {
+export async function runRecordingTask({ stream, recording, consent, token, source, screen, store = null, pace = 1, assumed = [], onState = () => {}, apiBase = '', signal = null }) {
   const track = stream?.getVideoTracks?.()[0];
   if (!track) return { skipped: 'no camera track to record' };
   const mimeType = pickMimeType();
@@ -283,20 +292,29 @@ export async function runRecordingTask({ stream, recording, consent, token, sour
   };
   let lastTask = null;
   for (const step of steps) {
+    if (signal?.aborted) break;
     const t0 = await nextFrame();
     if (step.task !== lastTask) { tl.event(t0, 'task_start', step.task); lastTask = step.task; }
     if (step.kind === 'instruction') tl.event(t0, 'instruction', step.instruction);
     if (step.kind === 'pursuit') {
-      for (let ts = t0; ts - t0 < step.durationMs; ts = await nextFrame()) draw(ts, step, targetAt(step, ts - t0));
+      for (let ts = t0; ts - t0 < step.durationMs && !signal?.aborted; ts = await nextFrame()) draw(ts, step, targetAt(step, ts - t0));
     } else {
       draw(t0, step, targetAt(step, 0));
-      await sleep(Math.max(0, t0 + step.durationMs - performance.now()));
+      const until = t0 + step.durationMs;
+      while (!signal?.aborted && performance.now() < until) await sleep(Math.min(100, until - performance.now()));
     }
   }
   draw(await nextFrame(), null, null);
-  tl.event(performance.now(), 'tasks_end');
-  await sleep(300);
-  phase = 'stopping';
+  if (signal?.aborted) {
+    // the participant left: stop now (the camera is about to be switched off), keep what was recorded
+    tl.event(performance.now(), 'aborted', 'the participant left the study');
+    phase = 'stopping-sent';
+    try { if (recorder.state !== 'inactive') recorder.stop(); } catch { /* already stopped */ }
+  } else {
+    tl.event(performance.now(), 'tasks_end');
+    await sleep(300);
+    phase = 'stopping';
+  }
   await Promise.race([recorderStopped, sleep(5000).then(() => { if (recorder.state !== 'inactive') recorder.stop(); return recorderStopped; })]);
   await sleep(200); // the tracker's last samples
   unsubscribe?.();

@@ -148,3 +148,31 @@ test('a reload mid-recording: the stored part is completed as an interrupted rec
   assert.deepEqual(errors, []);
   await page.close();
 });
+
+test('leaving the study during the recording stops it at once; what was recorded is uploaded as interrupted', { timeout: 240000 }, async (t) => {
+  const { study, link, page, errors } = await setup('Leave mid-recording');
+  page.on('dialog', (d) => d.accept()); // "Leave the study now?"
+  await page.goto(`${server.url}/study/?source=pointer#${link.token}`);
+  await driveUntil(page, async (p) => (await p.evaluate(storeDump))[0]?.chunks >= 3);
+  const t0 = Date.now();
+  await page.click('#leave');
+  await page.waitForSelector('#step-declined.active', { timeout: 20000 });
+  const tookMs = Date.now() - t0;
+  // the recorder is inactive, the camera off, and no dot is drawn any more
+  const after = await page.evaluate(() => ({
+    tracks: [...document.querySelectorAll('video')].flatMap((v) => v.srcObject?.getTracks?.() ?? []).filter((tr) => tr.readyState === 'live').length,
+    dot: document.getElementById('target').classList.contains('visible'),
+  }));
+  assert.equal(after.tracks, 0, 'camera tracks still live after leaving');
+  assert.equal(after.dot, false);
+  const [rec] = await api(server, researcher, 'GET', `/api/studies/${study.id}/recordings`);
+  t.diagnostic(`left after ${tookMs} ms; recording ${JSON.stringify(rec)}`);
+  assert.equal(rec.complete, true, 'the recorded part is completed (an interrupted recording)');
+  const x = await exported(study.id);
+  assert.ok(x.events.some((e) => e.kind === 'aborted'), x.events.map((e) => e.kind).join(','));
+  assert.ok(!x.events.some((e) => e.kind === 'tasks_end'));
+  const [sess] = await api(server, researcher, 'GET', `/api/studies/${study.id}/sessions`);
+  assert.equal(sess.status, 'aborted');
+  assert.deepEqual(errors, []);
+  await page.close();
+});
