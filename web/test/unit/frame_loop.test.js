@@ -4,7 +4,7 @@
 import { test } from 'node:test';
 import assert from 'node:assert/strict';
 import { FrameLoop } from '../../src/tracker/frame_loop.js';
-import { SampleHistory } from '../../src/tracker/history.js';
+import { INITIAL_CAPACITY, SampleHistory } from '../../src/tracker/history.js';
 import { RateMeter, RollingWindow } from '../../src/tracker/stats.js';
 
 /** Discrete-event clock: sleep(ms) resolves when the simulation reaches that time. */
@@ -228,6 +228,25 @@ test('SampleHistory keeps what validation reads, in a ring allocated once', () =
   for (let t = 6; t < 1000; t++) h.push({ t, state: 'ok', x: 0, y: 0 });
   assert.equal(h._t.buffer, buffer, 'no reallocation');
   assert.deepEqual(h.samples.map((s) => s.t), [996, 997, 998, 999]);
+  // the default limits fit the first allocation; a huge maxCount (keep everything) grows on demand
+  assert.equal(new SampleHistory({ maxAgeMs: 120000, maxCount: 10000 })._cap, 10000);
+  const big = new SampleHistory({ maxAgeMs: 1e9, maxCount: 1e9 });
+  assert.equal(big._cap, INITIAL_CAPACITY);
+  for (let t = 0; t < 3 * INITIAL_CAPACITY; t++) big.push({ t, state: t % 2 ? 'ok' : 'blink', x: t % 2 ? t : null, y: 0 });
+  assert.equal(big.length, 3 * INITIAL_CAPACITY);
+  assert.equal(big._cap, 4 * INITIAL_CAPACITY);
+  const kept = big.samples;
+  assert.ok(kept.every((s, k) => s.t === k && (k % 2 ? s.x === k : s.x === null && s.state === 'blink')));
+  // growing a ring that has wrapped keeps the order
+  const w = new SampleHistory({ maxAgeMs: 10000, maxCount: 1e9 });
+  for (let t = 0; t < 20000; t++) w.push({ t, state: 'ok', x: t, y: 0 });
+  w.maxAgeMs = 1e9;
+  for (let t = 20000; t < 30000; t++) w.push({ t, state: 'ok', x: t, y: 0 });
+  assert.ok(w._cap > INITIAL_CAPACITY);
+  const ts = w.samples.map((s) => s.t);
+  assert.equal(ts.length, 20001); // 9999..29999: the age bound kept t >= 19999 - 10000 before it was lifted
+  const xs = w.samples.map((s) => s.x);
+  assert.ok(ts.every((t, k) => t === 9999 + k && xs[k] === t));
 });
 
 test('RateMeter: events per second over the last full second', () => {
