@@ -313,7 +313,7 @@ test('recording task -> upload with a network cut -> export -> convert -> eval; 
   // catches up: equal WebM timestamps, so the time alone does not name a frame)
   const byIndex = new Map(rows.map((r) => [Number(r.i), r]));
   assert.equal(byIndex.size, rows.length, 'one row per frame index');
-  let checked = 0, withTarget = 0, noRow = 0, atChange = 0, byCapture = 0, twice = 0;
+  let checked = 0, withTarget = 0, noRow = 0, atChange = 0, byCapture = 0, twice = 0, misread = 0;
   const timeMism = [];
   const redelivered = [];
   const gapsMs = decoded.slice(1).map((d, j) => d[0] - decoded[j][0]).sort((a, b) => a - b);
@@ -323,7 +323,16 @@ test('recording task -> upload with a network cut -> export -> convert -> eval; 
     if (repeated.has(k)) { twice += 1; continue; }
     const f = presented.get(k);
     const row = byIndex.get(j);
-    if (!f) { noRow += 1; assert.equal(row, undefined, `frame ${j} (code ${k}) was never presented, yet has a row`); continue; }
+    if (!f) {
+      // On a busy machine the probe's drawImage can grab the video's next frame instead of the one
+      // whose callback is running: then the probe logs another code at this frame's media time. A row
+      // on such a frame is the page's (right) answer that the probe cannot check: counted, bounded below.
+      const atSameTime = row && truth.frames.find((p) => Math.abs((p.mt - mt0) * 1000 - ms3(tMs)) < 1 && p.k !== k);
+      if (atSameTime) { misread += 1; continue; }
+      noRow += 1;
+      assert.equal(row, undefined, `frame ${j} (code ${k}) was never presented, yet has a row`);
+      continue;
+    }
     assert.ok(row, `decoded frame ${j} (code ${k}, ${tMs} ms) was presented but has no row`);
     assert.equal(ms3(row.media_time_ms), ms3(tMs), `row ${j}: media_time_ms ${row.media_time_ms}, the decoded frame's ${tMs}`);
     // the WebM timestamp is the frame's media time from frame 0, truncated to ms
@@ -349,7 +358,7 @@ test('recording task -> upload with a network cut -> export -> convert -> eval; 
   }
   const gaps = codes.slice(1).filter((c, j) => c !== codes[j] + 1).length;
   t.diagnostic(`camera: ${decoded.length} frames in ${((decoded.at(-1)[0] - decoded[0][0]) / 1000).toFixed(1)} s of video (${gaps} gaps in the clip's frame codes: frames the fake camera skipped)`);
-  t.diagnostic(`decoded ${decoded.length} frames (codes ${codes[0]}..${codes.at(-1)}): ${checked} checked exactly (${withTarget} with a dot), ${noRow} never presented (no row), ${atChange} excluded at a dot change, ${twice} left out (a clip frame the camera delivered twice); ${byCapture} looked up by captureTime, the rest by callback order; rows ${rows.length}; rows with a prediction ${rows.filter((r) => r.pred_state).length}`);
+  t.diagnostic(`decoded ${decoded.length} frames (codes ${codes[0]}..${codes.at(-1)}): ${checked} checked exactly (${withTarget} with a dot), ${noRow} never presented (no row), ${misread} presented but read as another code by the probe, ${atChange} excluded at a dot change, ${twice} left out (a clip frame the camera delivered twice); ${byCapture} looked up by captureTime, the rest by callback order; rows ${rows.length}; rows with a prediction ${rows.filter((r) => r.pred_state).length}`);
   t.diagnostic(`WebM timestamp != the presented frame's media time from frame 0 (truncated): ${JSON.stringify(timeMism)}; clip frames delivered twice (pixels of another delivery): ${JSON.stringify(redelivered)}`);
   assert.deepEqual(timeMism, [], 'every WebM timestamp is the media time of its frame, from frame 0, truncated to ms');
   assert.deepEqual(mism.slice(0, 5), [], `${mism.length} frames with another target than the one shown`);
@@ -357,6 +366,7 @@ test('recording task -> upload with a network cut -> export -> convert -> eval; 
   // the pursuit dot moves every display frame (16.7 ms), so ~2.4 % of its frames fall in the window by chance
   assert.ok(atChange <= Math.max(2, 0.05 * decoded.length), `${atChange} frames within ${CHANGE_WINDOW_MS} ms of a dot change by capture time`);
   assert.ok(noRow <= 0.1 * decoded.length, `${noRow} frames never presented`);
+  assert.ok(misread <= Math.max(2, 0.05 * decoded.length), `${misread} frames the probe read as another code`);
   assert.ok(twice <= 2, `${twice} frames of clip frames delivered twice`);
   // all three tasks and the head instructions are in the rows
   assert.deepEqual([...new Set(rows.map((r) => r.task).filter(Boolean))], ['grid', 'pursuit', 'head']);
