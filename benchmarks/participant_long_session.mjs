@@ -20,7 +20,7 @@ import { parseArgs } from 'node:util';
 
 import { build } from '../web/build.mjs';
 import { REPO_ROOT, launchBrowser, makeFakeWebcam, startServer, tempDir } from '../web/test/browser/harness.js';
-import { watchWorkerHeaps } from './worker_heaps.mjs';
+import { heapWindowLines, heapWindows, watchWorkerHeaps } from './worker_heaps.mjs';
 
 const { values: args } = parseArgs({
   options: {
@@ -197,18 +197,8 @@ try {
   rmSync(tmp, { recursive: true, force: true });
 }
 
-// post-GC minima per 10-minute window (a sixth of shorter runs)
-const windowS = minutes >= 20 ? 600 : (minutes * 60) / 6;
-report.heapWindows = { windowS, series: {} };
-for (const [label, k] of Object.entries({ page: 'jsHeapBytes', 'tracker worker': 'trackerHeapBytes', 'landmark worker': 'landmarkHeapBytes' })) {
-  const mins = [];
-  for (let w0 = 0; w0 < minutes * 60 - 1e-6; w0 += windowS) {
-    const v = report.memory.filter((p) => p.s >= w0 && p.s < w0 + windowS && Number.isFinite(p[k])).map((p) => p[k]);
-    if (v.length) mins.push(Math.min(...v));
-  }
-  report.heapWindows.series[label] = { minBytes: mins, lastMinusFirstBytes: mins.length >= 2 ? mins.at(-1) - mins[0] : null };
-  log(`${label} JS heap, post-GC minimum per ${(windowS / 60).toFixed(1)} min: ${mins.map((b) => (b / 1e6).toFixed(2)).join(', ')} MB`);
-}
+report.heapWindows = heapWindows(report.memory, minutes * 60);
+for (const line of heapWindowLines(report.heapWindows)) log(line);
 mkdirSync(path.dirname(args.out), { recursive: true });
 writeFileSync(args.out, JSON.stringify(report, null, 2));
 const sv = report.server;

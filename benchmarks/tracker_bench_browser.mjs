@@ -27,7 +27,7 @@ import { parseArgs } from 'node:util';
 
 import { build } from '../web/build.mjs';
 import { REPO_ROOT, launchBrowser, makeFakeWebcam, startServer, tempDir } from '../web/test/browser/harness.js';
-import { diffSummaries, watchWorkerHeaps } from './worker_heaps.mjs';
+import { diffSummaries, heapWindowLines, heapWindows, watchWorkerHeaps } from './worker_heaps.mjs';
 
 const { values: args } = parseArgs({
   options: {
@@ -167,21 +167,8 @@ console.log(`memory over ${m1.s.toFixed(0)} s: tensors ${m0.numTensors} -> ${m1.
 if (m0.landmarkTensors !== null) {
   console.log(`landmark worker: tensors ${m0.landmarkTensors} -> ${m1.landmarkTensors}, TF bytes ${m0.landmarkBytes} -> ${m1.landmarkBytes}`);
 }
-// post-GC heap minimum per window: what stays reachable, without the GC sawtooth
-const windowS = report.seconds >= 1200 ? 600 : report.seconds / 6;
-const heapSeries = { page: 'jsHeapBytes', 'tracker worker': 'trackerHeapBytes', 'landmark worker': 'landmarkHeapBytes' };
-report.heapWindows = { windowS, series: {} };
-for (const [label, key] of Object.entries(heapSeries)) {
-  if (!report.memory.some((p) => Number.isFinite(p[key]))) continue;
-  const mins = [];
-  for (let w0 = 0; w0 < report.seconds - 1e-6; w0 += windowS) {
-    const v = report.memory.filter((p) => p.s >= w0 && p.s < w0 + windowS && Number.isFinite(p[key])).map((p) => p[key]);
-    if (v.length) mins.push(Math.min(...v));
-  }
-  const growth = mins.length >= 2 ? mins[mins.length - 1] - mins[0] : null;
-  report.heapWindows.series[label] = { minBytes: mins, lastMinusFirstBytes: growth };
-  console.log(`${label} JS heap, post-GC minimum per ${(windowS / 60).toFixed(1)} min: ${mins.map((b) => (b / 1e6).toFixed(2)).join(', ')} MB; last - first ${growth === null ? '-' : (growth / 1e6).toFixed(2)} MB`);
-}
+report.heapWindows = heapWindows(report.memory, report.seconds);
+for (const line of heapWindowLines(report.heapWindows)) console.log(line);
 if (report.snapshotGrowth) {
   for (const [which, rows] of Object.entries(report.snapshotGrowth)) {
     console.log(`heap snapshot growth, ${which} (warm -> end): ${rows.slice(0, 8).map((r) => `${r.key} ${r.count >= 0 ? '+' : ''}${r.count} (${(r.bytes / 1e3).toFixed(1)} kB)`).join('; ')}`);

@@ -123,3 +123,34 @@ export function diffSummaries(a, b, top = 12) {
   return [...keys].map((key) => ({ key, count: (b.get(key)?.count ?? 0) - (a.get(key)?.count ?? 0), bytes: (b.get(key)?.bytes ?? 0) - (a.get(key)?.bytes ?? 0) }))
     .sort((x, y) => Math.abs(y.bytes) - Math.abs(x.bytes)).slice(0, top);
 }
+
+/** The memory series' heap fields: the page's and each worker's. */
+export const HEAP_SERIES = { page: 'jsHeapBytes', 'tracker worker': 'trackerHeapBytes', 'landmark worker': 'landmarkHeapBytes' };
+
+/**
+ * Post-GC heap minimum per window (what stays reachable, without the GC sawtooth) of each heap in
+ * `memory` ([{s, jsHeapBytes, trackerHeapBytes, landmarkHeapBytes}]): windows of 10 minutes, or a
+ * sixth of runs shorter than 20 minutes. A heap with no value is left out.
+ * @param {{s: number}[]} memory @param {number} totalS
+ * @returns {{windowS: number, series: Record<string, {minBytes: number[], lastMinusFirstBytes: number | null}>}}
+ */
+export function heapWindows(memory, totalS) {
+  const windowS = totalS >= 1200 ? 600 : totalS / 6;
+  const series = {};
+  for (const [label, key] of Object.entries(HEAP_SERIES)) {
+    if (!memory.some((p) => Number.isFinite(p[key]))) continue;
+    const mins = [];
+    for (let w0 = 0; w0 < totalS - 1e-6; w0 += windowS) {
+      const v = memory.filter((p) => p.s >= w0 && p.s < w0 + windowS && Number.isFinite(p[key])).map((p) => p[key]);
+      if (v.length) mins.push(Math.min(...v));
+    }
+    series[label] = { minBytes: mins, lastMinusFirstBytes: mins.length >= 2 ? mins.at(-1) - mins[0] : null };
+  }
+  return { windowS, series };
+}
+
+/** One line per heap of heapWindows()'s result. @returns {string[]} */
+export function heapWindowLines({ windowS, series }) {
+  return Object.entries(series).map(([label, { minBytes, lastMinusFirstBytes: g }]) =>
+    `${label} JS heap, post-GC minimum per ${(windowS / 60).toFixed(1)} min: ${minBytes.map((b) => (b / 1e6).toFixed(2)).join(', ')} MB; last - first ${g === null ? '-' : (g / 1e6).toFixed(2)} MB`);
+}

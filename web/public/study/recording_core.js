@@ -13,7 +13,7 @@
 // only what it lacks is sent; then `complete` carries the timeline. The stored copy is deleted only
 // once the server has confirmed the complete recording (same byte count, same SHA-256).
 
-import { backoffMs, classify } from './upload_queue.js';
+import { backoffMs, classify, idKeyRange, idbTx, openIdb } from './upload_queue.js';
 
 /** The tasks a study can list (study setting recording.tasks), in the order they run. */
 export const RECORDING_TASKS = Object.freeze(['grid', 'pursuit', 'head']);
@@ -487,35 +487,15 @@ export class IndexedDBRecordingStore {
   }
 
   async open() {
-    if (this._db) return this._db;
-    if (!this.idb) throw new Error('IndexedDB is not available in this browser');
-    this._db = await new Promise((resolve, reject) => {
-      const req = this.idb.open(this.name, 1);
-      req.onupgradeneeded = () => {
-        const db = req.result;
-        db.createObjectStore('meta', { keyPath: 'uid' });
-        db.createObjectStore('chunks', { keyPath: ['uid', 'index'] });
-        db.createObjectStore('parts', { keyPath: ['uid', 'index'] });
-      };
-      req.onsuccess = () => resolve(req.result);
-      req.onerror = () => reject(req.error);
+    this._db ??= await openIdb(this.idb, this.name, (db) => {
+      db.createObjectStore('meta', { keyPath: 'uid' });
+      db.createObjectStore('chunks', { keyPath: ['uid', 'index'] });
+      db.createObjectStore('parts', { keyPath: ['uid', 'index'] });
     });
     return this._db;
   }
 
-  async _tx(stores, mode, fn) {
-    const db = await this.open();
-    return new Promise((resolve, reject) => {
-      const tx = db.transaction(stores, mode, { durability: 'strict' });
-      let result;
-      tx.oncomplete = () => resolve(result);
-      tx.onerror = () => reject(tx.error);
-      tx.onabort = () => reject(tx.error ?? new Error('IndexedDB transaction aborted'));
-      fn(tx, (r) => { result = r; });
-    });
-  }
-
-  _range(uid) { return IDBKeyRange.bound([uid, 0], [uid, Number.MAX_SAFE_INTEGER]); }
+  async _tx(stores, mode, fn) { return idbTx(await this.open(), stores, mode, fn); }
 
   async putMeta(meta) { return this._tx(['meta'], 'readwrite', (tx) => tx.objectStore('meta').put(meta)); }
   async getMeta(uid) {
@@ -540,7 +520,7 @@ export class IndexedDBRecordingStore {
   }
   async listChunks(uid, { withBytes = true } = {}) {
     return this._tx(['chunks'], 'readonly', (tx, done) => {
-      const r = tx.objectStore('chunks').getAll(this._range(uid));
+      const r = tx.objectStore('chunks').getAll(idKeyRange(uid));
       r.onsuccess = () => done(r.result.map(({ uid: _u, ...c }) => (withBytes ? c : { index: c.index, sha256: c.sha256, sent: c.sent, size: c.bytes.byteLength }))
         .sort((a, b) => a.index - b.index));
     });
@@ -553,15 +533,15 @@ export class IndexedDBRecordingStore {
   }
   async listParts(uid) {
     return this._tx(['parts'], 'readonly', (tx, done) => {
-      const r = tx.objectStore('parts').getAll(this._range(uid));
+      const r = tx.objectStore('parts').getAll(idKeyRange(uid));
       r.onsuccess = () => done(r.result.sort((a, b) => a.index - b.index).map(({ uid: _u, index: _i, ...p }) => p));
     });
   }
   async deleteRecording(uid) {
     return this._tx(['meta', 'chunks', 'parts'], 'readwrite', (tx) => {
       tx.objectStore('meta').delete(uid);
-      tx.objectStore('chunks').delete(this._range(uid));
-      tx.objectStore('parts').delete(this._range(uid));
+      tx.objectStore('chunks').delete(idKeyRange(uid));
+      tx.objectStore('parts').delete(idKeyRange(uid));
     });
   }
 }

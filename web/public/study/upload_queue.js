@@ -57,6 +57,42 @@ export class MemoryStore {
   async countBatches(session) { return (await this.listBatches(session)).length; }
 }
 
+/**
+ * Open (creating at version 1 with `upgrade(db)`) the IndexedDB database `name`: shared by the
+ * batch store here and the recording store (recording_core.js).
+ * @param {IDBFactory | undefined} idb @param {string} name @param {(db: IDBDatabase) => void} upgrade
+ * @returns {Promise<IDBDatabase>}
+ */
+export function openIdb(idb, name, upgrade) {
+  if (!idb) return Promise.reject(new Error('IndexedDB is not available in this browser'));
+  return new Promise((resolve, reject) => {
+    const req = idb.open(name, 1);
+    req.onupgradeneeded = () => upgrade(req.result);
+    req.onsuccess = () => resolve(req.result);
+    req.onerror = () => reject(req.error);
+  });
+}
+
+/**
+ * One durable transaction: `fn(tx, done)` issues the requests, `done(result)` sets what the promise
+ * resolves to once the transaction has committed.
+ * @param {IDBDatabase} db @param {string[]} stores @param {IDBTransactionMode} mode
+ * @param {(tx: IDBTransaction, done: (r: any) => void) => void} fn
+ */
+export function idbTx(db, stores, mode, fn) {
+  return new Promise((resolve, reject) => {
+    const tx = db.transaction(stores, mode, { durability: 'strict' });
+    let result;
+    tx.oncomplete = () => resolve(result);
+    tx.onerror = () => reject(tx.error);
+    tx.onabort = () => reject(tx.error ?? new Error('IndexedDB transaction aborted'));
+    fn(tx, (r) => { result = r; });
+  });
+}
+
+/** Every key [id, n] of one session / recording (n = 0, 1, 2, ...). */
+export function idKeyRange(id) { return IDBKeyRange.bound([id, 0], [id, Number.MAX_SAFE_INTEGER]); }
+
 /** Durable store in IndexedDB: object stores `batches` (key [session, seq]) and `meta` (key session). */
 export class IndexedDBStore {
   constructor(name = 'webeyetrack-uploads', indexedDB = globalThis.indexedDB) {
@@ -65,31 +101,13 @@ export class IndexedDBStore {
     this._db = null;
   }
   async open() {
-    if (this._db) return this._db;
-    if (!this.idb) throw new Error('IndexedDB is not available in this browser');
-    this._db = await new Promise((resolve, reject) => {
-      const req = this.idb.open(this.name, 1);
-      req.onupgradeneeded = () => {
-        const db = req.result;
-        db.createObjectStore('batches', { keyPath: ['session', 'seq'] });
-        db.createObjectStore('meta', { keyPath: 'session' });
-      };
-      req.onsuccess = () => resolve(req.result);
-      req.onerror = () => reject(req.error);
+    this._db ??= await openIdb(this.idb, this.name, (db) => {
+      db.createObjectStore('batches', { keyPath: ['session', 'seq'] });
+      db.createObjectStore('meta', { keyPath: 'session' });
     });
     return this._db;
   }
-  async _tx(stores, mode, fn) {
-    const db = await this.open();
-    return new Promise((resolve, reject) => {
-      const tx = db.transaction(stores, mode, { durability: 'strict' });
-      let result;
-      tx.oncomplete = () => resolve(result);
-      tx.onerror = () => reject(tx.error);
-      tx.onabort = () => reject(tx.error ?? new Error('IndexedDB transaction aborted'));
-      fn(tx, (r) => { result = r; });
-    });
-  }
+  async _tx(stores, mode, fn) { return idbTx(await this.open(), stores, mode, fn); }
   async getMeta(session) {
     return this._tx(['meta'], 'readonly', (tx, done) => {
       const req = tx.objectStore('meta').get(session);
@@ -108,10 +126,9 @@ export class IndexedDBStore {
   async deleteBatch(session, seq) {
     return this._tx(['batches'], 'readwrite', (tx) => tx.objectStore('batches').delete([session, seq]));
   }
-  static _range(session) { return IDBKeyRange.bound([session, 0], [session, Number.MAX_SAFE_INTEGER]); }
   async listBatches(session) {
     return this._tx(['batches'], 'readonly', (tx, done) => {
-      const req = tx.objectStore('batches').getAll(IndexedDBStore._range(session));
+      const req = tx.objectStore('batches').getAll(idKeyRange(session));
       req.onsuccess = () => done(req.result.map(({ session: _s, ...b }) => b).sort((a, b) => a.seq - b.seq));
     });
   }
@@ -119,13 +136,13 @@ export class IndexedDBStore {
    * per send, so a long outage's backlog is not read back whole for every acknowledgement. */
   async firstBatch(session) {
     return this._tx(['batches'], 'readonly', (tx, done) => {
-      const req = tx.objectStore('batches').getAll(IndexedDBStore._range(session), 1);
+      const req = tx.objectStore('batches').getAll(idKeyRange(session), 1);
       req.onsuccess = () => done(req.result.length ? (({ session: _s, ...b }) => b)(req.result[0]) : null);
     });
   }
   async countBatches(session) {
     return this._tx(['batches'], 'readonly', (tx, done) => {
-      const req = tx.objectStore('batches').count(IndexedDBStore._range(session));
+      const req = tx.objectStore('batches').count(idKeyRange(session));
       req.onsuccess = () => done(req.result);
     });
   }
