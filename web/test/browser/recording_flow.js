@@ -83,8 +83,12 @@ export async function driveParticipant(page, { recording = null, beforeRecording
   }
   await page.waitForSelector('#camera-ok:not([disabled])', { timeout: 120000 });
   await seen();
-  await page.click('#camera-ok');
-  await page.waitForSelector('#step-screen.active');
+  // a click the page did not take (the button moved as the preview resized under a busy machine)
+  // is repeated while the camera step is still the one shown
+  for (let tries = 0; ; tries += 1) {
+    if (await page.evaluate(() => document.querySelector('.step.active')?.id === 'step-camera')) await page.click('#camera-ok');
+    try { await page.waitForSelector('#step-screen.active', { timeout: 10000 }); break; } catch (e) { if (tries >= 3) throw e; }
+  }
   await seen();
   await page.click('#screen-skip');
   const deadline = Date.now() + timeoutMs;
