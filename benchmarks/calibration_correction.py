@@ -16,7 +16,7 @@ in cm of each dot's mean answer, averaged over dots and sessions. "none" is the 
 and with the best one, the same for k = 0, 1, 3, 5, 9 calibration dots (error vs k).
 
     .venv/bin/python benchmarks/calibration_correction.py [--model models_tfjs/blazegaze] [--sessions 6]
-        [--start 0] [--out build/bench/calibration_correction.json]
+        [--start 0] [--identity astronaut|grace_hopper] [--out build/bench/calibration_correction.json]
 
 Sessions are rendered once into build/bench/correction/ (about a minute each).
 """
@@ -46,8 +46,20 @@ GRID = [("none", None), ("offset only", (1e12, 0.0)), ("gain 1", (1.0, 0.0)), ("
         ("gain 0.01, offset 0.25", (0.01, 0.25)), ("gain 0.01, offset 1", (0.01, 1.0))]
 
 
+IDENTITIES = ("astronaut", "grace_hopper")
+
+
+def session_indices(start: int, n: int, identity: str | None) -> list[int]:
+    """Session indices: ``start .. start+n-1``, or with ``identity`` the first ``n`` of that identity's
+    (sessions alternate the identities) from ``start`` on."""
+    if identity is None:
+        return list(range(start, start + n))
+    first = start + (IDENTITIES.index(identity) - start) % 2
+    return [first + 2 * j for j in range(n)]
+
+
 def session_script(i: int) -> tuple[str, dict]:
-    identity = ("astronaut", "grace_hopper")[i % 2]
+    identity = IDENTITIES[i % 2]
     subject = f"{identity}-v{201 + i:03d}"
     label, w, h, off = SCREENS[i % len(SCREENS)]
     dots = {"dot_ms": 1500, "margin": 0.1}
@@ -87,20 +99,24 @@ def windows(truth: list[dict], phase: str) -> list[dict]:
     return list(by.values())
 
 
-def score(tracker, ms, val, phases, size) -> tuple[float, float]:
-    """(head still, head moved) accuracy in cm: each validation dot's mean answer vs its target."""
+def dot_accuracy(t, xy, wins, size) -> float:
+    """Accuracy in cm of each window's mean answer vs its target, averaged over the windows."""
+    errs = []
+    for w in wins:
+        m = (t >= w["from"] - 1e-6) & (t <= w["to"] + 1e-6) & np.isfinite(xy[:, 0])
+        if m.any():
+            errs.append(float(np.linalg.norm((xy[m].mean(axis=0) - np.asarray(w["target"])) * size)))
+    return float(np.mean(errs)) if errs else float("nan")
+
+
+def score(tracker, ms, val, phases, size, cal=None):
+    """(head still, head moved) accuracy in cm: each validation dot's mean answer vs its target;
+    with ``cal`` also the calibration dots' own accuracy (what personalisation has just seen)."""
     samples = [tracker.emit(m)[0] for m in ms]
     t = np.array([s.t for s in samples])
     xy = np.array([[np.nan, np.nan] if s.x is None else [s.x, s.y] for s in samples], dtype=float)
-    out = []
-    for ph in (phases[0], phases[-1]):
-        errs = []
-        for w in (w for w in val if w["phase_index"] == ph):
-            m = (t >= w["from"] - 1e-6) & (t <= w["to"] + 1e-6) & np.isfinite(xy[:, 0])
-            if m.any():
-                errs.append(float(np.linalg.norm((xy[m].mean(axis=0) - np.asarray(w["target"])) * size)))
-        out.append(float(np.mean(errs)) if errs else float("nan"))
-    return out[0], out[1]
+    still, moved = (dot_accuracy(t, xy, [w for w in val if w["phase_index"] == ph], size) for ph in (phases[0], phases[-1]))
+    return (still, moved) if cal is None else (still, moved, dot_accuracy(t, xy, cal, size))
 
 
 def main() -> int:
@@ -109,6 +125,9 @@ def main() -> int:
     ap.add_argument("--sessions", type=int, default=6)
     ap.add_argument("--start", type=int, default=0,
                     help="first session index (e.g. --start 6: six further faces, to check a choice made on 0-5)")
+    ap.add_argument("--identity", choices=IDENTITIES,
+                    help="only sessions of this source identity (e.g. the one a model was trained without, "
+                         "data.holdout_identities): --sessions of them, from the --start-th on")
     ap.add_argument("--out", default=str(ROOT / "build" / "bench" / "calibration_correction.json"))
     a = ap.parse_args()
 
@@ -119,7 +138,7 @@ def main() -> int:
     from webeyetrack.tracker.io import read_video
 
     results = []
-    for i in range(a.start, a.start + a.sessions):
+    for i in session_indices(a.start, a.sessions, a.identity):
         label, script = session_script(i)
         d = render(script, ROOT / "build" / "bench" / "correction" / f"{i}-{script['subject']}")
         truth = list(csv.DictReader(open(d / "truth.csv")))
@@ -144,7 +163,8 @@ def main() -> int:
             tracker.model.correction_options = (None if ridges is None
                                                 else {"gain_ridge": ridges[0], "offset_ridge": ridges[1]})
             tracker.personalise(ms[-1].t)
-            row["still"][name], row["moved"][name] = score(tracker, ms, val, phases, size)
+            row["still"][name], row["moved"][name], row.setdefault("calibration", {})[name] = score(
+                tracker, ms, val, phases, size, cal)
         # error vs the number of calibration dots k (first k of the 9-dot order: centre, corners,
         # edge midpoints), without and with the correction the grid will pick; k = 0 is the
         # meta-learned head unadapted
@@ -177,6 +197,14 @@ def main() -> int:
         m = [r["moved"][name] for r in results]
         per = "  ".join(f"{x:.1f}/{y:.1f}" for x, y in zip(s, m, strict=True))
         print(f"{name:26s} {np.nanmean(s):11.2f} {np.nanmean(m):11.2f}   {per}")
+    # the session measures of issue #13: calibration dots (seen by personalisation) vs the final dots
+    # (head moved), and their ratio, per session and pooled
+    print(f"\n{'correction':26s} {'calibration':>11s} {'final (moved)':>13s} {'ratio pooled':>12s}   per-session ratio")
+    for name, _ in GRID:
+        c = np.array([r["calibration"][name] for r in results])
+        m = np.array([r["moved"][name] for r in results])
+        print(f"{name:26s} {np.nanmean(c):11.2f} {np.nanmean(m):13.2f} {np.nanmean(m) / np.nanmean(c):12.2f}   "
+              + " ".join(f"{x:.2f}" for x in m / c))
     mean_score = {n: np.nanmean([r["still"][n] for r in results] + [r["moved"][n] for r in results]) for n, _ in GRID}
     best = min(mean_score, key=mean_score.get)
     print(f"lowest mean over both phases: {best} ({mean_score[best]:.2f} cm; none {mean_score['none']:.2f} cm); card: "
@@ -192,7 +220,7 @@ def main() -> int:
             cells.append(f"{st:5.2f}/{mv:5.2f}")
         print(f"{name:26s} " + " ".join(f"{c:>11s}" for c in cells))
     Path(a.out).parent.mkdir(parents=True, exist_ok=True)
-    Path(a.out).write_text(json.dumps({"model": a.model, "grid": [[n, r] for n, r in GRID], "best": best, "sessions": results}, indent=2))
+    Path(a.out).write_text(json.dumps({"model": a.model, "identity": a.identity, "grid": [[n, r] for n, r in GRID], "best": best, "sessions": results}, indent=2))
     return 0
 
 
