@@ -106,6 +106,16 @@ class Stage1Config:
     contrast: float = 0.2
     noise_std: float = 0.02
     max_shift_px: int = 4
+    #: Appearance augmentation (issue #13: faces the engine never renders), all off by default so
+    #: that a config without them trains as before. Per-channel gain in [1 - c, 1 + c] (white
+    #: balance, skin tone).
+    colour_gain: float = 0.0
+    #: Mix toward the patch's own grayscale with a weight drawn from [0, saturation].
+    saturation: float = 0.0
+    #: Gamma exp(u), u in [-gamma, gamma] (exposure curve, skin and lid shading).
+    gamma: float = 0.0
+    #: Probability of a 3x3 binomial blur (focus, webcam compression).
+    blur_prob: float = 0.0
     #: Stop an epoch after this many steps (0 = whole epoch); for smoke runs.
     max_steps_per_epoch: int = 0
     #: Frames per validation pass (0 = all validation frames).

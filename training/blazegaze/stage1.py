@@ -2,7 +2,8 @@
 
 Loss = beta_r * MSE(patch, reconstruction) + beta_g * weighted L2 gaze + beta_c * embedding
 consistency (paper eq. 1-5); Adam with exponential learning-rate decay; patch augmentation
-(brightness, contrast, Gaussian noise, small shifts). Each epoch writes a checkpoint
+(brightness, contrast, Gaussian noise, small shifts; optionally colour gain, desaturation,
+gamma and blur, ``stage1.colour_gain`` etc.). Each epoch writes a checkpoint
 (``OUT/stage1/ckpt``, resumable: model, optimiser, epoch, best score), TensorBoard scalars
 (``OUT/tb/stage1``) and, when validation improves, ``OUT/stage1/best.h5`` (all weights of the
 training model, decoder included).
@@ -87,6 +88,20 @@ def _augment(tf, x, cfg):
         dx = tf.random.uniform([], -s.max_shift_px, s.max_shift_px + 1, dtype=tf.int32)
         dy = tf.random.uniform([], -s.max_shift_px, s.max_shift_px + 1, dtype=tf.int32)
         x = tf.roll(x, shift=[dy, dx], axis=[1, 2])
+    if s.colour_gain > 0:
+        x = x * tf.random.uniform([b, 1, 1, 3], 1 - s.colour_gain, 1 + s.colour_gain)
+    if s.saturation > 0:
+        gray = tf.reduce_sum(x * tf.constant([0.299, 0.587, 0.114]), axis=-1, keepdims=True)
+        w = tf.random.uniform([b, 1, 1, 1], 0.0, s.saturation)
+        x = x * (1 - w) + gray * w
+    if s.gamma > 0:
+        x = tf.pow(tf.clip_by_value(x, 1e-4, 1.0), tf.exp(tf.random.uniform([b, 1, 1, 1], -s.gamma, s.gamma)))
+    if s.blur_prob > 0:
+        k1 = tf.constant([0.25, 0.5, 0.25])
+        k = tf.tile((k1[:, None] * k1[None, :])[:, :, None, None], [1, 1, 3, 1])
+        blurred = tf.nn.depthwise_conv2d(x, k, [1, 1, 1, 1], "SAME")
+        pick = tf.cast(tf.random.uniform([b, 1, 1, 1]) < s.blur_prob, x.dtype)
+        x = blurred * pick + x * (1 - pick)
     bright = tf.random.uniform([b, 1, 1, 1], -s.brightness, s.brightness)
     contrast = tf.random.uniform([b, 1, 1, 1], 1 - s.contrast, 1 + s.contrast)
     mean = tf.reduce_mean(x, axis=[1, 2, 3], keepdims=True)
