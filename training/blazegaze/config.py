@@ -77,6 +77,13 @@ class ModelConfig:
     #: Channels of the stem and of the successive BlazeBlock stages.
     stem_channels: int = 24
     stage_channels: list[int] = field(default_factory=lambda: [24, 48, 64, 96, 96])
+    #: Strides of the stem and of each stage's first block; their product is the encoder's total
+    #: downsampling (32: 128x512 -> 4x16). The paper's layout is 2 and [1, 2, 2, 2, 2]. Moving one
+    #: factor 2 from the last stage into the stem (4 and [1, 2, 2, 2, 1]) runs the costly early
+    #: layers on a quarter of the pixels: about a quarter of the multiply-adds (issue #12: BlazeGaze
+    #: <= 5 ms on one wasm core), the same 4x16 grid and 512-d embedding.
+    stem_stride: int = 2
+    stage_strides: list[int] = field(default_factory=lambda: [1, 2, 2, 2, 2])
     #: Number of single BlazeBlocks per stage before the stride-2 (double) block.
     blocks_per_stage: int = 1
     #: Channels of the final 1x1 conv; embedding = flatten(H/32 x W/32 x this) = 4*16*8 = 512.

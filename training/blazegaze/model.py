@@ -8,7 +8,8 @@ Inputs (see :func:`pose_features` and the model card):
 
 Output ``pog``: (2,) normalised point of gaze in [-0.5, 0.5]^2, (0, 0) screen centre, +x right, +y down.
 
-The encoder maps the patch to a 512-d embedding: five stride-2 stages take 128x512 to 4x16, a 1x1
+The encoder maps the patch to a 512-d embedding: a stride-2 stem and four stride-2 stages take 128x512 to
+4x16 (``model.stem_stride`` / ``stage_strides`` move the downsampling earlier), a 1x1
 conv to 8 channels and a Flatten give 4*16*8 = 512 numbers that keep the spatial layout (where the
 irises are matters for gaze). Stride-2 skips use max-pooling plus a 1x1 projection when the channel
 count grows: no Lambda layers, so TF.js 4.22 loads the converted model.
@@ -93,10 +94,18 @@ def build_models(cfg: ModelConfig) -> BlazeGazeModels:
     patch = keras.Input((H, W, 3), name="patch")
     pose = keras.Input((POSE_DIM,), name="head_pose")
 
-    x = L.Conv2D(cfg.stem_channels, 3, strides=2, padding="same", name="stem")(patch)
+    if len(cfg.stage_strides) != len(cfg.stage_channels):
+        raise ValueError(f"model.stage_strides needs one stride per stage ({len(cfg.stage_channels)}), "
+                         f"got {cfg.stage_strides}")
+    total = cfg.stem_stride * int(np.prod(cfg.stage_strides))
+    if H % total or W % total or total != 2 ** len(cfg.decoder_channels):
+        raise ValueError(f"model: the encoder downsamples by {total} (stem_stride x stage_strides); the patch "
+                         f"{H}x{W} must divide by it and the decoder's {len(cfg.decoder_channels)} stride-2 "
+                         f"layers must undo it")
+    x = L.Conv2D(cfg.stem_channels, 3, strides=cfg.stem_stride, padding="same", name="stem")(patch)
     x = L.ReLU(name="stem_relu")(x)
     for i, ch in enumerate(cfg.stage_channels):
-        stride = 1 if i == 0 else 2
+        stride = int(cfg.stage_strides[i])
         double = i >= 3
         x = _blaze_block(keras, x, ch, stride, k, f"s{i}b0", double)
         for j in range(1, cfg.blocks_per_stage + (1 if i == 0 else 0)):

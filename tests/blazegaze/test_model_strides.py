@@ -1,0 +1,49 @@
+"""Encoder strides (issue #12): the cheaper layout keeps the model's interface (128x512 patch,
+512-d embedding, full-size reconstruction) and costs about a quarter of the paper layout's
+multiply-adds; inconsistent strides are refused with a clear message."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from webeyetrack.training.blazegaze.config import ModelConfig
+
+pytest.importorskip("tensorflow")
+
+
+def _macs(models) -> int:
+    """Multiply-adds of the encoder's conv layers (from their output shapes and kernels)."""
+    total = 0
+    for layer in models.encoder.layers:
+        kind = type(layer).__name__
+        if kind not in ("Conv2D", "DepthwiseConv2D"):
+            continue
+        _, h, w, c_out = layer.output.shape
+        kh, kw = layer.kernel_size
+        c_in = int(layer.input.shape[-1])
+        total += h * w * kh * kw * (c_in if kind == "DepthwiseConv2D" else c_in * c_out)
+    return int(total)
+
+
+def test_fast_layout_keeps_the_interface_and_quarters_the_cost():
+    from webeyetrack.training.blazegaze.model import build_models
+
+    paper = build_models(ModelConfig())
+    fast = build_models(ModelConfig(stem_stride=4, stage_strides=[1, 2, 2, 2, 1]))
+    for m in (paper, fast):
+        assert m.embedding_dim == 512
+        assert tuple(m.train.outputs[1].shape[1:]) == (128, 512, 3)
+        x = np.zeros((1, 128, 512, 3), np.float32)
+        assert m.encoder(x).shape == (1, 512)
+    ratio = _macs(fast) / _macs(paper)
+    assert 0.2 < ratio < 0.35, ratio
+    assert fast.inference_param_count() == paper.inference_param_count()  # same layers, other strides
+
+
+def test_inconsistent_strides_are_refused():
+    from webeyetrack.training.blazegaze.model import build_models
+
+    with pytest.raises(ValueError, match="one stride per stage"):
+        build_models(ModelConfig(stage_strides=[1, 2, 2]))
+    with pytest.raises(ValueError, match="downsamples by 64"):
+        build_models(ModelConfig(stem_stride=4))
