@@ -29,7 +29,7 @@ def test_fast_layout_keeps_the_interface_and_quarters_the_cost():
     from webeyetrack.training.blazegaze.model import build_models
 
     paper = build_models(ModelConfig())
-    fast = build_models(ModelConfig(stem_stride=4, stage_strides=[1, 2, 2, 2, 1]))
+    fast = build_models(ModelConfig(stem_stride=4, stem_kernel=4, stage_strides=[1, 2, 2, 2, 1]))
     for m in (paper, fast):
         assert m.embedding_dim == 512
         assert tuple(m.train.outputs[1].shape[1:]) == (128, 512, 3)
@@ -37,7 +37,8 @@ def test_fast_layout_keeps_the_interface_and_quarters_the_cost():
         assert m.encoder(x).shape == (1, 512)
     ratio = _macs(fast) / _macs(paper)
     assert 0.2 < ratio < 0.35, ratio
-    assert fast.inference_param_count() == paper.inference_param_count()  # same layers, other strides
+    # same layers, other strides; the 4x4 stem has 7 x 3 x 24 more weights than the 3x3 one
+    assert fast.inference_param_count() - paper.inference_param_count() == 7 * 3 * 24
 
 
 def test_inconsistent_strides_are_refused():
@@ -46,4 +47,6 @@ def test_inconsistent_strides_are_refused():
     with pytest.raises(ValueError, match="one stride per stage"):
         build_models(ModelConfig(stage_strides=[1, 2, 2]))
     with pytest.raises(ValueError, match="downsamples by 64"):
-        build_models(ModelConfig(stem_stride=4))
+        build_models(ModelConfig(stem_stride=4, stem_kernel=4))
+    with pytest.raises(ValueError, match="stem_kernel .3. must be at least"):
+        build_models(ModelConfig(stem_stride=4, stage_strides=[1, 2, 2, 2, 1]))

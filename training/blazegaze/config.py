@@ -79,10 +79,14 @@ class ModelConfig:
     stage_channels: list[int] = field(default_factory=lambda: [24, 48, 64, 96, 96])
     #: Strides of the stem and of each stage's first block; their product is the encoder's total
     #: downsampling (32: 128x512 -> 4x16). The paper's layout is 2 and [1, 2, 2, 2, 2]. Moving one
-    #: factor 2 from the last stage into the stem (4 and [1, 2, 2, 2, 1]) runs the costly early
+    #: factor 2 from the last stage into the stem (4 and [1, 2, 2, 2, 1], with stem_kernel 4) runs the costly early
     #: layers on a quarter of the pixels: about a quarter of the multiply-adds (issue #12: BlazeGaze
     #: <= 5 ms on one wasm core), the same 4x16 grid and 512-d embedding.
     stem_stride: int = 2
+    #: Kernel of the stem conv. It must be at least the stem's stride: TF.js 4.22's wasm backend
+    #: computes a conv whose stride exceeds its kernel wrongly (3x3 at stride 4: errors of order 1
+    #: against its own cpu backend and Keras), so the fast layout uses 4x4 at stride 4.
+    stem_kernel: int = 3
     stage_strides: list[int] = field(default_factory=lambda: [1, 2, 2, 2, 2])
     #: Number of single BlazeBlocks per stage before the stride-2 (double) block.
     blocks_per_stage: int = 1

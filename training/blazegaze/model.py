@@ -102,7 +102,10 @@ def build_models(cfg: ModelConfig) -> BlazeGazeModels:
         raise ValueError(f"model: the encoder downsamples by {total} (stem_stride x stage_strides); the patch "
                          f"{H}x{W} must divide by it and the decoder's {len(cfg.decoder_channels)} stride-2 "
                          f"layers must undo it")
-    x = L.Conv2D(cfg.stem_channels, 3, strides=cfg.stem_stride, padding="same", name="stem")(patch)
+    if cfg.stem_kernel < cfg.stem_stride:
+        raise ValueError(f"model.stem_kernel ({cfg.stem_kernel}) must be at least model.stem_stride "
+                         f"({cfg.stem_stride}): TF.js's wasm backend computes such a conv wrongly")
+    x = L.Conv2D(cfg.stem_channels, cfg.stem_kernel, strides=cfg.stem_stride, padding="same", name="stem")(patch)
     x = L.ReLU(name="stem_relu")(x)
     for i, ch in enumerate(cfg.stage_channels):
         stride = int(cfg.stage_strides[i])
