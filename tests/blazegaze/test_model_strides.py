@@ -50,3 +50,17 @@ def test_inconsistent_strides_are_refused():
         build_models(ModelConfig(stem_stride=4, stem_kernel=4))
     with pytest.raises(ValueError, match="stem_kernel .3. must be at least"):
         build_models(ModelConfig(stem_stride=4, stage_strides=[1, 2, 2, 2, 1]))
+
+
+@pytest.mark.parametrize("name", ["synth.yaml", "synth_cpu.yaml", "synth_cpu_fast.yaml", "identity_cpu.yaml", "tiny.yaml"])
+def test_every_shipped_config_loads_and_builds(name):
+    from pathlib import Path
+
+    from webeyetrack.training.blazegaze.config import load_config
+    from webeyetrack.training.blazegaze.model import build_models
+
+    root = Path(__file__).resolve().parents[2]
+    assert sorted(p.name for p in (root / "training" / "configs").glob("*.yaml")) == sorted(
+        ["synth.yaml", "synth_cpu.yaml", "synth_cpu_fast.yaml", "identity_cpu.yaml", "tiny.yaml"])
+    cfg = load_config(root / "training" / "configs" / name)
+    assert build_models(cfg.model).embedding_dim > 0

@@ -1,0 +1,33 @@
+# The next shipped model's recipe, not trained yet: the shipped model's synth_cpu.yaml with
+#  - the fast encoder layout (stem 4x4 at stride 4, last stage at stride 1: 20.5 M instead of 72.2 M
+#    multiply-adds, 3.2-5.0 ms instead of 10-15 ms per frame in a Chromium worker; same single-frame
+#    error in a short run, docs/tracker/encoder_runtime.md), issue #12;
+#  - the appearance augmentation that helped on a held-out identity (docs/training/identity_split/),
+#    issue #13.
+# Before shipping: eval both ways with data.holdout_identities (training/blazegaze/README.md) and
+# benchmarks/calibration_correction.py against the shipped model's 2.25 / 2.39 cm.
+out_dir: data/runs/synth_cpu_fast  # data/ is git-ignored
+data:
+  dirs: [data/synth/shards]
+model:
+  stem_stride: 4
+  stem_kernel: 4
+  stage_strides: [1, 2, 2, 2, 1]
+stage1:
+  epochs: 5
+  max_val_samples: 1000
+  colour_gain: 0.25
+  saturation: 0.6
+  gamma: 0.4
+  blur_prob: 0.3
+maml:
+  steps: 1000
+  support_mode: best
+  max_train_groups_per_subject: 12
+  inner_lr_sweep: [0.00001, 0.001, 0.01, 0.03, 0.1, 0.3]
+  correction_gain_ridge: 0.003
+  correction_offset_ridge: 0.0
+eval:
+  repeats: 3
+export:
+  out_dir: data/runs/synth_cpu_fast/tfjs  # not the shipped folder until it has been compared
