@@ -109,14 +109,14 @@ def dot_accuracy(t, xy, wins, size) -> float:
     return float(np.mean(errs)) if errs else float("nan")
 
 
-def score(tracker, ms, val, phases, size, cal=None):
-    """(head still, head moved) accuracy in cm: each validation dot's mean answer vs its target;
-    with ``cal`` also the calibration dots' own accuracy (what personalisation has just seen)."""
+def score(tracker, ms, val, phases, size, cal):
+    """(head still, head moved, calibration) accuracy in cm: each validation dot's mean answer vs its
+    target, and the calibration dots' own (what personalisation has just seen)."""
     samples = [tracker.emit(m)[0] for m in ms]
     t = np.array([s.t for s in samples])
     xy = np.array([[np.nan, np.nan] if s.x is None else [s.x, s.y] for s in samples], dtype=float)
     still, moved = (dot_accuracy(t, xy, [w for w in val if w["phase_index"] == ph], size) for ph in (phases[0], phases[-1]))
-    return (still, moved) if cal is None else (still, moved, dot_accuracy(t, xy, cal, size))
+    return still, moved, dot_accuracy(t, xy, cal, size)
 
 
 def main() -> int:
@@ -184,7 +184,7 @@ def main() -> int:
                     tracker.model.reset_head()
                     tracker.model.personalised = True  # answer with the unadapted head
                     tracker.pipeline.reset()
-                row["k"].setdefault(name, {})[str(k)] = score(tracker, ms, val, phases, size)
+                row["k"].setdefault(name, {})[str(k)] = score(tracker, ms, val, phases, size, cal)[:2]
         results.append(row)
         print(f"{i} {script['subject']:18s} {label:16s} still: none {row['still']['none']:.2f} -> gain 0.01 "
               f"{row['still']['gain 0.01']:.2f} cm | moved: none {row['moved']['none']:.2f} -> {row['moved']['gain 0.01']:.2f} cm",

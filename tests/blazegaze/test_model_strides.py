@@ -4,6 +4,8 @@ multiply-adds; inconsistent strides are refused with a clear message."""
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 from webeyetrack.training.blazegaze.config import ModelConfig
@@ -52,15 +54,12 @@ def test_inconsistent_strides_are_refused():
         build_models(ModelConfig(stem_stride=4, stage_strides=[1, 2, 2, 2, 1]))
 
 
-@pytest.mark.parametrize("name", ["synth.yaml", "synth_cpu.yaml", "synth_cpu_fast.yaml", "identity_cpu.yaml", "tiny.yaml"])
-def test_every_shipped_config_loads_and_builds(name):
-    from pathlib import Path
+CONFIGS = sorted((Path(__file__).resolve().parents[2] / "training" / "configs").glob("*.yaml"))
 
+
+@pytest.mark.parametrize("path", CONFIGS, ids=[p.name for p in CONFIGS])
+def test_every_shipped_config_loads_and_builds(path):
     from webeyetrack.training.blazegaze.config import load_config
     from webeyetrack.training.blazegaze.model import build_models
 
-    root = Path(__file__).resolve().parents[2]
-    assert sorted(p.name for p in (root / "training" / "configs").glob("*.yaml")) == sorted(
-        ["synth.yaml", "synth_cpu.yaml", "synth_cpu_fast.yaml", "identity_cpu.yaml", "tiny.yaml"])
-    cfg = load_config(root / "training" / "configs" / name)
-    assert build_models(cfg.model).embedding_dim > 0
+    assert build_models(load_config(path).model).embedding_dim > 0

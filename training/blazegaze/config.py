@@ -83,11 +83,11 @@ class ModelConfig:
     #: layers on a quarter of the pixels: about a quarter of the multiply-adds (issue #12: BlazeGaze
     #: <= 5 ms on one wasm core), the same 4x16 grid and 512-d embedding.
     stem_stride: int = 2
+    stage_strides: list[int] = field(default_factory=lambda: [1, 2, 2, 2, 2])
     #: Kernel of the stem conv. It must be at least the stem's stride: TF.js 4.22's wasm backend
     #: computes a conv whose stride exceeds its kernel wrongly (3x3 at stride 4: errors of order 1
     #: against its own cpu backend and Keras), so the fast layout uses 4x4 at stride 4.
     stem_kernel: int = 3
-    stage_strides: list[int] = field(default_factory=lambda: [1, 2, 2, 2, 2])
     #: Number of single BlazeBlocks per stage before the stride-2 (double) block.
     blocks_per_stage: int = 1
     #: Channels of the final 1x1 conv; embedding = flatten(H/32 x W/32 x this) = 4*16*8 = 512.
