@@ -32,7 +32,6 @@ def main(argv: list[str] | None = None) -> int:
     from webeyetrack.geometry.head_pose import euler_angles_deg
     from webeyetrack.tracker import Tracker
     from webeyetrack.tracker.calibration import FrameRecord
-    from webeyetrack.tracker.gaze_model import pose_vector
     from webeyetrack.tracker.pipeline import FrameSummary
 
     trained = ROOT / "models_tfjs" / "blazegaze"
@@ -67,7 +66,7 @@ def main(argv: list[str] | None = None) -> int:
         patch = warp_eye_patch(rgb, f.patch_homography)
         t3 = time.perf_counter()
         emb = tr.model.embed(patch)
-        pose = pose_vector(f.recon.R, f.recon.face_origin_cm, tr.model.pose_scale_cm)
+        pose = tr.model.head_input(f.recon.R, f.recon.face_origin_cm, f.eye_features)
         t4 = time.perf_counter()
         raw = tr.model.predict(emb, pose)
         tr.pipeline.step(t, FrameSummary.from_features(f), raw)

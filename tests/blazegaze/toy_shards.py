@@ -56,7 +56,7 @@ def make_arrays(n_subjects: int = 6, groups: int = 3, per_group: int = 12, seed:
                 cols["face_origin_cm"].append(origin + rng.normal(0, 0.3, 3).astype(np.float32))
                 cols["target_norm"].append(t)
                 cols["target_cm"].append((t + 0.5) * SCREEN_CM)
-                cols["eye_features"].append(np.concatenate([rel, rel * 0.5])[:eye_features].astype(np.float32)
+                cols["eye_features"].append(np.resize(np.concatenate([rel, rel * 0.5]), eye_features).astype(np.float32)
                                             + rng.normal(0, 0.02, eye_features).astype(np.float32))
                 cols["ear"].append(np.array([0.3, 0.3], np.float32))
                 cols["subject"].append(f"toy-v{s:03d}")

@@ -93,6 +93,15 @@ class ModelConfig:
     #: Channels of the final 1x1 conv; embedding = flatten(H/32 x W/32 x this) = 4*16*8 = 512.
     embedding_channels: int = 8
     head_units: list[int] = field(default_factory=lambda: [16, 16])
+    #: Append the landmark eye features (webeyetrack.geometry.frame.EYE_FEATURE_NAMES: iris offsets
+    #: in each eye's frame, eye aspect ratios), standardised on the training frames, to the head's
+    #: pose input (12 -> 18 values; the card records names, mean and std). Issue #13: on a held-out
+    #: identity these transfer where the image embedding does not (docs/training/identity_split/).
+    eye_features: bool = False
+    #: Dropout on the embedding where the head reads it, in stage 1's training graph only (the
+    #: exported models carry no dropout): the head cannot lean on the image alone and keeps using
+    #: the pose and eye-feature inputs. 0 = off.
+    embedding_dropout: float = 0.0
     decoder_channels: list[int] = field(default_factory=lambda: [32, 24, 16, 16, 8])
     kernel_size: int = 5
 
@@ -270,6 +279,8 @@ def validate(cfg: Config) -> None:
         raise ValueError("model.patch_height and patch_width must be multiples of 32 (5 stride-2 stages)")
     if len(m.stage_channels) != 5 or len(m.decoder_channels) != 5:
         raise ValueError("model.stage_channels and model.decoder_channels need 5 entries each")
+    if not 0.0 <= m.embedding_dropout < 1.0:
+        raise ValueError(f"model.embedding_dropout must be in [0, 1), got {m.embedding_dropout}")
     if cfg.maml.support_mode not in ("pose_group", "random", "best"):
         raise ValueError("maml.support_mode must be 'pose_group', 'random' or 'best'")
     if cfg.eval.calibration_mode not in ("pose_group", "random"):

@@ -24,7 +24,7 @@ from pathlib import Path
 
 from . import keras_modules
 from .config import Config
-from .model import HEAD_LAYER_NAMES, POSE_DIM, BlazeGazeModels
+from .model import HEAD_LAYER_NAMES, BlazeGazeModels, head_input_dim
 from .onnx_export import ONNX_ENCODER, save_onnx
 
 
@@ -63,9 +63,10 @@ def save_tfjs(model, out_dir: Path) -> None:
 
 
 def adaptation_procedure(lr: float, steps: int, support_mode: str, face_origin_scale_cm: float,
-                         correction: tuple[float, float] | None = None) -> dict:
+                         correction: tuple[float, float] | None = None, eye_norm: dict | None = None) -> dict:
     """The on-device personalisation exactly as meta-training assumed it (model card section);
-    ``correction`` = (gain ridge, offset ridge) of the output correction after the head steps."""
+    ``correction`` = (gain ridge, offset ridge) of the output correction after the head steps;
+    ``eye_norm`` = names, mean and std of the eye features the head input carries (None: none)."""
     out = {
         "model": "head/model.json",
         "adapt_layers": list(HEAD_LAYER_NAMES),
@@ -90,6 +91,12 @@ def adaptation_procedure(lr: float, steps: int, support_mode: str, face_origin_s
             "pog": "normalised point of gaze in [-0.5,0.5]^2, (0,0) screen centre, +x right, +y down",
         },
     }
+    if eye_norm is not None:
+        norm = out["input_normalisation"]
+        norm["head_pose"] = (norm["head_pose"] + "; then the eye features (eye_features.names, FrameGeometry's "
+                             "eye_features) as (value - mean) / std")
+        norm["eye_features"] = {"names": list(eye_norm["names"]), "mean": [float(v) for v in eye_norm["mean"]],
+                                "std": [float(v) for v in eye_norm["std"]]}
     if correction is not None:
         out["output_correction"] = {
             "gain_ridge": float(correction[0]), "offset_ridge": float(correction[1]),
@@ -141,7 +148,9 @@ def export_run(cfg: Config, models: BlazeGazeModels | None = None, out_dir: str 
         "files": {"full": "model.json", "encoder": "encoder/model.json", "encoder_onnx": ONNX_ENCODER,
                   "head": "head/model.json" if cfg.export.export_head else None,
                   "keras": ["keras/blazegaze.h5", "keras/encoder.h5", "keras/head.h5"]},
-        "inputs": {"patch": [cfg.model.patch_height, cfg.model.patch_width, 3], "head_pose": [POSE_DIM]},
+        "inputs": {"patch": [cfg.model.patch_height, cfg.model.patch_width, 3], "head_pose": [head_input_dim(cfg.model)]},
+        # how the pose inputs were computed: the tracker runs FrameGeometry with the same method
+        "geometry": {"head_pose_method": (s1.get("data") or {}).get("head_pose_method") or "paper"},
         # the screen the output PoG is normalised on (cm; camera above its top centre, in its plane)
         "output_screen": {k: float(v) for k, v in cfg.data.output_screen.items()},
         "embedding_dim": models.embedding_dim,
@@ -151,7 +160,7 @@ def export_run(cfg: Config, models: BlazeGazeModels | None = None, out_dir: str 
         "architecture": cfg.to_dict()["model"],
         "adaptation": adaptation_procedure(
             float(chosen["inner_lr"]), int(chosen["inner_steps"]), chosen["support_mode"], cfg.data.face_origin_scale_cm,
-            cfg.maml.correction_ridges()),
+            cfg.maml.correction_ridges(), (s1.get("data") or {}).get("eye_features")),
         "training": {
             "data": s1.get("data"),
             "stage1": {"epochs_run": len(s1.get("history", [])), "best_val_gaze_loss": s1.get("best_val_gaze_loss"),

@@ -4,7 +4,9 @@ Inputs (see :func:`pose_features` and the model card):
 
 * ``patch``: (128, 512, 3) float32 RGB eye patch from the geometry core, **divided by 255** (0..1).
 * ``head_pose``: (12,) float32 = ``R.reshape(9)`` (row-major head rotation, head->camera) followed
-  by ``face_origin_cm / face_origin_scale_cm`` (camera frame).
+  by ``face_origin_cm / face_origin_scale_cm`` (camera frame); with ``model.eye_features`` (18,):
+  then the six landmark eye features standardised by the card's mean and std
+  (:func:`eye_feature_inputs`). The input keeps the name ``head_pose`` either way.
 
 Output ``pog``: (2,) normalised point of gaze in [-0.5, 0.5]^2, (0, 0) screen centre, +x right, +y down.
 
@@ -26,10 +28,14 @@ from typing import Any
 
 import numpy as np
 
+from webeyetrack.geometry.frame import EYE_FEATURE_NAMES
+
 from . import keras_modules
 from .config import ModelConfig
 
 POSE_DIM = 12
+#: Number of landmark eye features appended to the pose input when ``model.eye_features`` is on.
+EYE_FEATURE_DIM = len(EYE_FEATURE_NAMES)
 EMBEDDING_NAME = "embedding"
 HEAD_LAYER_NAMES = ("head_dense_1", "head_dense_2", "head_out")
 
@@ -45,6 +51,20 @@ def pose_features(head_R: np.ndarray, face_origin_cm: np.ndarray, scale_cm: floa
     if R.ndim != 3 or R.shape[1:] != (3, 3) or t.shape != (R.shape[0], 3):
         raise ValueError(f"pose_features: need R (N,3,3) and t (N,3), got {R.shape} and {t.shape}")
     return np.concatenate([R.reshape(-1, 9), t / np.float32(scale_cm)], axis=1).astype(np.float32)
+
+
+def head_input_dim(cfg: ModelConfig) -> int:
+    """Width of the head's second input: the pose (12), plus the eye features when enabled."""
+    return POSE_DIM + (EYE_FEATURE_DIM if cfg.eye_features else 0)
+
+
+def eye_feature_inputs(eye_features: np.ndarray, mean: np.ndarray, std: np.ndarray) -> np.ndarray:
+    """(N, 6) standardised eye features: (x - mean) / std, the values appended to the pose input."""
+    x = np.asarray(eye_features, dtype=np.float32)
+    if x.ndim != 2 or x.shape[1] != EYE_FEATURE_DIM:
+        raise ValueError(f"eye features: need (N, {EYE_FEATURE_DIM}), got {x.shape} (a dataset written before "
+                         "they were a column? regenerate it)")
+    return ((x - np.asarray(mean, np.float32)) / np.asarray(std, np.float32)).astype(np.float32)
 
 
 @dataclass
@@ -92,7 +112,9 @@ def build_models(cfg: ModelConfig) -> BlazeGazeModels:
     L = keras.layers
     H, W, k = cfg.patch_height, cfg.patch_width, cfg.kernel_size
     patch = keras.Input((H, W, 3), name="patch")
-    pose = keras.Input((POSE_DIM,), name="head_pose")
+    pose = keras.Input((head_input_dim(cfg),), name="head_pose")
+    if not 0.0 <= cfg.embedding_dropout < 1.0:
+        raise ValueError(f"model.embedding_dropout must be in [0, 1), got {cfg.embedding_dropout}")
 
     if len(cfg.stage_strides) != len(cfg.stage_channels):
         raise ValueError(f"model.stage_strides needs one stride per stage ({len(cfg.stage_channels)}), "
@@ -130,6 +152,10 @@ def build_models(cfg: ModelConfig) -> BlazeGazeModels:
         return h
 
     pog = head(emb, pose)
+    # Stage 1 trains through a dropped-out embedding (if asked); the exported models never see it.
+    pog_train = pog
+    if cfg.embedding_dropout > 0:
+        pog_train = head(L.Dropout(cfg.embedding_dropout, name="embedding_dropout")(emb), pose)
 
     # Decoder (stage 1 only): mirror of the encoder with Conv2DTranspose.
     d = L.Reshape(enc_shape, name="dec_reshape")(emb)
@@ -141,11 +167,11 @@ def build_models(cfg: ModelConfig) -> BlazeGazeModels:
     recon = L.Conv2D(3, 3, padding="same", activation="sigmoid", name="reconstruction")(d)
     dec_names.append("reconstruction")
 
-    train = keras.Model([patch, pose], [pog, recon, emb], name="blazegaze_train")
+    train = keras.Model([patch, pose], [pog_train, recon, emb], name="blazegaze_train")
     full = keras.Model([patch, pose], pog, name="blazegaze")
     encoder = keras.Model(patch, emb, name="blazegaze_encoder")
     emb_in = keras.Input((int(emb.shape[-1]),), name="embedding_in")
-    pose_in = keras.Input((POSE_DIM,), name="head_pose")
+    pose_in = keras.Input((head_input_dim(cfg),), name="head_pose")
     head_model = keras.Model([emb_in, pose_in], head(emb_in, pose_in), name="blazegaze_head")
     return BlazeGazeModels(train=train, full=full, encoder=encoder, head=head_model, decoder_layers=dec_names)
 

@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
+from webeyetrack.geometry.frame import EYE_FEATURE_NAMES
 from webeyetrack.geometry.screen import Screen
 
 from . import keras_modules
@@ -30,7 +31,7 @@ from .losses import (
     reconstruction_loss,
     weighted_gaze_loss,
 )
-from .model import BlazeGazeModels, build_models, pose_features
+from .model import BlazeGazeModels, build_models, eye_feature_inputs, pose_features
 
 
 def check_label_screen(cfg: Config, manifests: list[dict]) -> None:
@@ -66,6 +67,25 @@ class Prepared:
         }
         if len(self.idx["train"]) == 0:
             raise ValueError("no training frames")
+        #: FrameGeometry's head-pose method the shards' inputs came from (one for all shards)
+        methods = {(m.get("generator") or {}).get("head_pose_method", "paper") for m in self.ds.manifests}
+        if len(methods) != 1:
+            raise ValueError(f"the shards were written with different head-pose methods {sorted(methods)}: the "
+                             "model's pose inputs must come from one (regenerate with one --head-pose-method)")
+        self.head_pose_method = methods.pop()
+        #: mean and std of each eye feature over the training frames (None: the model takes none)
+        self.eye_norm: dict | None = None
+        if cfg.model.eye_features:
+            eye = np.asarray(f["eye_features"], np.float64)
+            if eye.ndim != 2 or eye.shape[1] != len(EYE_FEATURE_NAMES):
+                raise ValueError(f"model.eye_features needs the shards' eye_features column ({len(EYE_FEATURE_NAMES)} "
+                                 f"values a frame), got shape {eye.shape}")
+            tr = eye[self.idx["train"]]
+            mean, std = tr.mean(axis=0), tr.std(axis=0)
+            std = np.where(std > 1e-6, std, 1.0)
+            self.eye_norm = {"names": list(EYE_FEATURE_NAMES), "mean": [float(v) for v in mean],
+                             "std": [float(v) for v in std]}
+            self.pose = np.concatenate([self.pose, eye_feature_inputs(eye, mean, std)], axis=1)
         _, self.weight_table = grid_weights(
             self.target[self.idx["train"]], cfg.data.weight_grid, cfg.data.weight_clip
         )
@@ -77,6 +97,8 @@ class Prepared:
             "frames": {k: int(len(v)) for k, v in self.idx.items()},
             "subjects": self.split,
             "generators": [m.get("generator", {}) for m in self.ds.manifests],
+            "eye_features": self.eye_norm,
+            "head_pose_method": self.head_pose_method,
         }
 
 

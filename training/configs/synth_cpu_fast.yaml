@@ -1,9 +1,14 @@
-# The next shipped model's recipe, not trained yet: the shipped model's synth_cpu.yaml with
+# The next shipped model's recipe: the shipped model's synth_cpu.yaml with
 #  - the fast encoder layout (stem 4x4 at stride 4, last stage at stride 1: 20.5 M instead of 72.2 M
 #    multiply-adds, 3.2-5.0 ms instead of 10-15 ms per frame in a Chromium worker; same single-frame
 #    error in a short run, docs/tracker/encoder_runtime.md), issue #12;
 #  - the appearance augmentation that helped on a held-out identity (docs/training/identity_split/),
-#    issue #13.
+#    issue #13;
+#  - the landmark eye features as head inputs, with dropout on the embedding where the head reads it
+#    (they transfer to an unseen identity where the image embedding does not, same document), #13;
+#  - shards written with the "perspective" head-pose method (3.3 vs 4.6 deg median rotation error,
+#    docs/headpose/): webeyetrack synth dataset --n 50000 --seed 2 --subjects 120 --workers 2
+#    --head-pose-method perspective --out data/synth/shards (the card records the method).
 # Before shipping: eval both ways with data.holdout_identities (training/blazegaze/README.md) and
 # benchmarks/calibration_correction.py against the shipped model's 2.25 / 2.39 cm.
 out_dir: data/runs/synth_cpu_fast  # data/ is git-ignored
@@ -13,6 +18,8 @@ model:
   stem_stride: 4
   stem_kernel: 4
   stage_strides: [1, 2, 2, 2, 1]
+  eye_features: true
+  embedding_dropout: 0.5
 stage1:
   epochs: 5
   max_val_samples: 1000

@@ -43,6 +43,9 @@ def register(subparsers) -> None:
     d.add_argument("--subjects", type=int, default=60)
     d.add_argument("--shard-size", type=int, default=1000)
     d.add_argument("--poses-per-group", type=int, default=10, help="frames per still head pose (pose_group)")
+    d.add_argument("--head-pose-method", choices=["paper", "perspective"], default=None,
+                   help="FrameGeometry's head-pose method for the model inputs (default: constants.HEAD_POSE_METHOD); "
+                        "recorded in the manifest and, after training, in the model card")
     d.set_defaults(func=_dataset)
 
 
@@ -100,5 +103,6 @@ def _dataset(args) -> int:
 
     _positive(args, "n", "workers", "subjects", "shard_size", "poses_per_group")
     write_dataset(args.out, n=args.n, seed=args.seed, workers=args.workers, n_subjects=args.subjects,
-                  shard_size=args.shard_size, poses_per_group=args.poses_per_group)
+                  shard_size=args.shard_size, poses_per_group=args.poses_per_group,
+                  head_pose_method=args.head_pose_method)
     return 0

@@ -45,11 +45,13 @@ FIELDS = {
 }
 
 
-def _config(seed: int, n_subjects: int, poses_per_group: int) -> dict:
+def _config(seed: int, n_subjects: int, poses_per_group: int, head_pose_method: str) -> dict:
     from .scene import CameraRanges, PoseRanges, ScreenRanges, model_screen
 
     ls = model_screen()
     return {"seed": seed, "n_subjects": n_subjects, "poses_per_group": poses_per_group, "version": VERSION,
+            # FrameGeometry's head-pose method: the model's R and face-origin inputs come from it
+            "head_pose_method": head_pose_method,
             "poses": asdict(PoseRanges()), "cameras": asdict(CameraRanges()), "screens": asdict(ScreenRanges()),
             "label_screen": {"width_cm": ls.width_cm, "height_cm": ls.height_cm, "camera_offset_cm": ls.camera_offset_cm},
             "degradation": 1.0,
@@ -58,7 +60,7 @@ def _config(seed: int, n_subjects: int, poses_per_group: int) -> dict:
 
 def _render_task(args: tuple) -> dict:
     """Render groups ``[g0, g1)`` and write ``out/shard-<task>.npz``. Runs in a worker."""
-    task, g0, g1, out, seed, names, poses_per_group = args
+    task, g0, g1, out, seed, names, poses_per_group, head_pose_method = args
     import cv2
 
     cv2.setNumThreads(1)
@@ -95,7 +97,7 @@ def _render_task(args: tuple) -> dict:
             light = sample_lighting(rng)
             screen = screens.sample(rng)
             key = (name, intr.width, intr.height, round(intr.fx, 3))
-            geom = geoms.setdefault(key, FrameGeometry(intr, fm))
+            geom = geoms.setdefault(key, FrameGeometry(intr, fm, head_pose_method=head_pose_method))
             for j in range(poses_per_group):
                 d = rng.normal(0, 1.0, 3)
                 R, t = head_pose_for(subj, yaw + d[0], pitch + d[1], roll + 0.5 * d[2], pos + rng.normal(0, 0.3, 3))
@@ -157,9 +159,17 @@ def _render_task(args: tuple) -> dict:
 
 
 def write_dataset(out: Path, n: int, seed: int = 0, workers: int = 1, n_subjects: int = 60,
-                  shard_size: int = 1000, poses_per_group: int = 10, progress: bool = True) -> dict:
+                  shard_size: int = 1000, poses_per_group: int = 10, progress: bool = True,
+                  head_pose_method: str | None = None) -> dict:
     """Render ``n`` frames (rounded up to whole pose groups) into shards under ``out`` and write
-    ``manifest.json``. Returns the manifest."""
+    ``manifest.json``. Returns the manifest. ``head_pose_method`` is FrameGeometry's (default
+    ``constants.HEAD_POSE_METHOD``); a model trained on the shards must be run with the same one,
+    which is why the manifest and the model card record it."""
+    from webeyetrack import constants
+
+    head_pose_method = head_pose_method or constants.HEAD_POSE_METHOD
+    if head_pose_method not in constants.HEAD_POSE_METHODS:
+        raise ValueError(f"head_pose_method must be one of {constants.HEAD_POSE_METHODS}, got {head_pose_method!r}")
     if n <= 0 or workers <= 0 or n_subjects <= 0 or shard_size <= 0 or poses_per_group <= 0:
         raise ValueError("n, workers, subjects, shard_size and poses_per_group must be positive")
     from .identity import subject_names
@@ -172,7 +182,7 @@ def write_dataset(out: Path, n: int, seed: int = 0, workers: int = 1, n_subjects
     # all workers stay busy and the progress bar moves.
     frames_per_task = max(poses_per_group, min(shard_size, -(-n // (4 * workers))))
     groups_per_task = max(1, frames_per_task // poses_per_group)
-    tasks = [(i, g0, min(g0 + groups_per_task, n_groups), str(out), seed, names, poses_per_group)
+    tasks = [(i, g0, min(g0 + groups_per_task, n_groups), str(out), seed, names, poses_per_group, head_pose_method)
              for i, g0 in enumerate(range(0, n_groups, groups_per_task))]
     t0 = time.perf_counter()
     results = []
@@ -200,7 +210,7 @@ def write_dataset(out: Path, n: int, seed: int = 0, workers: int = 1, n_subjects
         "fields": FIELDS,
         "skipped": skipped,
         "attempted": int(sum(r["attempted"] for r in results)),
-        "generator": {**_config(seed, n_subjects, poses_per_group), "workers": workers,
+        "generator": {**_config(seed, n_subjects, poses_per_group, head_pose_method), "workers": workers,
                       "seconds": round(time.perf_counter() - t0, 2)},
     }
     (out / "manifest.json").write_text(json.dumps(manifest, indent=2))

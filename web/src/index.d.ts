@@ -342,11 +342,20 @@ export interface NamedWeight { name: string; shape: number[]; data: Float32Array
 export interface OutputCorrection { meanP: [number, number]; gain: [number, number]; offset: [number, number] }
 export interface AdaptResult { samples: number; steps: number; learningRate: number; startLoss: number; finalLoss: number; ms: number; correction: OutputCorrection | null }
 export declare function checkCard(card: unknown): object;
-export declare function poseVector(R: number[][], faceOriginCm: ArrayLike<number>, scaleCm: number): Float32Array;
+/** The head's second input: R row-major (9), faceOriginCm / scaleCm (3), then (models whose card has
+ * input_normalisation.eye_features) the eye features as (value - mean) / std: 12 or 18 values. */
+export declare function poseVector(R: number[][], faceOriginCm: ArrayLike<number>, scaleCm: number,
+  eyeFeatures?: ArrayLike<number> | null, eyeNorm?: { mean: Float32Array; std: Float32Array } | null): Float32Array;
 export declare class GazeModel {
   static load(tf: unknown, src: { baseUrl?: string; card?: object; encoder?: unknown; head?: unknown; fetch?: typeof fetch }): Promise<GazeModel>;
   readonly personalised: boolean;
   readonly poseScaleCm: number;
+  /** mean and std of the eye features the head input carries; null when it takes none */
+  readonly eyeNorm: { mean: Float32Array; std: Float32Array } | null;
+  /** FrameGeometry's head-pose method for this model's inputs (card geometry.head_pose_method; default 'paper') */
+  readonly headPoseMethod: 'paper' | 'perspective';
+  /** this model's head input for one frame (poseVector with the card's scales) */
+  headInput(R: number[][], faceOriginCm: ArrayLike<number>, eyeFeatures?: ArrayLike<number> | null): Float32Array;
   embed(patch: Uint8Array | Uint8ClampedArray): Float32Array;
   predict(embedding: Float32Array, pose: Float32Array): [number, number];
   adapt(samples: { embedding: Float32Array; pose: Float32Array; target: [number, number] }[]): AdaptResult;

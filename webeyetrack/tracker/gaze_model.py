@@ -18,9 +18,13 @@ from pathlib import Path
 import numpy as np
 
 from webeyetrack import constants
+from webeyetrack.geometry.frame import EYE_FEATURE_NAMES
 from webeyetrack.geometry.screen import Screen
 
 from .correction import OutputCorrection, card_correction_options, fit_output_correction
+
+#: Width of the head-pose part of the head input: R (9) and the scaled face origin (3).
+POSE_DIM = 12
 
 
 class ModelError(Exception):
@@ -37,6 +41,40 @@ def face_origin_scale(card: dict) -> float:
     return float(value)
 
 
+def card_head_pose_method(card: dict) -> str:
+    """The head-pose method the model's pose inputs were computed with (card ``geometry``); cards
+    written before the field existed were all trained on ``"paper"``."""
+    method = (card.get("geometry") or {}).get("head_pose_method", "paper")
+    if method not in constants.HEAD_POSE_METHODS:
+        raise ModelError(f"model card: geometry.head_pose_method {method!r} is not one of {list(constants.HEAD_POSE_METHODS)}")
+    return method
+
+
+def eye_feature_norm(card: dict) -> tuple[np.ndarray, np.ndarray] | None:
+    """The card's ``adaptation.input_normalisation.eye_features`` as (mean, std), or None when the
+    head takes no eye features. Its names must be FrameGeometry's, in order, and the head input
+    (``inputs.head_pose``) 12 + 6 values wide."""
+    norm = ((card.get("adaptation") or {}).get("input_normalisation") or {}).get("eye_features")
+    width = ((card.get("inputs") or {}).get("head_pose") or [POSE_DIM])[0]
+    if norm is None:
+        if width != POSE_DIM:
+            raise ModelError(f"model card: the head input is {width} wide but the card gives no eye-feature normalisation")
+        return None
+    names = tuple(norm.get("names") or ())
+    if names != EYE_FEATURE_NAMES:
+        raise ModelError(f"model card: eye_features.names {list(names)} are not this tracker's {list(EYE_FEATURE_NAMES)}")
+    try:
+        mean = np.asarray(norm["mean"], np.float32).reshape(len(names))
+        std = np.asarray(norm["std"], np.float32).reshape(len(names))
+    except (KeyError, TypeError, ValueError) as exc:
+        raise ModelError("model card: eye_features needs a mean and a std per feature") from exc
+    if not (np.all(np.isfinite(mean)) and np.all(np.isfinite(std)) and np.all(std > 0)):
+        raise ModelError("model card: eye_features mean must be finite and std positive")
+    if width != POSE_DIM + len(names):
+        raise ModelError(f"model card: the head input is {width} wide, not {POSE_DIM} + {len(names)} eye features")
+    return mean, std
+
+
 def check_card(card: dict) -> dict:
     if not isinstance(card, dict) or card.get("format") != "webeyetrack-model-card/1":
         raise ModelError(f"not a BlazeGaze model card (format {card.get('format') if isinstance(card, dict) else None!r})")
@@ -48,6 +86,8 @@ def check_card(card: dict) -> dict:
     if not (a.get("learning_rate", 0) > 0 and int(a.get("steps", 0)) > 0):
         raise ModelError("model card: adaptation.learning_rate and steps must be positive")
     face_origin_scale(card)
+    eye_feature_norm(card)
+    card_head_pose_method(card)
     try:
         card_correction_options(card)
     except ValueError as exc:
@@ -55,11 +95,20 @@ def check_card(card: dict) -> dict:
     return card
 
 
-def pose_vector(R, face_origin_cm, scale_cm: float) -> np.ndarray:
-    """(12,) float32: [R row-major (9), face_origin_cm / scale_cm (3)]."""
+def pose_vector(R, face_origin_cm, scale_cm: float, eye_features=None,
+                eye_norm: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
+    """The head's second input: (12,) float32 [R row-major (9), face_origin_cm / scale_cm (3)], then,
+    for a model whose card has ``eye_norm`` (:func:`eye_feature_norm`), the frame's eye features as
+    (value - mean) / std (18 in all)."""
     R = np.asarray(R, dtype=np.float32).reshape(9)
     t = np.asarray(face_origin_cm, dtype=np.float32) / np.float32(scale_cm)
-    return np.concatenate([R, t]).astype(np.float32)
+    parts = [R, t]
+    if eye_norm is not None:
+        if eye_features is None:
+            raise ValueError("this model's head takes the eye features: pass FrameFeatures.eye_features")
+        mean, std = eye_norm
+        parts.append((np.asarray(eye_features, np.float32).reshape(len(mean)) - mean) / std)
+    return np.concatenate(parts).astype(np.float32)
 
 
 @dataclass
@@ -116,6 +165,10 @@ class GazeModel:
         self.tf = tf
         self.encoder, self.head = _load_keras(keras, enc), _load_keras(keras, head)
         self.pose_scale_cm = face_origin_scale(self.card)
+        #: (mean, std) of the eye features the head input carries; None when it takes none
+        self.eye_norm = eye_feature_norm(self.card)
+        #: FrameGeometry's head-pose method for this model's inputs
+        self.head_pose_method = card_head_pose_method(self.card)
         self.screen = output_screen(self.card)
         names = {layer.name for layer in self.head.layers}
         missing = [n for n in self.card["adaptation"]["adapt_layers"] if n not in names]
@@ -127,6 +180,10 @@ class GazeModel:
         self.personalised = False
         self._encode = tf.function(lambda x: self.encoder(x, training=False))
         self._head = tf.function(lambda e, p: self.head([e, p], training=False))
+
+    def head_input(self, R, face_origin_cm, eye_features=None) -> np.ndarray:
+        """This model's head input for one frame (:func:`pose_vector` with the card's scales)."""
+        return pose_vector(R, face_origin_cm, self.pose_scale_cm, eye_features, self.eye_norm)
 
     @property
     def test_fixture(self) -> bool:

@@ -35,7 +35,7 @@ from webeyetrack.geometry.screen import Screen, ScreenTransform, screen_transfor
 
 from .calibration import CalibrationCollector, CalibrationOptions, FrameRecord, binocular_iris
 from .fixation import FixationOptions
-from .gaze_model import AdaptResult, GazeModel, ModelError, pose_vector
+from .gaze_model import AdaptResult, GazeModel, ModelError
 from .one_euro import OneEuroOptions
 from .pipeline import FrameSummary, GazePipeline
 from .result import FrameTimings, ResultFeatures, TrackerResult, result_features
@@ -96,7 +96,9 @@ class Tracker:
         if g is None or (g.intrinsics.width, g.intrinsics.height) != (width, height):
             intr = (Intrinsics.from_focal(width, height, self.focal_px) if self.focal_px
                     else Intrinsics.from_fov(width, height, self.hfov_deg))
-            self.geometry = FrameGeometry(intr, self.face_model, self.ear_threshold)
+            # the model's pose inputs must be computed as in its training data (card geometry)
+            method = self.model.head_pose_method if self.model is not None else constants.HEAD_POSE_METHOD
+            self.geometry = FrameGeometry(intr, self.face_model, self.ear_threshold, head_pose_method=method)
         return self.geometry
 
     def measure(self, frame_rgb: np.ndarray, t_ms: float, features: bool = False) -> Measurement:
@@ -117,7 +119,7 @@ class Tracker:
         t2 = time.perf_counter()
         if ok and f.eye_state == "open" and self.model is not None:
             emb = self.model.embed(patch)
-            pose = pose_vector(f.recon.R, f.recon.face_origin_cm, self.model.pose_scale_cm)
+            pose = self.model.head_input(f.recon.R, f.recon.face_origin_cm, f.eye_features)
         t3 = time.perf_counter()
         m = Measurement(
             t_ms, FrameSummary.from_features(f), emb, pose,

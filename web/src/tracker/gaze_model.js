@@ -10,7 +10,8 @@
 // (patch = uint8 / 255; head pose = [R row-major (9), face_origin_cm / S (3)]) and, optionally,
 // output_correction (the per-axis correction of correction.js fitted after the head steps).
 
-import { DEFAULT_CAMERA_OFFSET_CM, DEFAULT_SCREEN_HEIGHT_CM, DEFAULT_SCREEN_WIDTH_CM } from '../constants.js';
+import { DEFAULT_CAMERA_OFFSET_CM, DEFAULT_SCREEN_HEIGHT_CM, DEFAULT_SCREEN_WIDTH_CM, HEAD_POSE_METHODS } from '../constants.js';
+import { EYE_FEATURE_NAMES } from '../geometry/frame.js';
 import { Screen } from '../geometry/screen.js';
 import { applyOutputCorrection, cardCorrectionOptions, checkCorrection, fitOutputCorrection } from './correction.js';
 import { fusedEncoder } from './fused_encoder.js';
@@ -45,6 +46,52 @@ export function faceOriginScale(card) {
 }
 
 /**
+ * The head-pose method the model's pose inputs were computed with (card geometry); cards written
+ * before the field existed were all trained on 'paper'. Twin of card_head_pose_method().
+ * @param {any} card @returns {string}
+ */
+export function cardHeadPoseMethod(card) {
+  const method = card?.geometry?.head_pose_method ?? 'paper';
+  if (!HEAD_POSE_METHODS.includes(method)) {
+    throw new Error(`model card: geometry.head_pose_method ${JSON.stringify(method)} is not one of ${JSON.stringify(HEAD_POSE_METHODS)}`);
+  }
+  return method;
+}
+
+/** Width of the head-pose part of the head input: R (9) and the scaled face origin (3). */
+export const POSE_DIM = 12;
+
+/**
+ * The card's adaptation.input_normalisation.eye_features as {mean, std}, or null when the head takes
+ * no eye features. Its names must be FrameGeometry's, in order, and inputs.head_pose 12 + 6 wide.
+ * Twin of eye_feature_norm() in gaze_model.py.
+ * @param {any} card @returns {{mean: Float32Array, std: Float32Array} | null}
+ */
+export function eyeFeatureNorm(card) {
+  const norm = card?.adaptation?.input_normalisation?.eye_features;
+  const width = card?.inputs?.head_pose?.[0] ?? POSE_DIM;
+  if (norm == null) {
+    if (width !== POSE_DIM) throw new Error(`model card: the head input is ${width} wide but the card gives no eye-feature normalisation`);
+    return null;
+  }
+  const names = Array.isArray(norm.names) ? norm.names : [];
+  if (names.length !== EYE_FEATURE_NAMES.length || names.some((n, i) => n !== EYE_FEATURE_NAMES[i])) {
+    throw new Error(`model card: eye_features.names ${JSON.stringify(names)} are not this tracker's ${JSON.stringify(EYE_FEATURE_NAMES)}`);
+  }
+  const n = names.length;
+  if (!Array.isArray(norm.mean) || norm.mean.length !== n || !Array.isArray(norm.std) || norm.std.length !== n) {
+    throw new Error('model card: eye_features needs a mean and a std per feature');
+  }
+  const mean = Float32Array.from(norm.mean);
+  const std = Float32Array.from(norm.std);
+  if (![...mean].every(Number.isFinite) || ![...std].every((v) => Number.isFinite(v) && v > 0)) {
+    throw new Error('model card: eye_features mean must be finite and std positive');
+  }
+  if (width !== POSE_DIM + n) throw new Error(`model card: the head input is ${width} wide, not ${POSE_DIM} + ${n} eye features`);
+  return { mean, std };
+}
+
+/**
  * The screen the model's PoG is normalised on (card `output_screen`; cards written before it existed
  * were all trained on the default screen). Twin of output_screen() in gaze_model.py.
  * @param {any} card @returns {Screen}
@@ -73,18 +120,29 @@ export function checkCard(card) {
   if (a.optimizer !== 'sgd') throw new Error(`model card: optimizer ${a.optimizer} is not supported (only sgd)`);
   if (!(a.learning_rate > 0) || !(Number.isInteger(a.steps) && a.steps > 0)) throw new Error('model card: adaptation.learning_rate and steps must be positive');
   faceOriginScale(card);
+  eyeFeatureNorm(card);
+  cardHeadPoseMethod(card);
   outputScreen(card);
   cardCorrectionOptions(card);
   return card;
 }
 
 /**
- * Pose input of the gaze head.
+ * The gaze head's second input: [R row-major (9), faceOriginCm / scaleCm (3)], then, for a model
+ * whose card has eye-feature normalisation (eyeFeatureNorm), the frame's eye features as
+ * (value - mean) / std (18 in all). Twin of pose_vector() in gaze_model.py.
  * @param {number[][]} R 3x3 rows (head -> camera) @param {ArrayLike<number>} faceOriginCm @param {number} scaleCm
- * @returns {Float32Array} 12
+ * @param {ArrayLike<number> | null} [eyeFeatures]  FrameFeatures.eyeFeatures
+ * @param {{mean: Float32Array, std: Float32Array} | null} [eyeNorm]
+ * @returns {Float32Array} 12 (or 18)
  */
-export function poseVector(R, faceOriginCm, scaleCm) {
-  return Float32Array.from([...R[0], ...R[1], ...R[2], faceOriginCm[0] / scaleCm, faceOriginCm[1] / scaleCm, faceOriginCm[2] / scaleCm]);
+export function poseVector(R, faceOriginCm, scaleCm, eyeFeatures = null, eyeNorm = null) {
+  const pose = [...R[0], ...R[1], ...R[2], faceOriginCm[0] / scaleCm, faceOriginCm[1] / scaleCm, faceOriginCm[2] / scaleCm];
+  if (eyeNorm) {
+    if (!eyeFeatures) throw new Error("this model's head takes the eye features: pass FrameFeatures.eyeFeatures");
+    for (let i = 0; i < eyeNorm.mean.length; i++) pose.push((eyeFeatures[i] - eyeNorm.mean[i]) / eyeNorm.std[i]);
+  }
+  return Float32Array.from(pose);
 }
 
 export class GazeModel {
@@ -107,6 +165,10 @@ export class GazeModel {
     /** @type {(x: any) => any} patch batch -> embedding tensor */
     this.encoderPredict = plan.predict ?? ((x) => encoder.predict(x));
     this.poseScaleCm = faceOriginScale(card);
+    /** mean and std of the eye features the head input carries; null when it takes none */
+    this.eyeNorm = eyeFeatureNorm(card);
+    /** FrameGeometry's head-pose method for this model's inputs (card geometry) */
+    this.headPoseMethod = cardHeadPoseMethod(card);
     /** the screen predict() answers on and adapt() targets are on */
     this.screen = outputScreen(card);
     const [h, w, c] = card.inputs.patch;
@@ -196,6 +258,15 @@ export class GazeModel {
    * @param {Uint8Array | Uint8ClampedArray} patch  H x W x 3 RGB uint8
    * @returns {Float32Array}
    */
+  /**
+   * This model's head input for one frame (poseVector with the card's scales).
+   * @param {number[][]} R @param {ArrayLike<number>} faceOriginCm @param {ArrayLike<number> | null} [eyeFeatures]
+   * @returns {Float32Array}
+   */
+  headInput(R, faceOriginCm, eyeFeatures = null) {
+    return poseVector(R, faceOriginCm, this.poseScaleCm, eyeFeatures, this.eyeNorm);
+  }
+
   embed(patch) {
     const tf = this.tf;
     const [h, w, c] = this.patchShape;

@@ -4,13 +4,13 @@
 // camelCase; Python's Tracker also runs the landmarks, here the page's landmark stage does). No DOM,
 // no globals: the tracker worker runs one (tracker_worker.js), and so can Node.
 
+import { HEAD_POSE_METHOD } from '../constants.js';
 import { Intrinsics } from '../geometry/camera.js';
 import { eulerAnglesDeg } from '../geometry/head_pose.js';
 import { warpEyePatch } from '../geometry/eye_patch.js';
 import { FrameGeometry } from '../geometry/frame.js';
 import { ScreenTransform, screenTransform } from '../geometry/screen.js';
 import { CalibrationCollector, binocularIris } from './calibration.js';
-import { poseVector } from './gaze_model.js';
 import { GazePipeline, summarize } from './pipeline.js';
 import { resultFeatures } from './result.js';
 
@@ -52,7 +52,8 @@ export class Tracker {
   /** Camera intrinsics (call when the video size is known, or changes). @param {{fx: number, fy: number, cx: number, cy: number, width: number, height: number}} i */
   configure(i) {
     const intr = new Intrinsics(i.fx, i.fy, i.cx, i.cy, i.width, i.height);
-    this.geometry = new FrameGeometry(intr, this.faceModel, this.options.earThreshold);
+    // the model's pose inputs must be computed as in its training data (card geometry)
+    this.geometry = new FrameGeometry(intr, this.faceModel, this.options.earThreshold, null, this.model?.headPoseMethod ?? HEAD_POSE_METHOD);
   }
 
   /**
@@ -83,7 +84,7 @@ export class Tracker {
     if (ok && open && image && this.model) {
       const recon = /** @type {NonNullable<typeof f.recon>} */ (f.recon);
       const embedding = this.model.embed(this.patch);
-      const pose = poseVector(recon.R, recon.faceOriginCm, this.model.poseScaleCm);
+      const pose = this.model.headInput(recon.R, recon.faceOriginCm, f.eyeFeatures);
       payload = { embedding, pose };
       if (this.model.personalised) raw = this.toScreen.apply(this.model.predict(embedding, pose));
     }

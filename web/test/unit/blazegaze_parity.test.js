@@ -115,7 +115,7 @@ test('the shipped BlazeGaze (models_tfjs/blazegaze) loads and matches its model 
   const names = head.trainableWeights.map((w) => w.name.split('/')[0]);
   for (const layer of card.adaptation.adapt_layers) assert.ok(names.includes(layer), `head lacks ${layer}`);
   assert.equal(full.countParams(), card.parameters.encoder_plus_head);
-  const y = full.predict([tf.zeros([1, ...card.inputs.patch]), tf.zeros([1, 12])]).arraySync();
+  const y = full.predict([tf.zeros([1, ...card.inputs.patch]), tf.zeros([1, ...card.inputs.head_pose])]).arraySync();
   assert.ok(y[0].every(Number.isFinite));
   full.dispose();
   head.dispose();
