@@ -58,10 +58,20 @@ def session_indices(start: int, n: int, identity: str | None) -> list[int]:
     return [first + 2 * j for j in range(n)]
 
 
-def session_script(i: int) -> tuple[str, dict]:
+def session_screen(i: int, screens: str = "cycle") -> tuple:
+    """Session ``i``'s screen. ``cycle`` (the figures before December 21): screen i mod 6, so with the
+    identities alternating one identity always gets the laptops and the other the monitors;
+    ``paired``: screen (i // 2) mod 6, both sessions of a pair on one screen, so every six sessions of
+    one identity see all six screens (identity and screen no longer confounded)."""
+    if screens not in ("cycle", "paired"):
+        raise ValueError(f"screens must be 'cycle' or 'paired', got {screens!r}")
+    return SCREENS[(i if screens == "cycle" else i // 2) % len(SCREENS)]
+
+
+def session_script(i: int, screens: str = "cycle") -> tuple[str, dict]:
     identity = IDENTITIES[i % 2]
     subject = f"{identity}-v{201 + i:03d}"
-    label, w, h, off = SCREENS[i % len(SCREENS)]
+    label, w, h, off = session_screen(i, screens)
     dots = {"dot_ms": 1500, "margin": 0.1}
     moved = OFFSETS[i % len(OFFSETS)]
     return label, {
@@ -128,6 +138,9 @@ def main() -> int:
     ap.add_argument("--identity", choices=IDENTITIES,
                     help="only sessions of this source identity (e.g. the one a model was trained without, "
                          "data.holdout_identities): --sessions of them, from the --start-th on")
+    ap.add_argument("--screens", choices=["cycle", "paired"], default="cycle",
+                    help="screen per session: 'cycle' (i mod 6; with --identity one identity only ever gets the laptops, "
+                         "the other the monitors) or 'paired' ((i // 2) mod 6: each identity sees every screen)")
     ap.add_argument("--out", default=str(ROOT / "build" / "bench" / "calibration_correction.json"))
     a = ap.parse_args()
 
@@ -139,8 +152,9 @@ def main() -> int:
 
     results = []
     for i in session_indices(a.start, a.sessions, a.identity):
-        label, script = session_script(i)
-        d = render(script, ROOT / "build" / "bench" / "correction" / f"{i}-{script['subject']}")
+        label, script = session_script(i, a.screens)
+        tag = "" if a.screens == "cycle" else f"-{a.screens}"
+        d = render(script, ROOT / "build" / "bench" / "correction" / f"{i}-{script['subject']}{tag}")
         truth = list(csv.DictReader(open(d / "truth.csv")))
         cal = windows(truth, "calibration")
         val = windows(truth, "validation")
@@ -220,7 +234,7 @@ def main() -> int:
             cells.append(f"{st:5.2f}/{mv:5.2f}")
         print(f"{name:26s} " + " ".join(f"{c:>11s}" for c in cells))
     Path(a.out).parent.mkdir(parents=True, exist_ok=True)
-    Path(a.out).write_text(json.dumps({"model": a.model, "identity": a.identity, "grid": [[n, r] for n, r in GRID], "best": best, "sessions": results}, indent=2))
+    Path(a.out).write_text(json.dumps({"model": a.model, "identity": a.identity, "screens": a.screens, "grid": [[n, r] for n, r in GRID], "best": best, "sessions": results}, indent=2))
     return 0
 
 
