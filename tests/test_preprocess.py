@@ -133,3 +133,20 @@ def _read_default(tmp_path, img):
     out = tmp_path / "default.jsonl"
     assert _run(img, "--out", out) == 0
     return _read(out)
+
+
+def test_head_pose_method_is_selectable(tmp_path, astronaut):
+    d = tmp_path / "imgs"
+    d.mkdir()
+    cv2.imwrite(str(d / "face.png"), astronaut[:, :, ::-1])
+    got = {}
+    for method in ("paper", "perspective"):
+        out = tmp_path / f"{method}.jsonl"
+        assert _run(d, "--out", out, "--focal-px", 700, "--head-pose-method", method) == 0
+        got[method] = _read(out)[0]
+
+    # the same landmarks, two estimators: different poses and depths
+    assert not np.allclose(got["paper"]["R"], got["perspective"]["R"], atol=1e-4)
+    assert got["paper"]["face_origin_cm"][2] != got["perspective"]["face_origin_cm"][2]
+    with pytest.raises(SystemExit):
+        _run(d, "--out", tmp_path / "x.jsonl", "--head-pose-method", "solvepnp")

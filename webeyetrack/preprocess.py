@@ -20,6 +20,8 @@ from pathlib import Path
 
 import numpy as np
 
+from webeyetrack import constants
+
 IMAGE_SUFFIXES = {".png", ".jpg", ".jpeg", ".bmp", ".webp", ".tif", ".tiff"}
 
 
@@ -37,6 +39,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--cy", type=float, help="principal point y in px (default: image centre)")
     p.add_argument("--patches", type=Path, help="write each eye patch as a PNG into this folder")
     p.add_argument("--ear-threshold", type=float, default=None, help="EAR below which the eyes count as closed")
+    p.add_argument("--head-pose-method", choices=list(constants.HEAD_POSE_METHODS), default=constants.HEAD_POSE_METHOD,
+                   help="'paper' (the paper's steps) or 'perspective' (horizontal iris diameter, equal refinement "
+                        f"weights: about 3.3 vs 4.6 deg median rotation error, docs/headpose/); default {constants.HEAD_POSE_METHOD}")
     p.set_defaults(func=run)
 
 
@@ -160,7 +165,9 @@ def run(args: argparse.Namespace) -> int:
         if is_video:
             cap.release()
         raise CLIError(f"cannot write {exc.filename or args.out}: {exc.strerror or exc}") from None
-    kw = {} if args.ear_threshold is None else {"ear_threshold": args.ear_threshold}
+    kw = {"head_pose_method": args.head_pose_method}
+    if args.ear_threshold is not None:
+        kw["ear_threshold"] = args.ear_threshold
     counts: dict[str, int] = {}
     try:
         _write_frames(frames, total, is_video, args, face_model, kw, counts, out)
