@@ -21,7 +21,7 @@ model:
   eye_features: true
   embedding_dropout: 0.5
 stage1:
-  epochs: 5
+  epochs: 3
   max_val_samples: 1000
   colour_gain: 0.25
   saturation: 0.6
@@ -38,3 +38,14 @@ eval:
   repeats: 3
 export:
   out_dir: data/runs/synth_cpu_fast/tfjs  # not the shipped folder until it has been compared
+  notes: >-
+    CPU run on 2 shared cores (December 21): stage 1 for 3 epochs on the training frames of the
+    synthetic engine's 50k set (version synth-2, 120 subjects, variations of the two shipped
+    identities; 18 validation and 18 test subjects held out whole), written with the "perspective"
+    head-pose method, which the card's geometry section tells the trackers to use. Fast encoder
+    layout (stem 4x4 at stride 4, last stage at stride 1: a quarter of the paper layout's
+    multiply-adds), appearance augmentation (colour gain, desaturation, gamma, blur), the six
+    landmark eye features as head inputs beside the pose, embedding dropout 0.5 in stage 1's
+    training graph. MAML 1000 steps on 12 pose groups per training subject, both support splits
+    meta-trained and the one with the lower validation error kept; the output correction's ridges
+    (gain 0.003, offset 0) as for the previous model. Figures: docs/training/eye_feature_head/.
