@@ -1,4 +1,7 @@
-# The next shipped model's recipe: the shipped model's synth_cpu.yaml with
+# A ship candidate, trained December 21 and NOT shipped: worse than the shipped model in sessions
+# (3.04 / 3.67 vs 2.25 / 2.39 cm; docs/training/eye_feature_head/README.md). The next candidate is
+# this recipe without the eye features (model.eye_features: false, embedding_dropout: 0) for 5
+# epochs. It is the shipped model's synth_cpu.yaml with
 #  - the fast encoder layout (stem 4x4 at stride 4, last stage at stride 1: 20.5 M instead of 72.2 M
 #    multiply-adds, 3.2-5.0 ms instead of 10-15 ms per frame in a Chromium worker; same single-frame
 #    error in a short run, docs/tracker/encoder_runtime.md), issue #12;
@@ -9,8 +12,7 @@
 #  - shards written with the "perspective" head-pose method (3.3 vs 4.6 deg median rotation error,
 #    docs/headpose/): webeyetrack synth dataset --n 50000 --seed 2 --subjects 120 --workers 2
 #    --head-pose-method perspective --out data/synth/shards (the card records the method).
-# Before shipping: eval both ways with data.holdout_identities (training/blazegaze/README.md) and
-# benchmarks/calibration_correction.py against the shipped model's 2.25 / 2.39 cm.
+# Stage 1 ran 3 epochs (the session's time), not the shipped recipe's 5.
 out_dir: data/runs/synth_cpu_fast  # data/ is git-ignored
 data:
   dirs: [data/synth/shards]
