@@ -29,11 +29,11 @@ from typing import Any
 import numpy as np
 
 from webeyetrack.geometry.frame import EYE_FEATURE_NAMES
+from webeyetrack.tracker.gaze_model import POSE_DIM  # the input contract the trackers build; one definition
 
 from . import keras_modules
 from .config import ModelConfig
 
-POSE_DIM = 12
 #: Number of landmark eye features appended to the pose input when ``model.eye_features`` is on.
 EYE_FEATURE_DIM = len(EYE_FEATURE_NAMES)
 EMBEDDING_NAME = "embedding"
@@ -113,8 +113,6 @@ def build_models(cfg: ModelConfig) -> BlazeGazeModels:
     H, W, k = cfg.patch_height, cfg.patch_width, cfg.kernel_size
     patch = keras.Input((H, W, 3), name="patch")
     pose = keras.Input((head_input_dim(cfg),), name="head_pose")
-    if not 0.0 <= cfg.embedding_dropout < 1.0:
-        raise ValueError(f"model.embedding_dropout must be in [0, 1), got {cfg.embedding_dropout}")
 
     if len(cfg.stage_strides) != len(cfg.stage_channels):
         raise ValueError(f"model.stage_strides needs one stride per stage ({len(cfg.stage_channels)}), "
