@@ -1,18 +1,18 @@
-# A ship candidate, trained December 21 and NOT shipped: worse than the shipped model in sessions
-# (3.04 / 3.67 vs 2.25 / 2.39 cm; docs/training/eye_feature_head/README.md). The next candidate is
-# this recipe without the eye features (model.eye_features: false, embedding_dropout: 0) for 5
-# epochs. It is the shipped model's synth_cpu.yaml with
+# The shipped model (December 22): the previous shipped recipe (synth_cpu.yaml) with
 #  - the fast encoder layout (stem 4x4 at stride 4, last stage at stride 1: 20.5 M instead of 72.2 M
 #    multiply-adds, 3.2-5.0 ms instead of 10-15 ms per frame in a Chromium worker; same single-frame
 #    error in a short run, docs/tracker/encoder_runtime.md), issue #12;
 #  - the appearance augmentation that helped on a held-out identity (docs/training/identity_split/),
 #    issue #13;
-#  - the landmark eye features as head inputs, with dropout on the embedding where the head reads it
-#    (they transfer to an unseen identity where the image embedding does not, same document), #13;
 #  - shards written with the "perspective" head-pose method (3.3 vs 4.6 deg median rotation error,
 #    docs/headpose/): webeyetrack synth dataset --n 50000 --seed 2 --subjects 120 --workers 2
 #    --head-pose-method perspective --out data/synth/shards (the card records the method).
-# Stage 1 ran 3 epochs (the session's time), not the shipped recipe's 5.
+# Stage 1 runs 3 epochs (the session's time; the shipped recipe has 5, whose val error was within
+# 1 % of its best after epoch 2), as the December 21 candidate did.
+# The December 21 candidate was this recipe with the landmark eye features as head inputs and
+# embedding dropout (--set model.eye_features=true model.embedding_dropout=0.5):
+# worse than the shipped model in sessions (3.04 / 3.67 vs 2.29 / 2.41 cm), not shipped
+# (docs/training/eye_feature_head/README.md).
 out_dir: data/runs/synth_cpu_fast  # data/ is git-ignored
 data:
   dirs: [data/synth/shards]
@@ -20,8 +20,6 @@ model:
   stem_stride: 4
   stem_kernel: 4
   stage_strides: [1, 2, 2, 2, 1]
-  eye_features: true
-  embedding_dropout: 0.5
 stage1:
   epochs: 3
   max_val_samples: 1000
@@ -39,15 +37,16 @@ maml:
 eval:
   repeats: 3
 export:
-  out_dir: data/runs/synth_cpu_fast/tfjs  # not the shipped folder until it has been compared
+  out_dir: models_tfjs/blazegaze
   notes: >-
-    CPU run on 2 shared cores (December 21): stage 1 for 3 epochs on the training frames of the
+    CPU run on 2 shared cores (December 22): stage 1 for 3 epochs on the training frames of the
     synthetic engine's 50k set (version synth-2, 120 subjects, variations of the two shipped
     identities; 18 validation and 18 test subjects held out whole), written with the "perspective"
     head-pose method, which the card's geometry section tells the trackers to use. Fast encoder
-    layout (stem 4x4 at stride 4, last stage at stride 1: a quarter of the paper layout's
-    multiply-adds), appearance augmentation (colour gain, desaturation, gamma, blur), the six
-    landmark eye features as head inputs beside the pose, embedding dropout 0.5 in stage 1's
-    training graph. MAML 1000 steps on 12 pose groups per training subject, both support splits
+    layout (stem 4x4 at stride 4, last stage at stride 1: 20.5 M instead of the paper layout's
+    72.2 M multiply-adds), appearance augmentation in stage 1 (colour gain, desaturation, gamma,
+    blur). MAML 1000 steps on 12 pose groups per training subject, both support splits
     meta-trained and the one with the lower validation error kept; the output correction's ridges
-    (gain 0.003, offset 0) as for the previous model. Figures: docs/training/eye_feature_head/.
+    (gain 0.003, offset 0) as for the previous model. Against the previous (paper-layout) model:
+    single frames 5.87 vs 6.01 cm at k = 9; synthetic sessions of 12 faces outside every training
+    set 2.29 / 2.81 cm (head still / moved) vs 2.38 / 2.68. Figures: docs/training/fast_layout/.
