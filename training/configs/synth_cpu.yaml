@@ -1,5 +1,8 @@
-# The shipped model's BlazeGaze config, sized for a shared 2-core CPU (about 2 h): stage 1 for 5 epochs
-# over every frame of the synthetic 50k set (about 20 min per epoch at batch 8), then MAML.
+# The previous shipped model's BlazeGaze config (December 15 to 21), sized for a shared 2-core CPU
+# (about 2 h): stage 1 for 5 epochs over every frame of the synthetic 50k set written with the "paper"
+# head-pose method (about 20 min per epoch at batch 8), then MAML. The shipped model since December 22
+# is synth_cpu_fast.yaml (docs/training/fast_layout/); this recipe's model is in git history
+# (git show 0d6df34:models_tfjs/blazegaze/...).
 # Paper-size training (20 epochs) is synth.yaml.
 out_dir: data/runs/synth_cpu  # data/ is git-ignored
 data:
@@ -21,7 +24,7 @@ maml:
 eval:
   repeats: 3
 export:
-  out_dir: models_tfjs/blazegaze
+  out_dir: data/runs/synth_cpu/tfjs  # the shipped folder is synth_cpu_fast.yaml's
   notes: >-
     CPU run on 2 shared cores (about 2 h): stage 1 for 5 epochs on the 32,917 training frames of the
     synthetic engine's 50k set, version synth-2 (84 subjects, variations of the two shipped
