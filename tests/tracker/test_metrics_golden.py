@@ -27,11 +27,37 @@ def near(a, b, what):
         assert a == pytest.approx(b, rel=1e-9, abs=1e-12), what
 
 
+def same_up_to_rounding(a, b, path="cases") -> None:
+    """Equal structure, strings, ints and None; floats equal to a few ulps. numpy's arccos and
+    arctan2 take CPU-specific SIMD paths, so the last bit of a degree figure differs between
+    machines (seen: 0.5276144272361352 vs ...353); the generator is still what wrote the file."""
+    assert type(a) is type(b), f"{path}: {type(a).__name__} vs {type(b).__name__}"
+    if isinstance(a, dict):
+        assert a.keys() == b.keys(), f"{path}: keys {sorted(a)} vs {sorted(b)}"
+        for k in a:
+            same_up_to_rounding(a[k], b[k], f"{path}.{k}")
+    elif isinstance(a, list):
+        assert len(a) == len(b), f"{path}: length {len(a)} vs {len(b)}"
+        for i, (x, y) in enumerate(zip(a, b, strict=True)):
+            same_up_to_rounding(x, y, f"{path}[{i}]")
+    elif isinstance(a, float):
+        assert a == pytest.approx(b, rel=1e-13, abs=1e-15), f"{path}: {a!r} vs {b!r}"
+    else:
+        assert a == b, f"{path}: {a!r} vs {b!r}"
+
+
 def test_golden_file_is_what_the_generator_writes():
     spec = importlib.util.spec_from_file_location("mkmet", GOLDEN.with_name("make_metrics_vectors.py"))
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
-    assert mod.build()["cases"] == CASES
+    same_up_to_rounding(mod.build()["cases"], CASES)
+
+
+def test_the_rounding_check_still_catches_a_changed_figure():
+    changed = json.loads(json.dumps(CASES))
+    changed[1]["expected"]["overall"]["accuracy"]["deg"] *= 1 + 1e-9
+    with pytest.raises(AssertionError, match="accuracy.deg"):
+        same_up_to_rounding(changed, CASES)
 
 
 @pytest.mark.parametrize("case", CASES, ids=[c["name"] for c in CASES])
