@@ -7,11 +7,11 @@
 #  - shards written with the "perspective" head-pose method (3.3 vs 4.6 deg median rotation error,
 #    docs/headpose/): webeyetrack synth dataset --n 50000 --seed 2 --subjects 120 --workers 2
 #    --head-pose-method perspective --out data/synth/shards (the card records the method).
-# Stage 1 runs 3 epochs (the session's time; the shipped recipe has 5, whose val error was within
+# Stage 1 runs 3 epochs (the session's time; the previous recipe has 5, whose val error was within
 # 1 % of its best after epoch 2), as the December 21 candidate did.
 # The December 21 candidate was this recipe with the landmark eye features as head inputs and
 # embedding dropout (--set model.eye_features=true model.embedding_dropout=0.5):
-# worse than the shipped model in sessions (3.04 / 3.67 vs 2.29 / 2.41 cm), not shipped
+# worse than the then-shipped model in sessions (3.04 / 3.67 vs 2.29 / 2.41 cm), not shipped
 # (docs/training/eye_feature_head/README.md).
 out_dir: data/runs/synth_cpu_fast  # data/ is git-ignored
 data:
