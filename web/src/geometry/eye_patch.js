@@ -134,6 +134,7 @@ export function warpEyePatch(image, H, out = new Uint8Array(PATCH_H * PATCH_W * 
   const M = inv3(H);
   const [m00, m01, m02] = M[0], [m10, m11, m12] = M[1], [m20, m21, m22] = M[2];
   const stride = w * ch;
+  if (patchInsideImage(M, w, h)) return warpInterior(data, stride, ch, M, out);
   let o = 0;
   for (let y = 0; y < PATCH_H; y++) {
     for (let x = 0; x < PATCH_W; x++, o += 3) {
@@ -170,6 +171,60 @@ export function warpEyePatch(image, H, out = new Uint8Array(PATCH_H * PATCH_W * 
         if (in1 && inR) v += w11 * data[base + stride + ch + c];
         out[o + c] = (v + 512) >> 10;
       }
+    }
+  }
+  return out;
+}
+
+/**
+ * Whether every tap of the warp lies inside the image: the patch's four corners map (through
+ * M = H^-1) to points at least 1 px inside the image, with the projective denominator of one sign.
+ * Then the whole patch maps into the convex hull of those four points (a projective map with no
+ * zero of its denominator over the rectangle keeps it convex), so no pixel needs a border check.
+ * @param {Mat3} M  patch -> image
+ * @param {number} w
+ * @param {number} h
+ */
+function patchInsideImage(M, w, h) {
+  let sign = 0;
+  for (const [x, y] of [[0, 0], [PATCH_W - 1, 0], [0, PATCH_H - 1], [PATCH_W - 1, PATCH_H - 1]]) {
+    const W = M[2][0] * x + M[2][1] * y + M[2][2];
+    const s = Math.sign(W);
+    if (!s || (sign && s !== sign)) return false;
+    sign = s;
+    const X = (M[0][0] * x + M[0][1] * y + M[0][2]) / W;
+    const Y = (M[1][0] * x + M[1][1] * y + M[1][2]) / W;
+    if (!(X >= 1 && X <= w - 2 && Y >= 1 && Y <= h - 2)) return false;
+  }
+  return true;
+}
+
+/**
+ * The warp when every tap is inside the image (patchInsideImage): the same arithmetic as the
+ * general loop of warpEyePatch, without its border checks, so the bytes are the same. The source
+ * coordinate times 32 is >= 32 here, where floor(v + 0.5) is Math.round(v) exactly (v + 0.5 is
+ * representable), and the int32 truncation `| 0` is that floor.
+ * @param {Uint8Array | Uint8ClampedArray} data
+ * @param {number} stride  bytes per image row
+ * @param {number} ch  3 or 4
+ * @param {Mat3} M  patch -> image
+ * @param {Uint8Array} out
+ */
+function warpInterior(data, stride, ch, M, out) {
+  const [m00, m01, m02] = M[0], [m10, m11, m12] = M[1], [m20, m21, m22] = M[2];
+  let o = 0;
+  for (let y = 0; y < PATCH_H; y++) {
+    const r0 = m01 * y, r1 = m11 * y, r2 = m21 * y;
+    for (let x = 0; x < PATCH_W; x++, o += 3) {
+      const W = INTER_TAB / (m20 * x + r2 + m22);
+      const X = ((m00 * x + r0 + m02) * W + 0.5) | 0;
+      const Y = ((m10 * x + r1 + m12) * W + 0.5) | 0;
+      const ax = X & 31, ay = Y & 31;
+      const w00 = (32 - ax) * (32 - ay), w01 = ax * (32 - ay), w10 = (32 - ax) * ay, w11 = ax * ay;
+      const b0 = (Y >> 5) * stride + (X >> 5) * ch, b1 = b0 + stride;
+      out[o] = (w00 * data[b0] + w01 * data[b0 + ch] + w10 * data[b1] + w11 * data[b1 + ch] + 512) >> 10;
+      out[o + 1] = (w00 * data[b0 + 1] + w01 * data[b0 + ch + 1] + w10 * data[b1 + 1] + w11 * data[b1 + ch + 1] + 512) >> 10;
+      out[o + 2] = (w00 * data[b0 + 2] + w01 * data[b0 + ch + 2] + w10 * data[b1 + 2] + w11 * data[b1 + ch + 2] + 512) >> 10;
     }
   }
   return out;

@@ -18,7 +18,7 @@ import {
 } from '../../src/geometry/head_pose.js';
 import { jacobiEigenSymmetric } from '../../src/geometry/linalg.js';
 import { Screen, angularErrorDeg } from '../../src/geometry/screen.js';
-import { matMul3, matVec3, transpose3 } from '../../src/geometry/arrays.js';
+import { inv3, matMul3, matVec3, transpose3 } from '../../src/geometry/arrays.js';
 import { loadFaceModel, loadGolden } from './golden.js';
 
 /** Deterministic pseudo-random numbers (mulberry32). */
@@ -132,6 +132,61 @@ test('homography through four points and a warp that copies a translated image',
   assert.equal(half[(60 * PATCH_W + 200) * 3], 200);
   assert.equal(PATCH_H, 128);
   assert.throws(() => warpEyePatch({ data: new Uint8Array(10), width: 5, height: 5 }, shift), RangeError);
+});
+
+/** OpenCV's warpPerspective(INTER_LINEAR, BORDER_CONSTANT 0) written plainly, tap by tap. */
+function referenceWarp(image, H) {
+  const { data, width: w, height: h } = image;
+  const ch = data.length / (w * h);
+  const M = inv3(H);
+  const out = new Uint8Array(PATCH_H * PATCH_W * 3);
+  const tap = (x, y, c) => (x >= 0 && x < w && y >= 0 && y < h ? data[(y * w + x) * ch + c] : 0);
+  for (let y = 0; y < PATCH_H; y++) {
+    for (let x = 0; x < PATCH_W; x++) {
+      let W = M[2][0] * x + M[2][1] * y + M[2][2];
+      W = W ? 32 / W : 0;
+      const X = Math.round((M[0][0] * x + M[0][1] * y + M[0][2]) * W);
+      const Y = Math.round((M[1][0] * x + M[1][1] * y + M[1][2]) * W);
+      const x0 = Math.floor(X / 32), y0 = Math.floor(Y / 32), ax = X - 32 * x0, ay = Y - 32 * y0;
+      for (let c = 0; c < 3; c++) {
+        const v = (32 - ax) * (32 - ay) * tap(x0, y0, c) + ax * (32 - ay) * tap(x0 + 1, y0, c) +
+          (32 - ax) * ay * tap(x0, y0 + 1, c) + ax * ay * tap(x0 + 1, y0 + 1, c);
+        out[(y * PATCH_W + x) * 3 + c] = (v + 512) >> 10;
+      }
+    }
+  }
+  return out;
+}
+
+test('eye patch warp: byte for byte the plain bilinear warp, inside the image and across its border', () => {
+  let seed = 7;
+  const rnd = () => (seed = (seed * 16807) % 2147483647) / 2147483647;
+  const w = 640, h = 480;
+  let inside = 0, border = 0;
+  for (const ch of [3, 4]) {
+    const data = new Uint8ClampedArray(w * h * ch);
+    for (let i = 0; i < data.length; i++) data[i] = Math.floor(rnd() * 256);
+    for (let k = 0; k < 12; k++) {
+      // image -> patch: rotate, scale 1.5-5 patch px per image px, a little perspective; the
+      // last few are placed so that the patch runs off the image
+      const a = (rnd() - 0.5) * 0.6, s = 1.5 + rnd() * 3.5, p = (rnd() - 0.5) * 2e-3;
+      const off = k >= 9;
+      const tx = off ? 600 + rnd() * 100 : 200 + rnd() * 150, ty = off ? -20 + rnd() * 30 : 150 + rnd() * 150;
+      const c = Math.cos(a) * s, sn = Math.sin(a) * s;
+      const H = [[c, -sn, -c * tx + sn * ty], [sn, c, -sn * tx - c * ty], [p, p / 2, 1]];
+      const image = { data, width: w, height: h };
+      const got = warpEyePatch(image, H);
+      const want = referenceWarp(image, H);
+      assert.ok(Buffer.from(got).equals(Buffer.from(want)), `case ${ch}/${k} differs`);
+      const M = inv3(H);
+      const allIn = [[0, 0], [PATCH_W - 1, 0], [0, PATCH_H - 1], [PATCH_W - 1, PATCH_H - 1]].every(([x, y]) => {
+        const [u, v, q] = matVec3(M, [x, y, 1]);
+        return u / q >= 1 && u / q <= w - 2 && v / q >= 1 && v / q <= h - 2;
+      });
+      if (allIn) inside++; else border++;
+    }
+  }
+  assert.ok(inside > 0 && border > 0, `both paths exercised (${inside} inside, ${border} at the border)`);
 });
 
 test('EAR: known geometry and eye state threshold', () => {
