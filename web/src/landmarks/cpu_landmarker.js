@@ -15,6 +15,7 @@
 
 import { projectDetection, decodeDetections, detectorInput, weightedNms, DETECTOR_INPUT, DETECTOR_SCORE_THRESHOLD } from './detector.js';
 import { meshInput, MESH_INPUT, MESH_PRESENCE_THRESHOLD, projectLandmarks, refineLandmarks } from './mesh.js';
+import { installFastGather } from './fast_gather.js';
 import { loadFolded } from './graph_fold.js';
 import { DETECTION_ROTATION_KEYPOINTS, roiFromBox, roiFromLandmarks, rotationFromKeypoints } from './roi.js';
 
@@ -110,6 +111,7 @@ export async function createCpuFaceLandmarker(options) {
     ...options,
   };
   const base = withSlash(opts.modelBase);
+  installFastGather(tf); // the mesh's bilinear sampling: row copies instead of the wasm Gather
   // Both models take a fixed input (batch 1): int32 MatMuls go through float (castIntMatMuls) and
   // shape-only subgraphs are folded into constants (graph_fold.js), before the model is built.
   const load = async (which, file, inputShape) => {
