@@ -15,6 +15,7 @@ import { EYE_FEATURE_NAMES } from '../geometry/frame.js';
 import { Screen } from '../geometry/screen.js';
 import { applyOutputCorrection, cardCorrectionOptions, checkCorrection, fitOutputCorrection } from './correction.js';
 import { fusedEncoder } from './fused_encoder.js';
+import { headPlan } from './head_plan.js';
 import { chooseEncoderRuntime, DEFAULT_ORT_BASE, importOrt, OnnxEncoder } from './onnx_encoder.js';
 
 /**
@@ -151,10 +152,12 @@ export class GazeModel {
    * @param {ModelCard} card
    * @param {any} encoder  tf.LayersModel
    * @param {any} head  tf.LayersModel
-   * @param {{fuseEncoder?: boolean}} [opts]  fuseEncoder (default true): run the TF.js encoder as
-   *   fused ops (fused_encoder.js; same answers, about 20 % faster on wasm) when its layers allow
+   * @param {{fuseEncoder?: boolean, planHead?: boolean}} [opts]  fuseEncoder (default true): run the TF.js
+   *   encoder as fused ops (fused_encoder.js; same answers, about 20 % faster on wasm) when its layers
+   *   allow; planHead (default true): predict() runs the head in plain JavaScript (head_plan.js; same
+   *   answers within float32 rounding, without a TF.js call per frame) when its layers allow
    */
-  constructor(tf, card, encoder, head, { fuseEncoder = true } = {}) {
+  constructor(tf, card, encoder, head, { fuseEncoder = true, planHead = true } = {}) {
     this.tf = tf;
     this.card = checkCard(card);
     this.encoder = encoder;
@@ -164,6 +167,11 @@ export class GazeModel {
     this.encoderGraph = plan.predict ? 'fused' : 'layers';
     /** @type {(x: any) => any} patch batch -> embedding tensor */
     this.encoderPredict = plan.predict ?? ((x) => encoder.predict(x));
+    this.planHead = planHead;
+    /** @type {import('./head_plan.js').HeadPlan | null} the current head weights as a plain-JS plan (made on first use) */
+    this._headPlan = null;
+    /** how predict() runs the head: 'js' (head_plan.js) or the LayersModel's 'layers' predict, and why */
+    this.headRuntime = { runtime: 'layers', reason: planHead ? 'not planned yet' : 'planHead: false' };
     this.poseScaleCm = faceOriginScale(card);
     /** mean and std of the eye features the head input carries; null when it takes none */
     this.eyeNorm = eyeFeatureNorm(card);
@@ -205,7 +213,7 @@ export class GazeModel {
    *   baseUrl: directory URL ending in '/'; or card + encoder + head (URLs or tf.io.IOHandlers) and
    *   onnxModel (URL or bytes); ort: the onnxruntime-web module (else imported from ortBase,
    *   default /vendor/onnxruntime-web/); crossOriginIsolated / hardwareConcurrency: default this context's;
-   *   fuseEncoder: see the constructor
+   *   fuseEncoder, planHead: see the constructor
    */
   static async load(tf, src) {
     let { card, encoder, head, onnxModel } = src;
@@ -228,7 +236,7 @@ export class GazeModel {
     });
     const enc = await tf.loadLayersModel(encoder);
     const hd = await tf.loadLayersModel(head);
-    const model = new GazeModel(tf, /** @type {ModelCard} */ (card), enc, hd, { fuseEncoder: src.fuseEncoder ?? true });
+    const model = new GazeModel(tf, /** @type {ModelCard} */ (card), enc, hd, { fuseEncoder: src.fuseEncoder ?? true, planHead: src.planHead ?? true });
     if (choice.runtime === 'onnx') {
       try {
         const ort = src.ort ?? (await importOrt(src.ortBase ?? DEFAULT_ORT_BASE));
@@ -289,6 +297,15 @@ export class GazeModel {
 
   /** Point of gaze from the current head. @param {Float32Array} embedding @param {Float32Array} pose @returns {[number, number]} */
   predict(embedding, pose) {
+    if (this.planHead && !this._headPlan && this.headRuntime.reason !== 'unplannable') {
+      const { plan, reason } = headPlan(this.head);
+      this._headPlan = plan;
+      this.headRuntime = plan ? { runtime: 'js', reason: 'plain-JS head (head_plan.js)' } : { runtime: 'layers', reason: 'unplannable', detail: reason };
+    }
+    if (this._headPlan) {
+      const p = this._headPlan.predict(embedding, pose);
+      return this.correction ? applyOutputCorrection(this.correction, p) : p;
+    }
     const tf = this.tf;
     return tf.tidy(() => {
       const out = this.head.predict([tf.tensor2d(embedding, [1, embedding.length]), tf.tensor2d(pose, [1, pose.length])]).dataSync();
@@ -320,6 +337,7 @@ export class GazeModel {
     });
     const corr = checkCorrection(correction);
     this.head.setWeights(tensors);
+    this._headPlan = null; // new weights: predict() plans them again
     tf.dispose(tensors);
     this.correction = corr;
     this.personalised = personalised;
@@ -362,6 +380,7 @@ export class GazeModel {
     try {
       startLoss = tf.tidy(() => loss().dataSync()[0]);
       for (let i = 0; i < a.steps; i++) opt.minimize(loss, false, varList);
+      this._headPlan = null; // the steps changed the weights
       finalLoss = tf.tidy(() => loss().dataSync()[0]);
       if (this.correctionOptions) {
         const out = tf.tidy(() => this.head.predict([emb, pose]).dataSync());
