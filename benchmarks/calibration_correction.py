@@ -2,7 +2,8 @@
 
 The model card's ``adaptation.output_correction`` (webeyetrack/tracker/correction.py) is a
 per-axis gain + offset fitted on the calibration samples after the head's SGD steps, shrunk
-toward "no change" by two ridges. Which ridges is an empirical question: too little shrinkage
+toward "no change" by two ridges, optionally followed by the embedding readout (a ridge regression
+of what is left on the calibration frames' embeddings, its own ridge). Which ridges is an empirical question: too little shrinkage
 and noise in 9 dots is fitted, too much and a person's offset stays. This script renders sessions
 of faces that no training set and no other benchmark uses (ids 2xx), each one
 
@@ -43,7 +44,18 @@ VALIDATION = [[0, 0], [-0.25, -0.25], [0.25, -0.25], [-0.25, 0.25], [0.25, 0.25]
 KS = (0, 1, 3, 5, 9)
 GRID = [("none", None), ("offset only", (1e12, 0.0)), ("gain 1", (1.0, 0.0)), ("gain 0.1", (0.1, 0.0)),
         ("gain 0.03", (0.03, 0.0)), ("gain 0.01", (0.01, 0.0)), ("gain 0.003", (0.003, 0.0)), ("gain 0", (0.0, 0.0)),
-        ("gain 0.01, offset 0.25", (0.01, 0.25)), ("gain 0.01, offset 1", (0.01, 1.0))]
+        ("gain 0.01, offset 0.25", (0.01, 0.25)), ("gain 0.01, offset 1", (0.01, 1.0)),
+        # then the embedding readout (correction.py) at three ridges
+        ("gain 0.003, embedding 4", (0.003, 0.0, 4.0)), ("gain 0.003, embedding 8", (0.003, 0.0, 8.0)),
+        ("gain 0.003, embedding 16", (0.003, 0.0, 16.0))]
+RIDGE_KEYS = ("gain_ridge", "offset_ridge", "embedding_ridge")
+
+
+def correction_options(ridges) -> dict | None:
+    """A GRID entry as GazeModel.correction_options (None: no correction)."""
+    if ridges is None:
+        return None
+    return dict(zip(RIDGE_KEYS, (*ridges, None)[:3], strict=True))
 
 
 IDENTITIES = ("astronaut", "grace_hopper")
@@ -174,8 +186,7 @@ def main() -> int:
         row = {"subject": script["subject"], "screen": label, "still": {}, "moved": {}}
         size = np.array([sc["width_cm"], sc["height_cm"]])
         for name, ridges in GRID:
-            tracker.model.correction_options = (None if ridges is None
-                                                else {"gain_ridge": ridges[0], "offset_ridge": ridges[1]})
+            tracker.model.correction_options = correction_options(ridges)
             tracker.personalise(ms[-1].t)
             row["still"][name], row["moved"][name], row.setdefault("calibration", {})[name] = score(
                 tracker, ms, val, phases, size, cal)
@@ -190,8 +201,7 @@ def main() -> int:
             for w in order[:k]:
                 tracker.add_calibration_point(w["target"], w["from"], w["to"], adapt=False)
             for name, ridges in GRID:
-                tracker.model.correction_options = (None if ridges is None
-                                                    else {"gain_ridge": ridges[0], "offset_ridge": ridges[1]})
+                tracker.model.correction_options = correction_options(ridges)
                 if k:
                     tracker.personalise(ms[-1].t)
                 else:
@@ -222,7 +232,7 @@ def main() -> int:
     mean_score = {n: np.nanmean([r["still"][n] for r in results] + [r["moved"][n] for r in results]) for n, _ in GRID}
     best = min(mean_score, key=mean_score.get)
     print(f"lowest mean over both phases: {best} ({mean_score[best]:.2f} cm; none {mean_score['none']:.2f} cm); card: "
-          f"adaptation.output_correction = {dict(zip(('gain_ridge', 'offset_ridge'), dict(GRID)[best], strict=True))}"
+          f"adaptation.output_correction = {correction_options(dict(GRID)[best])}"
           if dict(GRID)[best] else f"lowest mean over both phases: no correction ({mean_score[best]:.2f} cm)")
     print("\nerror vs calibration dots k (first k of centre, corners, edges), cm, head still / head moved")
     print(f"{'correction':26s} " + " ".join(f"{'k=' + str(k):>11s}" for k in KS))

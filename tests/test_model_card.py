@@ -50,3 +50,15 @@ def test_export_writes_the_field():
     a = adaptation_procedure(0.01, 5, "random", 42.5)
     assert a["input_normalisation"]["face_origin_scale_cm"] == 42.5
     assert "42.5" not in a["input_normalisation"]["head_pose"]
+
+
+def test_export_writes_the_embedding_readout_inside_the_correction():
+    from webeyetrack.tracker.correction import card_correction_options
+    from webeyetrack.training.blazegaze.export import adaptation_procedure
+
+    a = adaptation_procedure(0.01, 5, "random", 50.0, (0.003, 0.0), None, 8.0)
+    assert a["output_correction"]["embedding_ridge"] == 8.0 and "embedding" in a["output_correction"]["method"]
+    assert card_correction_options({"adaptation": a}) == {"gain_ridge": 0.003, "offset_ridge": 0.0, "embedding_ridge": 8.0}
+    assert "embedding_ridge" not in adaptation_procedure(0.01, 5, "random", 50.0, (0.003, 0.0))["output_correction"]
+    with pytest.raises(ValueError, match="part of the output correction"):
+        adaptation_procedure(0.01, 5, "random", 50.0, None, None, 8.0)

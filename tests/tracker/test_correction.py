@@ -22,6 +22,46 @@ def test_shared_vectors_are_up_to_date():
         for k in ("mean_p", "gain", "offset"):
             np.testing.assert_allclose(g["correction"][k], w["correction"][k], rtol=1e-12, atol=1e-15)
         np.testing.assert_allclose(g["corrected"], w["corrected"], rtol=1e-12, atol=1e-15)
+    assert len(got["embedding_cases"]) == len(want["embedding_cases"])
+    for g, w in zip(got["embedding_cases"], want["embedding_cases"], strict=True):
+        for k in ("mean", "weights", "offset"):
+            np.testing.assert_allclose(g["correction"]["readout"][k], w["correction"]["readout"][k], rtol=1e-9, atol=1e-12)
+        np.testing.assert_allclose(g["corrected"], w["corrected"], rtol=1e-9, atol=1e-12)
+
+
+def test_embedding_readout_finds_what_the_head_missed():
+    """A person whose answers miss a part of the target that the embedding carries linearly: the
+    readout recovers it on new frames, the gain and offset alone cannot; a huge ridge is no readout."""
+    rng = np.random.default_rng(5)
+    tj = rng.uniform(-0.4, 0.4, (9, 2))
+    t = np.repeat(tj, 12, axis=0)
+    dim = 32
+    mix = rng.normal(0, 1, (2, dim))
+    base = rng.normal(0, 1, dim)
+    e = t @ mix + base + rng.normal(0, 0.2, (len(t), dim))
+    p = t * np.array([1.0, 0.0]) + 0.1  # the head answers nothing vertically
+    plain = fit_output_correction(p, t, 0.003, 0.0)
+    read = fit_output_correction(p, t, 0.003, 0.0, 1.0, e)
+    qt = rng.uniform(-0.4, 0.4, (50, 2))
+    qe = qt @ mix + base + rng.normal(0, 0.2, (50, dim))
+    qp = qt * np.array([1.0, 0.0]) + 0.1
+    err_plain = np.abs(plain.apply(qp) - qt)[:, 1].mean()
+    err_read = np.abs(read.apply(qp, qe) - qt)[:, 1].mean()
+    assert err_read < 0.25 * err_plain, (err_read, err_plain)
+    huge = fit_output_correction(p, t, 0.003, 0.0, 1e12, e)
+    np.testing.assert_allclose(huge.apply(qp, qe), plain.apply(qp), atol=1e-9)
+    # the ridge means the same for any number of frames per dot: every other frame gives nearly the
+    # same readout
+    half = fit_output_correction(p[::2], t[::2], 0.003, 0.0, 1.0, e[::2])
+    assert np.abs(half.apply(qp, qe) - read.apply(qp, qe)).max() < 0.02
+    with pytest.raises(ValueError, match="embedding"):
+        read.apply(qp)
+    with pytest.raises(ValueError, match="embeddings"):
+        fit_output_correction(p, t, 0.003, 0.0, 1.0)
+    # round trip through a dict (IndexedDB / worker messages)
+    again = OutputCorrection.from_dict(json.loads(json.dumps(read.to_dict())))
+    np.testing.assert_allclose(again.apply(qp, qe), read.apply(qp, qe))
+    assert OutputCorrection.from_dict(plain.to_dict()).readout is None
 
 
 def test_unregularised_fit_undoes_an_affine_distortion_exactly():
@@ -71,8 +111,12 @@ def test_ridges_shrink_toward_no_change():
 def test_card_options_are_checked():
     assert card_correction_options({"adaptation": {}}) is None
     assert card_correction_options({"adaptation": {"output_correction": {"gain_ridge": 0.01, "offset_ridge": 0}}}) == {
-        "gain_ridge": 0.01, "offset_ridge": 0.0}
-    for bad in ({"gain_ridge": -1, "offset_ridge": 0}, {"gain_ridge": "x", "offset_ridge": 0}, {"offset_ridge": 0}):
+        "gain_ridge": 0.01, "offset_ridge": 0.0, "embedding_ridge": None}
+    assert card_correction_options({"adaptation": {"output_correction": {
+        "gain_ridge": 0.01, "offset_ridge": 0, "embedding_ridge": 8}}})["embedding_ridge"] == 8.0
+    for bad in ({"gain_ridge": -1, "offset_ridge": 0}, {"gain_ridge": "x", "offset_ridge": 0}, {"offset_ridge": 0},
+                {"gain_ridge": 0, "offset_ridge": 0, "embedding_ridge": 0},
+                {"gain_ridge": 0, "offset_ridge": 0, "embedding_ridge": "big"}):
         with pytest.raises(ValueError, match="output_correction"):
             card_correction_options({"adaptation": {"output_correction": bad}})
 

@@ -174,6 +174,10 @@ class MAMLConfig:
     #: model and set the lowest-error pair here.
     correction_gain_ridge: float | None = 0.003
     correction_offset_ridge: float | None = 0.0
+    #: Then the embedding readout (correction.py): ridge regression of what is left on the
+    #: calibration frames' embeddings, this ridge relative to the embedding's mean variance per
+    #: sample; null = none. Chosen like the two ridges above (benchmarks/calibration_correction.py).
+    correction_embedding_ridge: float | None = None
 
     def correction_ridges(self) -> tuple[float, float] | None:
         """(gain ridge, offset ridge) of the output correction, or None when there is none."""

@@ -63,9 +63,11 @@ def save_tfjs(model, out_dir: Path) -> None:
 
 
 def adaptation_procedure(lr: float, steps: int, support_mode: str, face_origin_scale_cm: float,
-                         correction: tuple[float, float] | None = None, eye_norm: dict | None = None) -> dict:
+                         correction: tuple[float, float] | None = None, eye_norm: dict | None = None,
+                         embedding_ridge: float | None = None) -> dict:
     """The on-device personalisation exactly as meta-training assumed it (model card section);
     ``correction`` = (gain ridge, offset ridge) of the output correction after the head steps;
+    ``embedding_ridge``: the correction's embedding readout (None: none; needs ``correction``);
     ``eye_norm`` = names, mean and std of the eye features the head input carries (None: none)."""
     out = {
         "model": "head/model.json",
@@ -105,6 +107,14 @@ def adaptation_procedure(lr: float, steps: int, support_mode: str, face_origin_s
                       "(sum((p - mean_p)^2) + gain_ridge N), on the adapted head's answers p to the N "
                       "calibration samples (targets t, output space); webeyetrack/tracker/correction.py",
         }
+        if embedding_ridge is not None:
+            out["output_correction"]["embedding_ridge"] = float(embedding_ridge)
+            out["output_correction"]["method"] += (
+                "; then the residual t - corrected of each calibration sample regressed on its embedding e: "
+                "readout(e) = mean_r + (e - mean_e) W, W = Xc^T (Xc Xc^T + embedding_ridge N s I)^-1 (R - mean_r), "
+                "Xc the centred embeddings, s their mean variance per dimension, added to the corrected answer")
+    elif embedding_ridge is not None:
+        raise ValueError("the embedding readout is part of the output correction: set the gain and offset ridges too")
     return out
 
 
@@ -160,7 +170,7 @@ def export_run(cfg: Config, models: BlazeGazeModels | None = None, out_dir: str 
         "architecture": cfg.to_dict()["model"],
         "adaptation": adaptation_procedure(
             float(chosen["inner_lr"]), int(chosen["inner_steps"]), chosen["support_mode"], cfg.data.face_origin_scale_cm,
-            cfg.maml.correction_ridges(), (s1.get("data") or {}).get("eye_features")),
+            cfg.maml.correction_ridges(), (s1.get("data") or {}).get("eye_features"), cfg.maml.correction_embedding_ridge),
         "training": {
             "data": s1.get("data"),
             "stage1": {"epochs_run": len(s1.get("history", [])), "best_val_gaze_loss": s1.get("best_val_gaze_loss"),

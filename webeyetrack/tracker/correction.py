@@ -20,35 +20,94 @@ range. The card's ``adaptation.output_correction`` gives the two ridges (absent:
 the values shipped were chosen on synthetic sessions of faces outside every training set
 (``benchmarks/calibration_correction.py``).
 Hand-written because it is four closed-form numbers, not a model fit a library would add to.
+
+**Embedding readout** (card ``output_correction.embedding_ridge``, optional). The gain and offset
+act on the answer only; what is left, the residual ``t - corrected`` of each calibration sample,
+is then regressed on the sample's embedding by ridge regression (centred, in dual form since there
+are fewer samples than embedding dimensions):
+
+    readout(e) = mean_r + (e - mean_e) W,   W = Xc^T (Xc Xc^T + ridge * N * s I)^-1 (R - mean_r)
+
+with Xc the centred calibration embeddings (N x D), R the residuals and s = trace(Xc Xc^T) / (N D)
+the mean variance of an embedding dimension, so the ridge means the same for any number of frames
+per dot. Unlike the gain it is fitted on frames: the residual is constant within a dot while the
+embedding moves with noise, so the fit learns to ignore those directions. It is the person's
+linear read-out of the encoder where the head's few steps cannot reach (a face unlike the
+training faces). Only the embedding, not the head pose: the pose hardly varies during calibration,
+and extrapolating it is the head's job. Chosen, like the ridges above, on synthetic sessions
+(``benchmarks/calibration_correction.py``). Hand-written for the same reason: a closed form of a
+few lines, identical in both languages.
 """
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 
 import numpy as np
 
 
 @dataclass(frozen=True)
+class EmbeddingReadout:
+    """``readout(e) = offset + (e - mean) @ weights``: the residual after the gain and offset, read
+    from the embedding (``weights`` is D x 2, row-major, flattened)."""
+
+    mean: tuple[float, ...]
+    weights: tuple[float, ...]
+    offset: tuple[float, float] = (0.0, 0.0)
+
+    def __post_init__(self):
+        if len(self.weights) != 2 * len(self.mean) or len(self.offset) != 2:
+            raise ValueError(f"embedding readout: {len(self.mean)} means need {2 * len(self.mean)} weights, got {len(self.weights)}")
+
+    def apply(self, embedding) -> np.ndarray:
+        e = np.asarray(embedding, dtype=np.float64)
+        if e.shape[-1] != len(self.mean):
+            raise ValueError(f"embedding readout: expected {len(self.mean)} embedding values, got {e.shape[-1]}")
+        w = np.asarray(self.weights).reshape(-1, 2)
+        return np.asarray(self.offset) + (e - np.asarray(self.mean)) @ w
+
+    def to_dict(self) -> dict:
+        return {"mean": list(self.mean), "weights": list(self.weights), "offset": list(self.offset)}
+
+    @classmethod
+    def from_dict(cls, d: dict | None) -> EmbeddingReadout | None:
+        if not d:
+            return None
+        return cls(tuple(float(v) for v in d["mean"]), tuple(float(v) for v in d["weights"]), tuple(float(v) for v in d["offset"]))
+
+
+@dataclass(frozen=True)
 class OutputCorrection:
-    """Per-axis ``corrected = p + gain * (p - mean_p) + offset`` (x, y)."""
+    """Per-axis ``corrected = p + gain * (p - mean_p) + offset`` (x, y), plus the embedding readout
+    when the card asks for one."""
 
     mean_p: tuple[float, float] = (0.0, 0.0)
     gain: tuple[float, float] = (0.0, 0.0)
     offset: tuple[float, float] = (0.0, 0.0)
+    readout: EmbeddingReadout | None = None
 
-    def apply(self, p) -> np.ndarray:
+    def apply(self, p, embedding=None) -> np.ndarray:
+        """Corrected answer(s) ``p`` (..., 2); with a readout also the frame's ``embedding`` (..., D)."""
         p = np.asarray(p, dtype=np.float64)
-        return p + np.asarray(self.gain) * (p - np.asarray(self.mean_p)) + np.asarray(self.offset)
+        out = p + np.asarray(self.gain) * (p - np.asarray(self.mean_p)) + np.asarray(self.offset)
+        if self.readout is not None:
+            if embedding is None:
+                raise ValueError("this correction reads the embedding: pass the frame's embedding")
+            out = out + self.readout.apply(embedding)
+        return out
 
     def to_dict(self) -> dict:
-        return {k: list(v) for k, v in asdict(self).items()}
+        d = {k: list(getattr(self, k)) for k in ("mean_p", "gain", "offset")}
+        if self.readout is not None:
+            d["readout"] = self.readout.to_dict()
+        return d
 
     @classmethod
     def from_dict(cls, d: dict | None) -> OutputCorrection | None:
         if not d:
             return None
-        return cls(*(tuple(float(v) for v in d[k]) for k in ("mean_p", "gain", "offset")))
+        return cls(*(tuple(float(v) for v in d[k]) for k in ("mean_p", "gain", "offset")),
+                   readout=EmbeddingReadout.from_dict(d.get("readout")))
 
 
 def card_correction_options(card: dict) -> dict | None:
@@ -62,12 +121,44 @@ def card_correction_options(card: dict) -> dict | None:
         raise ValueError(f"model card: adaptation.output_correction needs numeric gain_ridge and offset_ridge, got {oc!r}") from exc
     if not (g >= 0 and o >= 0):
         raise ValueError(f"model card: output_correction ridges must be >= 0, got {oc!r}")
-    return {"gain_ridge": g, "offset_ridge": o}
+    e = oc.get("embedding_ridge")
+    if e is not None:
+        try:
+            e = float(e)
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"model card: output_correction.embedding_ridge must be a number > 0 or null, got {e!r}") from exc
+        if not e > 0:
+            raise ValueError(f"model card: output_correction.embedding_ridge must be > 0 (or absent), got {e!r}")
+    return {"gain_ridge": g, "offset_ridge": o, "embedding_ridge": e}
 
 
-def fit_output_correction(pred, target, gain_ridge: float, offset_ridge: float) -> OutputCorrection:
+def fit_embedding_readout(embeddings, residuals, ridge: float) -> EmbeddingReadout:
+    """Ridge regression of ``residuals`` (N, 2) on ``embeddings`` (N, D), see the module's docs."""
+    x = np.asarray(embeddings, dtype=np.float64)
+    r = np.asarray(residuals, dtype=np.float64).reshape(-1, 2)
+    if x.ndim != 2 or len(x) != len(r) or len(x) == 0:
+        raise ValueError(f"fit_embedding_readout: need (N, D) embeddings and (N, 2) residuals, got {x.shape} and {r.shape}")
+    if not ridge > 0:
+        raise ValueError(f"fit_embedding_readout: ridge must be > 0, got {ridge}")
+    n, d = x.shape
+    mean = x.mean(axis=0)
+    xc = x - mean
+    mean_r = r.mean(axis=0)
+    k = xc @ xc.T
+    s = float(np.trace(k)) / (n * d)
+    if s <= 1e-30:  # every embedding the same: nothing to read
+        w = np.zeros((d, 2))
+    else:
+        alpha = np.linalg.solve(k + ridge * n * s * np.eye(n), r - mean_r)
+        w = xc.T @ alpha
+    return EmbeddingReadout(tuple(mean.tolist()), tuple(w.reshape(-1).tolist()), tuple(mean_r.tolist()))
+
+
+def fit_output_correction(pred, target, gain_ridge: float, offset_ridge: float, embedding_ridge: float | None = None,
+                          embeddings=None) -> OutputCorrection:
     """Fit on calibration answers ``pred`` (N, 2) and their ``target`` (N, 2), same space; samples
-    of one dot share the exact same target."""
+    of one dot share the exact same target. With ``embedding_ridge`` also the embedding readout on
+    the samples' ``embeddings`` (N, D)."""
     p = np.asarray(pred, dtype=np.float64).reshape(-1, 2)
     t = np.asarray(target, dtype=np.float64).reshape(-1, 2)
     if len(p) == 0 or len(p) != len(t):
@@ -88,4 +179,10 @@ def fit_output_correction(pred, target, gain_ridge: float, offset_ridge: float) 
     offset = (w * r).sum(axis=0) / (n * (1.0 + offset_ridge))
     den = (w * d * d).sum(axis=0) + gain_ridge * n
     gain = np.where(den > 1e-15, (w * r * d).sum(axis=0) / np.where(den > 1e-15, den, 1.0), 0.0)
-    return OutputCorrection(tuple(mean_p.tolist()), tuple(gain.tolist()), tuple(offset.tolist()))
+    c = OutputCorrection(tuple(mean_p.tolist()), tuple(gain.tolist()), tuple(offset.tolist()))
+    if embedding_ridge is None:
+        return c
+    if embeddings is None:
+        raise ValueError("fit_output_correction: embedding_ridge needs the samples' embeddings")
+    readout = fit_embedding_readout(embeddings, t - c.apply(p), embedding_ridge)
+    return OutputCorrection(c.mean_p, c.gain, c.offset, readout)

@@ -196,7 +196,7 @@ class GazeModel:
     def predict(self, embedding: np.ndarray, pose: np.ndarray) -> tuple[float, float]:
         out = self._head(np.asarray(embedding, np.float32)[None], np.asarray(pose, np.float32)[None]).numpy()[0]
         if self.correction is not None:
-            out = self.correction.apply(out)
+            out = self.correction.apply(out, embedding)
         return float(out[0]), float(out[1])
 
     def reset_head(self) -> None:
@@ -235,7 +235,7 @@ class GazeModel:
         final = float(loss_fn())
         if self.correction_options is not None:
             pred = self.head([e, p], training=False).numpy()
-            self.correction = fit_output_correction(pred, targets, **self.correction_options)
+            self.correction = fit_output_correction(pred, targets, **self.correction_options, embeddings=embeddings)
         self.personalised = True
         return AdaptResult(len(embeddings), int(a["steps"]), lr, start, final, 1000 * (time.perf_counter() - t0),
                            self.correction)

@@ -5,8 +5,15 @@
 //   gain = sum_j n_j (t_j - p_j)(p_j - meanP) / (sum_j n_j (p_j - meanP)^2 + gainRidge N)
 // over calibration dots j (samples grouped by identical target, p_j their mean answer), fitted on
 // the adapted head's answers to the calibration samples, in the model's output space.
+// With the card's embedding_ridge, then the embedding readout: the residual t - corrected of each
+// calibration frame regressed on its embedding (ridge, dual form, ridge relative to the mean
+// variance per embedding dimension), added to the corrected answer: readout(e) = offset + (e - mean) W.
 
-/** @typedef {{meanP: [number, number], gain: [number, number], offset: [number, number]}} OutputCorrection */
+/**
+ * @typedef {{mean: Float64Array | number[], weights: Float64Array | number[], offset: [number, number]}} EmbeddingReadout
+ *   weights: D x 2, row-major
+ * @typedef {{meanP: [number, number], gain: [number, number], offset: [number, number], readout?: EmbeddingReadout | null}} OutputCorrection
+ */
 
 /**
  * The card's adaptation.output_correction, checked; null when the card has none.
@@ -19,7 +26,108 @@ export function cardCorrectionOptions(card) {
   if (!Number.isFinite(g) || !Number.isFinite(o) || g < 0 || o < 0) {
     throw new Error(`model card: adaptation.output_correction needs gain_ridge and offset_ridge >= 0, got ${JSON.stringify(oc)}`);
   }
-  return { gainRidge: g, offsetRidge: o };
+  let e = oc.embedding_ridge ?? null;
+  if (e !== null) {
+    e = Number(e);
+    if (!(Number.isFinite(e) && e > 0)) throw new Error(`model card: output_correction.embedding_ridge must be a number > 0 (or absent), got ${JSON.stringify(oc.embedding_ridge)}`);
+  }
+  return { gainRidge: g, offsetRidge: o, embeddingRidge: e };
+}
+
+/**
+ * Solve the symmetric positive definite system A x = B (A n x n, B n x 2, row-major) by Cholesky.
+ * @param {Float64Array} A  overwritten with its factor
+ * @param {Float64Array} B  overwritten with the solution
+ * @param {number} n
+ */
+function choleskySolve(A, B, n) {
+  for (let j = 0; j < n; j++) {
+    let d = A[j * n + j];
+    for (let k = 0; k < j; k++) d -= A[j * n + k] * A[j * n + k];
+    if (!(d > 0)) throw new Error('embedding readout: the system is not positive definite');
+    const l = Math.sqrt(d);
+    A[j * n + j] = l;
+    for (let i = j + 1; i < n; i++) {
+      let v = A[i * n + j];
+      for (let k = 0; k < j; k++) v -= A[i * n + k] * A[j * n + k];
+      A[i * n + j] = v / l;
+    }
+  }
+  for (let c = 0; c < 2; c++) {
+    for (let i = 0; i < n; i++) {
+      let v = B[i * 2 + c];
+      for (let k = 0; k < i; k++) v -= A[i * n + k] * B[k * 2 + c];
+      B[i * 2 + c] = v / A[i * n + i];
+    }
+    for (let i = n - 1; i >= 0; i--) {
+      let v = B[i * 2 + c];
+      for (let k = i + 1; k < n; k++) v -= A[k * n + i] * B[k * 2 + c];
+      B[i * 2 + c] = v / A[i * n + i];
+    }
+  }
+}
+
+/**
+ * Ridge regression of the residuals on the embeddings (correction.py's fit_embedding_readout).
+ * @param {ArrayLike<number>[]} embeddings  N x D
+ * @param {ArrayLike<number>[]} residuals  N x [x, y]
+ * @param {number} ridge  > 0
+ * @returns {EmbeddingReadout}
+ */
+export function fitEmbeddingReadout(embeddings, residuals, ridge) {
+  const n = embeddings.length;
+  if (!n || n !== residuals.length) throw new Error(`fitEmbeddingReadout: need matching non-empty arrays, got ${n} and ${residuals.length}`);
+  if (!(ridge > 0)) throw new Error(`fitEmbeddingReadout: ridge must be > 0, got ${ridge}`);
+  const d = embeddings[0].length;
+  const mean = new Float64Array(d);
+  for (const e of embeddings) {
+    if (e.length !== d) throw new Error('fitEmbeddingReadout: embeddings of different lengths');
+    for (let k = 0; k < d; k++) mean[k] += e[k];
+  }
+  for (let k = 0; k < d; k++) mean[k] /= n;
+  const xc = new Float64Array(n * d);
+  embeddings.forEach((e, i) => { for (let k = 0; k < d; k++) xc[i * d + k] = e[k] - mean[k]; });
+  const meanR = [0, 0];
+  for (const r of residuals) { meanR[0] += r[0] / n; meanR[1] += r[1] / n; }
+  const K = new Float64Array(n * n);
+  let trace = 0;
+  for (let i = 0; i < n; i++) {
+    for (let j = 0; j <= i; j++) {
+      let v = 0;
+      for (let k = 0; k < d; k++) v += xc[i * d + k] * xc[j * d + k];
+      K[i * n + j] = v;
+      K[j * n + i] = v;
+    }
+    trace += K[i * n + i];
+  }
+  const s = trace / (n * d);
+  const weights = new Float64Array(d * 2);
+  if (s > 1e-30) {
+    for (let i = 0; i < n; i++) K[i * n + i] += ridge * n * s;
+    const alpha = new Float64Array(n * 2);
+    residuals.forEach((r, i) => { alpha[2 * i] = r[0] - meanR[0]; alpha[2 * i + 1] = r[1] - meanR[1]; });
+    choleskySolve(K, alpha, n);
+    for (let i = 0; i < n; i++) {
+      for (let k = 0; k < d; k++) {
+        weights[2 * k] += xc[i * d + k] * alpha[2 * i];
+        weights[2 * k + 1] += xc[i * d + k] * alpha[2 * i + 1];
+      }
+    }
+  }
+  return { mean, weights, offset: [meanR[0], meanR[1]] };
+}
+
+/** @param {EmbeddingReadout} r @param {ArrayLike<number>} embedding @returns {[number, number]} */
+export function applyEmbeddingReadout(r, embedding) {
+  const d = r.mean.length;
+  if (embedding.length !== d) throw new RangeError(`embedding readout: expected ${d} embedding values, got ${embedding.length}`);
+  let x = r.offset[0], y = r.offset[1];
+  for (let k = 0; k < d; k++) {
+    const v = embedding[k] - r.mean[k];
+    x += v * r.weights[2 * k];
+    y += v * r.weights[2 * k + 1];
+  }
+  return [x, y];
 }
 
 /**
@@ -28,7 +136,7 @@ export function cardCorrectionOptions(card) {
  * @param {{gainRidge: number, offsetRidge: number}} o
  * @returns {OutputCorrection}
  */
-export function fitOutputCorrection(pred, target, { gainRidge, offsetRidge }) {
+export function fitOutputCorrection(pred, target, { gainRidge, offsetRidge, embeddingRidge = null }, embeddings = null) {
   const n = pred.length;
   if (!n || n !== target.length) throw new Error(`fitOutputCorrection: need matching non-empty arrays, got ${n} and ${target.length}`);
   // dots: samples with the exact same target
@@ -58,12 +166,27 @@ export function fitOutputCorrection(pred, target, { gainRidge, offsetRidge }) {
     c.offset[a] = sr / (n * (1 + offsetRidge));
     c.gain[a] = den > 1e-15 ? srd / den : 0;
   }
+  if (embeddingRidge === null || embeddingRidge === undefined) return c;
+  if (!embeddings) throw new Error('fitOutputCorrection: embeddingRidge needs the samples\' embeddings');
+  const residuals = pred.map((p, i) => {
+    const q = applyOutputCorrection(c, [p[0], p[1]]);
+    return [target[i][0] - q[0], target[i][1] - q[1]];
+  });
+  c.readout = fitEmbeddingReadout(embeddings, residuals, embeddingRidge);
   return c;
 }
 
-/** @param {OutputCorrection} c @param {[number, number]} p @returns {[number, number]} */
-export function applyOutputCorrection(c, p) {
-  return [p[0] + c.gain[0] * (p[0] - c.meanP[0]) + c.offset[0], p[1] + c.gain[1] * (p[1] - c.meanP[1]) + c.offset[1]];
+/**
+ * @param {OutputCorrection} c @param {[number, number]} p
+ * @param {ArrayLike<number> | null} [embedding]  the frame's embedding (needed when c has a readout)
+ * @returns {[number, number]}
+ */
+export function applyOutputCorrection(c, p, embedding = null) {
+  const q = [p[0] + c.gain[0] * (p[0] - c.meanP[0]) + c.offset[0], p[1] + c.gain[1] * (p[1] - c.meanP[1]) + c.offset[1]];
+  if (!c.readout) return /** @type {[number, number]} */ (q);
+  if (!embedding) throw new Error('this correction reads the embedding: pass the frame\'s embedding');
+  const r = applyEmbeddingReadout(c.readout, embedding);
+  return [q[0] + r[0], q[1] + r[1]];
 }
 
 /** A stored correction (IndexedDB, worker messages), checked; null for null/undefined. @returns {OutputCorrection | null} */
@@ -71,5 +194,15 @@ export function checkCorrection(c) {
   if (c === undefined || c === null) return null;
   const ok = (v) => Array.isArray(v) && v.length === 2 && v.every(Number.isFinite);
   if (!ok(c.meanP) || !ok(c.gain) || !ok(c.offset)) throw new Error(`bad output correction ${JSON.stringify(c)}`);
-  return { meanP: [...c.meanP], gain: [...c.gain], offset: [...c.offset] };
+  /** @type {OutputCorrection} */
+  const out = { meanP: [...c.meanP], gain: [...c.gain], offset: [...c.offset] };
+  if (c.readout) {
+    const r = c.readout;
+    const finite = (v) => v && typeof v.length === 'number' && Array.prototype.every.call(v, Number.isFinite);
+    if (!finite(r.mean) || !finite(r.weights) || r.weights.length !== 2 * r.mean.length || !ok(Array.from(r.offset ?? []))) {
+      throw new Error('bad output correction: its embedding readout needs mean (D), weights (2 D) and offset (2)');
+    }
+    out.readout = { mean: Float64Array.from(r.mean), weights: Float64Array.from(r.weights), offset: [r.offset[0], r.offset[1]] };
+  }
+  return out;
 }

@@ -304,14 +304,14 @@ export class GazeModel {
     }
     if (this._headPlan) {
       const p = this._headPlan.predict(embedding, pose);
-      return this.correction ? applyOutputCorrection(this.correction, p) : p;
+      return this.correction ? applyOutputCorrection(this.correction, p, embedding) : p;
     }
     const tf = this.tf;
     return tf.tidy(() => {
       const out = this.head.predict([tf.tensor2d(embedding, [1, embedding.length]), tf.tensor2d(pose, [1, pose.length])]).dataSync();
       /** @type {[number, number]} */
       const p = [out[0], out[1]];
-      return this.correction ? applyOutputCorrection(this.correction, p) : p;
+      return this.correction ? applyOutputCorrection(this.correction, p, embedding) : p;
     });
   }
 
@@ -385,7 +385,7 @@ export class GazeModel {
       if (this.correctionOptions) {
         const out = tf.tidy(() => this.head.predict([emb, pose]).dataSync());
         const pred = samples.map((_, i) => [out[2 * i], out[2 * i + 1]]);
-        this.correction = fitOutputCorrection(pred, samples.map((s) => s.target), this.correctionOptions);
+        this.correction = fitOutputCorrection(pred, samples.map((s) => s.target), this.correctionOptions, samples.map((s) => s.embedding));
       }
     } finally {
       opt.dispose();

@@ -21,6 +21,26 @@ function close(a, b, tol, what) {
   a.forEach((v, i) => assert.ok(Math.abs(v - b[i]) <= tol, `${what}[${i}]: ${v} vs ${b[i]}`));
 }
 
+test('the embedding readout matches Python on every shared case', () => {
+  assert.ok(golden.embedding_cases.length >= 3);
+  for (const c of golden.embedding_cases) {
+    const opts = cardCorrectionOptions({ adaptation: { output_correction: { gain_ridge: c.gain_ridge, offset_ridge: c.offset_ridge, embedding_ridge: c.embedding_ridge } } });
+    const got = fitOutputCorrection(c.pred, c.target, opts, c.embeddings);
+    const want = c.correction.readout;
+    const scale = Math.max(...want.weights.map(Math.abs), 1e-12);
+    Array.from(got.readout.weights).forEach((v, i) => assert.ok(Math.abs(v - want.weights[i]) <= 1e-8 * scale, `weights[${i}]: ${v} vs ${want.weights[i]}`));
+    close(Array.from(got.readout.mean), want.mean, 1e-10, 'mean');
+    close(got.readout.offset, want.offset, 1e-10, 'offset');
+    c.query.forEach((q, i) => close(applyOutputCorrection(got, q, c.query_embeddings[i]), c.corrected[i], 1e-8, 'corrected'));
+    assert.throws(() => applyOutputCorrection(got, c.query[0]), /embedding/);
+    // stored and restored (IndexedDB, worker messages): same answers
+    const back = checkCorrection(structuredClone(got));
+    c.query.forEach((q, i) => close(applyOutputCorrection(back, q, c.query_embeddings[i]), c.corrected[i], 1e-8, 'restored'));
+  }
+  assert.throws(() => checkCorrection({ meanP: [0, 0], gain: [0, 0], offset: [0, 0], readout: { mean: [1, 2], weights: [1], offset: [0, 0] } }), /readout/);
+  assert.throws(() => cardCorrectionOptions({ adaptation: { output_correction: { gain_ridge: 0, offset_ridge: 0, embedding_ridge: -1 } } }), /embedding_ridge/);
+});
+
 test('fit and apply match Python on every shared case', () => {
   for (const c of golden.cases) {
     const got = fitOutputCorrection(c.pred, c.target, { gainRidge: c.gain_ridge, offsetRidge: c.offset_ridge });
@@ -33,7 +53,7 @@ test('fit and apply match Python on every shared case', () => {
 
 test('card options and stored corrections are checked', () => {
   assert.equal(cardCorrectionOptions({ adaptation: {} }), null);
-  assert.deepEqual(cardCorrectionOptions({ adaptation: { output_correction: { gain_ridge: 0.01, offset_ridge: 0 } } }), { gainRidge: 0.01, offsetRidge: 0 });
+  assert.deepEqual(cardCorrectionOptions({ adaptation: { output_correction: { gain_ridge: 0.01, offset_ridge: 0 } } }), { gainRidge: 0.01, offsetRidge: 0, embeddingRidge: null });
   assert.throws(() => cardCorrectionOptions({ adaptation: { output_correction: { gain_ridge: -1, offset_ridge: 0 } } }), /output_correction/);
   assert.throws(() => cardCorrectionOptions({ adaptation: { output_correction: { offset_ridge: 0 } } }), /output_correction/);
   assert.equal(checkCorrection(null), null);
