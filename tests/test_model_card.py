@@ -53,8 +53,9 @@ def test_export_writes_the_field():
 
 
 def test_export_writes_the_embedding_readout_inside_the_correction():
-    from webeyetrack.tracker.correction import card_correction_options
     from webeyetrack.training.blazegaze.export import adaptation_procedure
+
+    from webeyetrack.tracker.correction import card_correction_options
 
     a = adaptation_procedure(0.01, 5, "random", 50.0, (0.003, 0.0), None, 8.0)
     assert a["output_correction"]["embedding_ridge"] == 8.0 and "embedding" in a["output_correction"]["method"]
