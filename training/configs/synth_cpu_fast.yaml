@@ -34,6 +34,9 @@ maml:
   inner_lr_sweep: [0.00001, 0.001, 0.01, 0.03, 0.1, 0.3]
   correction_gain_ridge: 0.003
   correction_offset_ridge: 0.0
+  # the embedding readout after the gain and offset (webeyetrack/tracker/correction.py), chosen by
+  # benchmarks/calibration_correction.py on sessions 0-5 and checked on 6-11 (docs/tracker/embedding_readout.md)
+  correction_embedding_ridge: 8.0
 eval:
   repeats: 3
 export:
