@@ -45,7 +45,8 @@ def build() -> dict:
     # the embedding readout: dots of frames whose embeddings carry a person-specific linear map of
     # the target (what the head missed) plus frame noise
     emb_cases = []
-    for dots, frames, dim, ridge in [(9, 10, 24, 8.0), (9, 6, 40, 1.0), (5, 4, 8, 0.5), (1, 5, 6, 8.0)]:
+    # the last case has more samples than READOUT_MAX_SAMPLES (fitted on an evenly spaced subset)
+    for dots, frames, dim, ridge in [(9, 10, 24, 8.0), (9, 6, 40, 1.0), (5, 4, 8, 0.5), (1, 5, 6, 8.0), (25, 17, 4, 8.0)]:
         tj = rng.uniform(-0.45, 0.45, (dots, 2))
         t = np.repeat(tj, frames, axis=0)
         mix = rng.normal(0, 1, (2, dim))

@@ -58,6 +58,12 @@ def test_embedding_readout_finds_what_the_head_missed():
         read.apply(qp)
     with pytest.raises(ValueError, match="embeddings"):
         fit_output_correction(p, t, 0.003, 0.0, 1.0)
+    # past READOUT_MAX_SAMPLES the fit uses an evenly spaced subset, the same one in both languages
+    from webeyetrack.tracker.correction import READOUT_MAX_SAMPLES, readout_sample_indices
+
+    idx = readout_sample_indices(1000)
+    assert len(idx) == READOUT_MAX_SAMPLES and idx[0] == 0 and idx[-1] < 1000 and np.all(np.diff(idx) > 0)
+    assert list(readout_sample_indices(5)) == [0, 1, 2, 3, 4]
     # round trip through a dict (IndexedDB / worker messages)
     again = OutputCorrection.from_dict(json.loads(json.dumps(read.to_dict())))
     np.testing.assert_allclose(again.apply(qp, qe), read.apply(qp, qe))

@@ -132,6 +132,19 @@ def card_correction_options(card: dict) -> dict | None:
     return {"gain_ridge": g, "offset_ridge": o, "embedding_ridge": e}
 
 
+#: The readout is fitted on at most this many samples, evenly spaced in their order (the dual
+#: form costs N^2 D + N^3 / 3: 360 samples are about 0.1-0.2 s in a browser). Nine dots give 90-180
+#: frames; a long session with many drift-check points would give over a thousand.
+READOUT_MAX_SAMPLES = 360
+
+
+def readout_sample_indices(n: int, cap: int = READOUT_MAX_SAMPLES) -> np.ndarray:
+    """Indices of the samples the readout is fitted on: all, or ``cap`` evenly spaced ones."""
+    if n <= cap:
+        return np.arange(n)
+    return np.floor(np.arange(cap) * n / cap).astype(np.int64)
+
+
 def fit_embedding_readout(embeddings, residuals, ridge: float) -> EmbeddingReadout:
     """Ridge regression of ``residuals`` (N, 2) on ``embeddings`` (N, D), see the module's docs."""
     x = np.asarray(embeddings, dtype=np.float64)
@@ -140,6 +153,8 @@ def fit_embedding_readout(embeddings, residuals, ridge: float) -> EmbeddingReado
         raise ValueError(f"fit_embedding_readout: need (N, D) embeddings and (N, 2) residuals, got {x.shape} and {r.shape}")
     if not ridge > 0:
         raise ValueError(f"fit_embedding_readout: ridge must be > 0, got {ridge}")
+    keep = readout_sample_indices(len(x))
+    x, r = x[keep], r[keep]
     n, d = x.shape
     mean = x.mean(axis=0)
     xc = x - mean

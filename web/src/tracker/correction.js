@@ -67,6 +67,15 @@ function choleskySolve(A, B, n) {
   }
 }
 
+/** At most this many samples fit the readout, evenly spaced (correction.py's READOUT_MAX_SAMPLES). */
+export const READOUT_MAX_SAMPLES = 360;
+
+/** @param {number} n @param {number} [cap] @returns {number[]} correction.py's readout_sample_indices */
+export function readoutSampleIndices(n, cap = READOUT_MAX_SAMPLES) {
+  if (n <= cap) return Array.from({ length: n }, (_, i) => i);
+  return Array.from({ length: cap }, (_, i) => Math.floor((i * n) / cap));
+}
+
 /**
  * Ridge regression of the residuals on the embeddings (correction.py's fit_embedding_readout).
  * @param {ArrayLike<number>[]} embeddings  N x D
@@ -75,9 +84,14 @@ function choleskySolve(A, B, n) {
  * @returns {EmbeddingReadout}
  */
 export function fitEmbeddingReadout(embeddings, residuals, ridge) {
-  const n = embeddings.length;
-  if (!n || n !== residuals.length) throw new Error(`fitEmbeddingReadout: need matching non-empty arrays, got ${n} and ${residuals.length}`);
+  if (!embeddings.length || embeddings.length !== residuals.length) throw new Error(`fitEmbeddingReadout: need matching non-empty arrays, got ${embeddings.length} and ${residuals.length}`);
   if (!(ridge > 0)) throw new Error(`fitEmbeddingReadout: ridge must be > 0, got ${ridge}`);
+  const keep = readoutSampleIndices(embeddings.length);
+  if (keep.length < embeddings.length) {
+    embeddings = keep.map((i) => embeddings[i]);
+    residuals = keep.map((i) => residuals[i]);
+  }
+  const n = embeddings.length;
   const d = embeddings[0].length;
   const mean = new Float64Array(d);
   for (const e of embeddings) {

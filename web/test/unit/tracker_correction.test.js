@@ -7,7 +7,7 @@ import fs from 'node:fs';
 import path from 'node:path';
 import { fileURLToPath } from 'node:url';
 import * as tf from '@tensorflow/tfjs';
-import { applyOutputCorrection, cardCorrectionOptions, checkCorrection, fitOutputCorrection } from '../../src/tracker/correction.js';
+import { applyOutputCorrection, cardCorrectionOptions, checkCorrection, fitOutputCorrection, READOUT_MAX_SAMPLES, readoutSampleIndices } from '../../src/tracker/correction.js';
 import { GazeModel, checkCard } from '../../src/tracker/gaze_model.js';
 import { diskModelHandler } from './golden.js';
 
@@ -23,6 +23,8 @@ function close(a, b, tol, what) {
 
 test('the embedding readout matches Python on every shared case', () => {
   assert.ok(golden.embedding_cases.length >= 3);
+  assert.ok(golden.embedding_cases.some((c) => c.pred.length > READOUT_MAX_SAMPLES), 'a case past the sample cap');
+  assert.deepEqual(readoutSampleIndices(1000).slice(0, 4), [0, 2, 5, 8]);
   for (const c of golden.embedding_cases) {
     const opts = cardCorrectionOptions({ adaptation: { output_correction: { gain_ridge: c.gain_ridge, offset_ridge: c.offset_ridge, embedding_ridge: c.embedding_ridge } } });
     const got = fitOutputCorrection(c.pred, c.target, opts, c.embeddings);
