@@ -34,9 +34,10 @@ maml:
   inner_lr_sweep: [0.00001, 0.001, 0.01, 0.03, 0.1, 0.3]
   correction_gain_ridge: 0.003
   correction_offset_ridge: 0.0
-  # the embedding readout after the gain and offset (webeyetrack/tracker/correction.py), chosen by
-  # benchmarks/calibration_correction.py on sessions 0-5 and checked on 6-11 (docs/tracker/embedding_readout.md)
-  correction_embedding_ridge: 8.0
+  # the embedding readout after the gain and offset (webeyetrack/tracker/correction.py): ridge 8 was
+  # the best in sessions (docs/tracker/embedding_readout.md) but is off: on a face whose eyes do not
+  # move it turns frame noise into gaze movement (the relative ridge scales with the noise).
+  correction_embedding_ridge: null
 eval:
   repeats: 3
 export:
