@@ -41,6 +41,7 @@ few lines, identical in both languages.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -59,12 +60,17 @@ class EmbeddingReadout:
         if len(self.weights) != 2 * len(self.mean) or len(self.offset) != 2:
             raise ValueError(f"embedding readout: {len(self.mean)} means need {2 * len(self.mean)} weights, got {len(self.weights)}")
 
+    @functools.cached_property
+    def _arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(mean, weights D x 2, offset) as arrays, made once: apply() runs every frame."""
+        return np.asarray(self.mean), np.asarray(self.weights).reshape(-1, 2), np.asarray(self.offset)
+
     def apply(self, embedding) -> np.ndarray:
         e = np.asarray(embedding, dtype=np.float64)
         if e.shape[-1] != len(self.mean):
             raise ValueError(f"embedding readout: expected {len(self.mean)} embedding values, got {e.shape[-1]}")
-        w = np.asarray(self.weights).reshape(-1, 2)
-        return np.asarray(self.offset) + (e - np.asarray(self.mean)) @ w
+        mean, w, offset = self._arrays
+        return offset + (e - mean) @ w
 
     def to_dict(self) -> dict:
         return {"mean": list(self.mean), "weights": list(self.weights), "offset": list(self.offset)}

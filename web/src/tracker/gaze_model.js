@@ -167,11 +167,11 @@ export class GazeModel {
     this.encoderGraph = plan.predict ? 'fused' : 'layers';
     /** @type {(x: any) => any} patch batch -> embedding tensor */
     this.encoderPredict = plan.predict ?? ((x) => encoder.predict(x));
-    this.planHead = planHead;
-    /** @type {import('./head_plan.js').HeadPlan | null} the current head weights as a plain-JS plan (made on first use) */
-    this._headPlan = null;
+    const probe = planHead ? headPlan(head) : { plan: null, reason: 'planHead: false' };
+    /** @type {import('./head_plan.js').HeadPlan | null} the current head weights as a plain-JS plan (null: made again on next use) */
+    this._headPlan = probe.plan;
     /** how predict() runs the head: 'js' (head_plan.js) or the LayersModel's 'layers' predict, and why */
-    this.headRuntime = { runtime: 'layers', reason: planHead ? 'not planned yet' : 'planHead: false' };
+    this.headRuntime = probe.plan ? { runtime: 'js', reason: 'plain-JS head (head_plan.js)' } : { runtime: 'layers', reason: probe.reason };
     this.poseScaleCm = faceOriginScale(card);
     /** mean and std of the eye features the head input carries; null when it takes none */
     this.eyeNorm = eyeFeatureNorm(card);
@@ -297,22 +297,17 @@ export class GazeModel {
 
   /** Point of gaze from the current head. @param {Float32Array} embedding @param {Float32Array} pose @returns {[number, number]} */
   predict(embedding, pose) {
-    if (this.planHead && !this._headPlan && this.headRuntime.reason !== 'unplannable') {
-      const { plan, reason } = headPlan(this.head);
-      this._headPlan = plan;
-      this.headRuntime = plan ? { runtime: 'js', reason: 'plain-JS head (head_plan.js)' } : { runtime: 'layers', reason: 'unplannable', detail: reason };
+    /** @type {[number, number]} */
+    let p;
+    if (this.headRuntime.runtime === 'js') {
+      this._headPlan ??= /** @type {import('./head_plan.js').HeadPlan} */ (headPlan(this.head).plan);
+      p = this._headPlan.predict(embedding, pose);
+    } else {
+      const tf = this.tf;
+      const out = tf.tidy(() => this.head.predict([tf.tensor2d(embedding, [1, embedding.length]), tf.tensor2d(pose, [1, pose.length])]).dataSync());
+      p = [out[0], out[1]];
     }
-    if (this._headPlan) {
-      const p = this._headPlan.predict(embedding, pose);
-      return this.correction ? applyOutputCorrection(this.correction, p, embedding) : p;
-    }
-    const tf = this.tf;
-    return tf.tidy(() => {
-      const out = this.head.predict([tf.tensor2d(embedding, [1, embedding.length]), tf.tensor2d(pose, [1, pose.length])]).dataSync();
-      /** @type {[number, number]} */
-      const p = [out[0], out[1]];
-      return this.correction ? applyOutputCorrection(this.correction, p, embedding) : p;
-    });
+    return this.correction ? applyOutputCorrection(this.correction, p, embedding) : p;
   }
 
   /** @returns {NamedWeight[]} copies of the head weights, in layer order */
