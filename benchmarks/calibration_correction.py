@@ -51,11 +51,18 @@ GRID = [("none", None), ("offset only", (1e12, 0.0)), ("gain 1", (1.0, 0.0)), ("
 RIDGE_KEYS = ("gain_ridge", "offset_ridge", "embedding_ridge")
 
 
-def correction_options(ridges) -> dict | None:
-    """A GRID entry as GazeModel.correction_options (None: no correction)."""
+def correction_options(ridges, floor: float = 0.0) -> dict | None:
+    """A GRID entry as GazeModel.correction_options (None: no correction); ``floor`` is the
+    readout's variance floor (the model card's ``embedding_variance_floor``)."""
     if ridges is None:
         return None
-    return dict(zip(RIDGE_KEYS, (*ridges, None)[:3], strict=True))
+    return {**dict(zip(RIDGE_KEYS, (*ridges, None)[:3], strict=True)), "embedding_variance_floor": floor}
+
+
+def card_floor(model_dir) -> float:
+    """The readout's variance floor in a model's card (0 when its card has no readout)."""
+    oc = (json.loads((Path(model_dir) / "model_card.json").read_text()).get("adaptation") or {}).get("output_correction") or {}
+    return float(oc.get("embedding_variance_floor") or 0.0)
 
 
 IDENTITIES = ("astronaut", "grace_hopper")
@@ -162,6 +169,7 @@ def main() -> int:
     from webeyetrack.tracker import Tracker
     from webeyetrack.tracker.io import read_video
 
+    floor = card_floor(a.model)
     results = []
     for i in session_indices(a.start, a.sessions, a.identity):
         label, script = session_script(i, a.screens)
@@ -186,7 +194,7 @@ def main() -> int:
         row = {"subject": script["subject"], "screen": label, "still": {}, "moved": {}}
         size = np.array([sc["width_cm"], sc["height_cm"]])
         for name, ridges in GRID:
-            tracker.model.correction_options = correction_options(ridges)
+            tracker.model.correction_options = correction_options(ridges, floor)
             tracker.personalise(ms[-1].t)
             row["still"][name], row["moved"][name], row.setdefault("calibration", {})[name] = score(
                 tracker, ms, val, phases, size, cal)
@@ -201,7 +209,7 @@ def main() -> int:
             for w in order[:k]:
                 tracker.add_calibration_point(w["target"], w["from"], w["to"], adapt=False)
             for name, ridges in GRID:
-                tracker.model.correction_options = correction_options(ridges)
+                tracker.model.correction_options = correction_options(ridges, floor)
                 if k:
                     tracker.personalise(ms[-1].t)
                 else:
@@ -232,7 +240,7 @@ def main() -> int:
     mean_score = {n: np.nanmean([r["still"][n] for r in results] + [r["moved"][n] for r in results]) for n, _ in GRID}
     best = min(mean_score, key=mean_score.get)
     print(f"lowest mean over both phases: {best} ({mean_score[best]:.2f} cm; none {mean_score['none']:.2f} cm); card: "
-          f"adaptation.output_correction = {correction_options(dict(GRID)[best])}"
+          f"adaptation.output_correction = {correction_options(dict(GRID)[best], floor)}"
           if dict(GRID)[best] else f"lowest mean over both phases: no correction ({mean_score[best]:.2f} cm)")
     print("\nerror vs calibration dots k (first k of centre, corners, edges), cm, head still / head moved")
     print(f"{'correction':26s} " + " ".join(f"{'k=' + str(k):>11s}" for k in KS))

@@ -8,7 +8,7 @@ build/bench/readout_probes/). Then, per frame and without the smoothing pipeline
 * ``card, true pose``: the same with the renderer's exact head rotation and face position as the
   head's pose input, calibration included: how much of the error comes from head-pose estimation;
 * ``readout ridge R``: the card's head steps, gain and offset, then the embedding readout
-  (webeyetrack/tracker/correction.py) at each ridge of ``--ridges``.
+  (webeyetrack/tracker/correction.py) at each ridge of ``--ridges``, with the card's variance floor.
 
 Printed per session and pooled: the accuracy (cm) of each dot's mean answer on the calibration
 dots, the validation dots with the head still, and after the head moved.
@@ -114,8 +114,9 @@ def probe(i: int, model_dir: str, cache: Path, ridges: list[float]) -> tuple[str
         rotation_from_euler_deg(float(r["head_yaw_deg"]), float(r["head_pitch_deg"]), float(r["head_roll_deg"])),
         np.array([float(r[f"face_origin_{c}_cm"]) for c in "xyz"])) for r in truth]).astype(np.float32)
     preds["card, true pose"] = on_screen(card_answers(true_pose)[0])
+    floor = cc.card_floor(model_dir)
     for ridge in ridges:
-        r = fit_embedding_readout(emb[calmask], tgt - base_cal, ridge)
+        r = fit_embedding_readout(emb[calmask], tgt - base_cal, ridge, floor)
         preds[f"readout ridge {ridge:g}"] = on_screen(base + r.apply(emb[ok]))
     row = {}
     for name, xy in preds.items():

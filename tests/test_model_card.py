@@ -57,9 +57,14 @@ def test_export_writes_the_embedding_readout_inside_the_correction():
 
     from webeyetrack.tracker.correction import card_correction_options
 
-    a = adaptation_procedure(0.01, 5, "random", 50.0, (0.003, 0.0), None, 8.0)
+    floor = {"floor": 4e-5, "fraction": 0.5, "median_pose_group_variance": 8e-5, "pose_groups": 12}
+    a = adaptation_procedure(0.01, 5, "random", 50.0, (0.003, 0.0), None, 8.0, floor)
     assert a["output_correction"]["embedding_ridge"] == 8.0 and "embedding" in a["output_correction"]["method"]
-    assert card_correction_options({"adaptation": a}) == {"gain_ridge": 0.003, "offset_ridge": 0.0, "embedding_ridge": 8.0}
+    assert a["output_correction"]["embedding_variance_floor_source"]["pose_groups"] == 12
+    assert card_correction_options({"adaptation": a}) == {"gain_ridge": 0.003, "offset_ridge": 0.0, "embedding_ridge": 8.0,
+                                                          "embedding_variance_floor": 4e-5}
+    with pytest.raises(ValueError, match="variance floor"):
+        adaptation_procedure(0.01, 5, "random", 50.0, (0.003, 0.0), None, 8.0)
     assert "embedding_ridge" not in adaptation_procedure(0.01, 5, "random", 50.0, (0.003, 0.0))["output_correction"]
     with pytest.raises(ValueError, match="part of the output correction"):
         adaptation_procedure(0.01, 5, "random", 50.0, None, None, 8.0)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import argparse
 import json
 from pathlib import Path
 
@@ -109,6 +110,32 @@ def test_export_writes_tfjs_models_and_card(run):
     assert (out / "keras" / "blazegaze.h5").exists()
     # the ONNX twin of the encoder (onnxruntime-web path), named in the card
     assert card["files"]["encoder_onnx"] == "encoder/model.onnx" and (out / "encoder" / "model.onnx").stat().st_size > 0
+
+
+def test_the_readouts_variance_floor_comes_from_validation_pose_groups(run):
+    """The floor written in the card with the embedding readout: half the median variance of the
+    validation subjects' still-head windows, from stage 2's cached embeddings, recomputed here."""
+    from webeyetrack.training.blazegaze.cli import _config
+    from webeyetrack.training.blazegaze.export import _embedding_floor
+    from webeyetrack.training.blazegaze.maml import embedding_variance_floor
+    from webeyetrack.training.blazegaze.stage1 import Prepared
+
+    cfg = _config(argparse.Namespace(config=str(TINY), set=[s for s in run["sets"] if s != "--set"]))
+    got = _embedding_floor(cfg, run["out"])
+    prep = Prepared(cfg)
+    emb = np.load(run["out"] / "stage2" / "embeddings.npy")
+    f = prep.ds.frames
+    want = []
+    for subj in np.unique(f["subject"][prep.idx["val"]]):
+        ids = prep.idx["val"][f["subject"][prep.idx["val"]] == subj]
+        for g in np.unique(f["pose_group"][ids]):
+            x = emb[ids[f["pose_group"][ids] == g]].astype(np.float64)
+            if len(x) >= cfg.maml.support_size:
+                want.append(np.mean((x - x.mean(axis=0)) ** 2))
+    assert got["pose_groups"] == len(want) > 0
+    assert got["floor"] == pytest.approx(0.5 * np.median(want), rel=1e-9) and got["floor"] > 0
+    with pytest.raises(ValueError, match="no pose group"):
+        embedding_variance_floor(emb, {"s": (np.arange(3), np.zeros(3))}, 9, 0.5)
 
 
 def test_adaptation_matches_hand_written_sgd(run):

@@ -56,6 +56,9 @@ def test_embedding_readout_finds_what_the_head_missed():
     assert np.abs(half.apply(qp, qe) - read.apply(qp, qe)).max() < 0.02
     with pytest.raises(ValueError, match="embedding"):
         read.apply(qp)
+    # a floor below the embeddings' own variance changes nothing
+    low = fit_output_correction(p, t, 0.003, 0.0, 1.0, e, 1e-9)
+    np.testing.assert_allclose(low.apply(qp, qe), read.apply(qp, qe), atol=1e-12)
     with pytest.raises(ValueError, match="embeddings"):
         fit_output_correction(p, t, 0.003, 0.0, 1.0)
     # past READOUT_MAX_SAMPLES the fit uses an evenly spaced subset, the same one in both languages
@@ -114,15 +117,42 @@ def test_ridges_shrink_toward_no_change():
     assert OutputCorrection.from_dict(full.to_dict()) == full and OutputCorrection.from_dict(None) is None
 
 
+def test_variance_floor_keeps_a_still_face_from_reading_noise_as_gaze():
+    """A face that does not follow the dots (a still photo): its embeddings differ only by small
+    frame noise. The relative ridge alone scales with that noise and fits the targets from it, so
+    new frames of the same still face jump by a fair part of the screen; a floor at a real
+    calibration's variance shrinks that readout to almost nothing."""
+    rng = np.random.default_rng(11)
+    dim = 32
+    t = np.repeat(rng.uniform(-0.4, 0.4, (9, 2)), 12, axis=0)
+    base = rng.normal(0, 1, dim)
+    e = base + rng.normal(0, 0.01, (len(t), dim))  # noise variance 1e-4, no gaze
+    p = np.full(t.shape, 0.05)
+    q = base + rng.normal(0, 0.01, (200, dim))  # later frames of the same still face
+    qp = np.full((200, 2), 0.05)
+    plain = fit_output_correction(p, t, 0.003, 0.0)
+    relative = fit_output_correction(p, t, 0.003, 0.0, 8.0, e)
+    floored = fit_output_correction(p, t, 0.003, 0.0, 8.0, e, 0.01)  # a real calibration's variance
+    spread = lambda c: np.std(c.apply(qp, q), axis=0).max()  # noqa: E731
+    assert spread(relative) > 0.005, spread(relative)
+    assert spread(floored) < 0.1 * spread(relative), (spread(floored), spread(relative))
+    np.testing.assert_allclose(floored.apply(qp, q).mean(axis=0), plain.apply(qp).mean(axis=0), atol=0.01)
+    with pytest.raises(ValueError, match="variance_floor"):
+        fit_output_correction(p, t, 0.003, 0.0, 8.0, e, -1.0)
+
+
 def test_card_options_are_checked():
     assert card_correction_options({"adaptation": {}}) is None
     assert card_correction_options({"adaptation": {"output_correction": {"gain_ridge": 0.01, "offset_ridge": 0}}}) == {
-        "gain_ridge": 0.01, "offset_ridge": 0.0, "embedding_ridge": None}
+        "gain_ridge": 0.01, "offset_ridge": 0.0, "embedding_ridge": None, "embedding_variance_floor": 0.0}
     assert card_correction_options({"adaptation": {"output_correction": {
-        "gain_ridge": 0.01, "offset_ridge": 0, "embedding_ridge": 8}}})["embedding_ridge"] == 8.0
+        "gain_ridge": 0.01, "offset_ridge": 0, "embedding_ridge": 8, "embedding_variance_floor": 2e-5}}}) == {
+        "gain_ridge": 0.01, "offset_ridge": 0.0, "embedding_ridge": 8.0, "embedding_variance_floor": 2e-5}
     for bad in ({"gain_ridge": -1, "offset_ridge": 0}, {"gain_ridge": "x", "offset_ridge": 0}, {"offset_ridge": 0},
                 {"gain_ridge": 0, "offset_ridge": 0, "embedding_ridge": 0},
-                {"gain_ridge": 0, "offset_ridge": 0, "embedding_ridge": "big"}):
+                {"gain_ridge": 0, "offset_ridge": 0, "embedding_ridge": "big"},
+                {"gain_ridge": 0, "offset_ridge": 0, "embedding_ridge": 8, "embedding_variance_floor": -1e-5},
+                {"gain_ridge": 0, "offset_ridge": 0, "embedding_ridge": 8, "embedding_variance_floor": "x"}):
         with pytest.raises(ValueError, match="output_correction"):
             card_correction_options({"adaptation": {"output_correction": bad}})
 

@@ -178,6 +178,11 @@ class MAMLConfig:
     #: calibration frames' embeddings, this ridge relative to the embedding's mean variance per
     #: sample; null = none. Chosen like the two ridges above (benchmarks/calibration_correction.py).
     correction_embedding_ridge: float | None = None
+    #: The readout's ridge is relative to max(the calibration embeddings' variance, a floor); the
+    #: floor is this fraction of the median variance of the validation subjects' pose groups (still
+    #: head, gaze over the screen), computed at export and written in the card. Below 1 so that real
+    #: calibrations use their own variance; a face whose eyes do not move falls far below it.
+    correction_embedding_floor_fraction: float = 0.5
 
     def correction_ridges(self) -> tuple[float, float] | None:
         """(gain ridge, offset ridge) of the output correction, or None when there is none."""

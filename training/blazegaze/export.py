@@ -64,10 +64,11 @@ def save_tfjs(model, out_dir: Path) -> None:
 
 def adaptation_procedure(lr: float, steps: int, support_mode: str, face_origin_scale_cm: float,
                          correction: tuple[float, float] | None = None, eye_norm: dict | None = None,
-                         embedding_ridge: float | None = None) -> dict:
+                         embedding_ridge: float | None = None, embedding_floor: dict | None = None) -> dict:
     """The on-device personalisation exactly as meta-training assumed it (model card section);
     ``correction`` = (gain ridge, offset ridge) of the output correction after the head steps;
-    ``embedding_ridge``: the correction's embedding readout (None: none; needs ``correction``);
+    ``embedding_ridge``: the correction's embedding readout (None: none; needs ``correction``) and
+    ``embedding_floor`` its variance floor (``maml.embedding_variance_floor``; needed with it);
     ``eye_norm`` = names, mean and std of the eye features the head input carries (None: none)."""
     out = {
         "model": "head/model.json",
@@ -108,11 +109,19 @@ def adaptation_procedure(lr: float, steps: int, support_mode: str, face_origin_s
                       "calibration samples (targets t, output space); webeyetrack/tracker/correction.py",
         }
         if embedding_ridge is not None:
-            out["output_correction"]["embedding_ridge"] = float(embedding_ridge)
-            out["output_correction"]["method"] += (
+            if embedding_floor is None:
+                raise ValueError("the embedding readout needs its variance floor (maml.embedding_variance_floor)")
+            oc = out["output_correction"]
+            oc["embedding_ridge"] = float(embedding_ridge)
+            oc["embedding_variance_floor"] = float(embedding_floor["floor"])
+            oc["embedding_variance_floor_source"] = {
+                "what": "fraction x the median, over validation subjects' pose groups, of their embeddings' mean "
+                        "variance per dimension", **{k: v for k, v in embedding_floor.items() if k != "floor"}}
+            oc["method"] += (
                 "; then the residual t - corrected of each calibration sample regressed on its embedding e: "
                 "readout(e) = mean_r + (e - mean_e) W, W = Xc^T (Xc Xc^T + embedding_ridge N s I)^-1 (R - mean_r), "
-                "Xc the centred embeddings, s their mean variance per dimension, added to the corrected answer")
+                "Xc the centred embeddings, s = max(their mean variance per dimension, embedding_variance_floor), "
+                "added to the corrected answer")
     elif embedding_ridge is not None:
         raise ValueError("the embedding readout is part of the output correction: set the gain and offset ridges too")
     return out
@@ -148,6 +157,9 @@ def export_run(cfg: Config, models: BlazeGazeModels | None = None, out_dir: str 
         if p.exists():
             r = json.loads(p.read_text())
             evaluations[mode] = {"protocol": r["protocol"], "subjects": r["subjects"], "mean": r["mean"]}
+    floor = None
+    if cfg.maml.correction_embedding_ridge is not None:
+        floor = _embedding_floor(cfg, run)
     weight_bytes = sum(p.stat().st_size for p in out.glob("*.bin"))
     chosen = s2["chosen"]
     card = {
@@ -170,7 +182,8 @@ def export_run(cfg: Config, models: BlazeGazeModels | None = None, out_dir: str 
         "architecture": cfg.to_dict()["model"],
         "adaptation": adaptation_procedure(
             float(chosen["inner_lr"]), int(chosen["inner_steps"]), chosen["support_mode"], cfg.data.face_origin_scale_cm,
-            cfg.maml.correction_ridges(), (s1.get("data") or {}).get("eye_features"), cfg.maml.correction_embedding_ridge),
+            cfg.maml.correction_ridges(), (s1.get("data") or {}).get("eye_features"), cfg.maml.correction_embedding_ridge,
+            floor),
         "training": {
             "data": s1.get("data"),
             "stage1": {"epochs_run": len(s1.get("history", [])), "best_val_gaze_loss": s1.get("best_val_gaze_loss"),
@@ -182,6 +195,24 @@ def export_run(cfg: Config, models: BlazeGazeModels | None = None, out_dir: str 
     }
     (out / "model_card.json").write_text(json.dumps(card, indent=2))
     return out
+
+
+def _embedding_floor(cfg: Config, run: Path) -> dict:
+    """The readout's variance floor from stage 2's cached embeddings of the validation subjects."""
+    import numpy as np
+
+    from .maml import embedding_variance_floor, subject_frames
+    from .stage1 import Prepared
+
+    path = run / "stage2" / "embeddings.npy"
+    if not path.exists():
+        raise FileNotFoundError(f"{path}: the embedding readout's variance floor needs stage 2's embeddings (run stage 2)")
+    prep = Prepared(cfg)
+    emb = np.load(path, mmap_mode="r")
+    if len(emb) != len(prep.ds):
+        raise ValueError(f"{path}: {len(emb)} rows for {len(prep.ds)} frames: the data changed since stage 2")
+    val = subject_frames(prep, "val") or subject_frames(prep, "train")
+    return embedding_variance_floor(emb, val, cfg.maml.support_size, cfg.maml.correction_embedding_floor_fraction)
 
 
 def clean_export(out: Path) -> None:

@@ -208,6 +208,28 @@ def subject_frames(prep, split: str, indices: np.ndarray | None = None) -> dict[
     return out
 
 
+def embedding_variance_floor(emb: np.ndarray, subjects: dict[str, tuple[np.ndarray, np.ndarray]], min_frames: int,
+                             fraction: float) -> dict:
+    """The embedding readout's variance floor (``webeyetrack/tracker/correction.py``): ``fraction``
+    of the median, over the subjects' pose groups (one still-head window each, gaze all over the
+    screen: what a calibration sees) of at least ``min_frames`` frames, of the mean per-dimension
+    variance of their embeddings ``emb``. ``subjects`` as ``subject_frames`` gives them. A real
+    calibration's variance is near that median; a face whose eyes do not move has far less."""
+    if not fraction > 0:
+        raise ValueError(f"embedding variance floor: fraction must be > 0, got {fraction}")
+    per_group = []
+    for ids, groups in subjects.values():
+        for g in np.unique(groups):
+            x = emb[ids[groups == g]].astype(np.float64)
+            if len(x) >= min_frames:
+                per_group.append(float(((x - x.mean(axis=0)) ** 2).mean()))
+    if not per_group:
+        raise ValueError(f"embedding variance floor: no pose group has {min_frames} frames")
+    median = float(np.median(per_group))
+    return {"floor": fraction * median, "fraction": fraction, "median_pose_group_variance": median,
+            "pose_groups": len(per_group)}
+
+
 def stage2_train_indices(prep, max_groups: int, seed: int) -> np.ndarray:
     """Training frames stage 2 meta-trains on: all, or ``max_groups`` whole pose groups per subject."""
     idx = prep.idx["train"]

@@ -34,10 +34,13 @@ maml:
   inner_lr_sweep: [0.00001, 0.001, 0.01, 0.03, 0.1, 0.3]
   correction_gain_ridge: 0.003
   correction_offset_ridge: 0.0
-  # the embedding readout after the gain and offset (webeyetrack/tracker/correction.py): ridge 8 was
-  # the best in sessions (docs/tracker/embedding_readout.md) but is off: on a face whose eyes do not
-  # move it turns frame noise into gaze movement (the relative ridge scales with the noise).
-  correction_embedding_ridge: null
+  # the embedding readout after the gain and offset (webeyetrack/tracker/correction.py): ridge 8,
+  # chosen on sessions 0-5 and checked on 6-11 (docs/tracker/embedding_readout.md). Its ridge is
+  # relative to max(the calibration's embedding variance, a floor of half the validation subjects'
+  # median still-head variance, written in the card at export), so a face whose eyes do not move
+  # (a still photo) is not read as gaze.
+  correction_embedding_ridge: 8.0
+  correction_embedding_floor_fraction: 0.5
 eval:
   repeats: 3
 export:

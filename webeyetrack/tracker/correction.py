@@ -28,9 +28,14 @@ are fewer samples than embedding dimensions):
 
     readout(e) = mean_r + (e - mean_e) W,   W = Xc^T (Xc Xc^T + ridge * N * s I)^-1 (R - mean_r)
 
-with Xc the centred calibration embeddings (N x D), R the residuals and s = trace(Xc Xc^T) / (N D)
-the mean variance of an embedding dimension, so the ridge means the same for any number of frames
-per dot. Unlike the gain it is fitted on frames: the residual is constant within a dot while the
+with Xc the centred calibration embeddings (N x D), R the residuals and
+s = max(trace(Xc Xc^T) / (N D), floor), the mean variance of an embedding dimension, so the ridge
+means the same for any number of frames per dot. The floor (card
+``output_correction.embedding_variance_floor``, written at export from the validation subjects'
+still-head windows, ``training/blazegaze/maml.py``'s ``embedding_variance_floor``) keeps the ridge
+absolute when the calibration embeddings hardly move: a face that does not look at the dots (a still
+photo, eyes that do not follow) varies only by frame noise, and a ridge relative to that noise would
+read the noise as gaze. With the floor its readout shrinks toward zero instead. Unlike the gain it is fitted on frames: the residual is constant within a dot while the
 embedding moves with noise, so the fit learns to ignore those directions. It is the person's
 linear read-out of the encoder where the head's few steps cannot reach (a face unlike the
 training faces). Only the embedding, not the head pose: the pose hardly varies during calibration,
@@ -135,7 +140,14 @@ def card_correction_options(card: dict) -> dict | None:
             raise ValueError(f"model card: output_correction.embedding_ridge must be a number > 0 or null, got {e!r}") from exc
         if not e > 0:
             raise ValueError(f"model card: output_correction.embedding_ridge must be > 0 (or absent), got {e!r}")
-    return {"gain_ridge": g, "offset_ridge": o, "embedding_ridge": e}
+    floor = oc.get("embedding_variance_floor", 0.0)
+    try:
+        floor = float(floor if floor is not None else 0.0)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"model card: output_correction.embedding_variance_floor must be a number >= 0, got {floor!r}") from exc
+    if not floor >= 0:
+        raise ValueError(f"model card: output_correction.embedding_variance_floor must be >= 0, got {floor!r}")
+    return {"gain_ridge": g, "offset_ridge": o, "embedding_ridge": e, "embedding_variance_floor": floor}
 
 
 #: The readout is fitted on at most this many samples, evenly spaced in their order (the dual
@@ -151,14 +163,17 @@ def readout_sample_indices(n: int, cap: int = READOUT_MAX_SAMPLES) -> np.ndarray
     return np.floor(np.arange(cap) * n / cap).astype(np.int64)
 
 
-def fit_embedding_readout(embeddings, residuals, ridge: float) -> EmbeddingReadout:
-    """Ridge regression of ``residuals`` (N, 2) on ``embeddings`` (N, D), see the module's docs."""
+def fit_embedding_readout(embeddings, residuals, ridge: float, variance_floor: float = 0.0) -> EmbeddingReadout:
+    """Ridge regression of ``residuals`` (N, 2) on ``embeddings`` (N, D), see the module's docs;
+    ``variance_floor``: the least per-dimension variance the ridge is relative to."""
     x = np.asarray(embeddings, dtype=np.float64)
     r = np.asarray(residuals, dtype=np.float64).reshape(-1, 2)
     if x.ndim != 2 or len(x) != len(r) or len(x) == 0:
         raise ValueError(f"fit_embedding_readout: need (N, D) embeddings and (N, 2) residuals, got {x.shape} and {r.shape}")
     if not ridge > 0:
         raise ValueError(f"fit_embedding_readout: ridge must be > 0, got {ridge}")
+    if not variance_floor >= 0:
+        raise ValueError(f"fit_embedding_readout: variance_floor must be >= 0, got {variance_floor}")
     keep = readout_sample_indices(len(x))
     x, r = x[keep], r[keep]
     n, d = x.shape
@@ -166,7 +181,7 @@ def fit_embedding_readout(embeddings, residuals, ridge: float) -> EmbeddingReado
     xc = x - mean
     mean_r = r.mean(axis=0)
     k = xc @ xc.T
-    s = float(np.trace(k)) / (n * d)
+    s = max(float(np.trace(k)) / (n * d), float(variance_floor))
     if s <= 1e-30:  # every embedding the same: nothing to read
         w = np.zeros((d, 2))
     else:
@@ -176,10 +191,10 @@ def fit_embedding_readout(embeddings, residuals, ridge: float) -> EmbeddingReado
 
 
 def fit_output_correction(pred, target, gain_ridge: float, offset_ridge: float, embedding_ridge: float | None = None,
-                          embeddings=None) -> OutputCorrection:
+                          embeddings=None, embedding_variance_floor: float = 0.0) -> OutputCorrection:
     """Fit on calibration answers ``pred`` (N, 2) and their ``target`` (N, 2), same space; samples
     of one dot share the exact same target. With ``embedding_ridge`` also the embedding readout on
-    the samples' ``embeddings`` (N, D)."""
+    the samples' ``embeddings`` (N, D), its ridge relative to at least ``embedding_variance_floor``."""
     p = np.asarray(pred, dtype=np.float64).reshape(-1, 2)
     t = np.asarray(target, dtype=np.float64).reshape(-1, 2)
     if len(p) == 0 or len(p) != len(t):
@@ -205,5 +220,5 @@ def fit_output_correction(pred, target, gain_ridge: float, offset_ridge: float, 
         return c
     if embeddings is None:
         raise ValueError("fit_output_correction: embedding_ridge needs the samples' embeddings")
-    readout = fit_embedding_readout(embeddings, t - c.apply(p), embedding_ridge)
+    readout = fit_embedding_readout(embeddings, t - c.apply(p), embedding_ridge, embedding_variance_floor)
     return OutputCorrection(c.mean_p, c.gain, c.offset, readout)

@@ -7,7 +7,8 @@
 // the adapted head's answers to the calibration samples, in the model's output space.
 // With the card's embedding_ridge, then the embedding readout: the residual t - corrected of each
 // calibration frame regressed on its embedding (ridge, dual form, ridge relative to the mean
-// variance per embedding dimension), added to the corrected answer: readout(e) = offset + (e - mean) W.
+// variance per embedding dimension, at least the card's embedding_variance_floor), added to the
+// corrected answer: readout(e) = offset + (e - mean) W.
 
 /**
  * @typedef {{mean: Float64Array | number[], weights: Float64Array | number[], offset: [number, number]}} EmbeddingReadout
@@ -17,7 +18,8 @@
 
 /**
  * The card's adaptation.output_correction, checked; null when the card has none.
- * @param {any} card @returns {{gainRidge: number, offsetRidge: number} | null}
+ * @param {any} card
+ * @returns {{gainRidge: number, offsetRidge: number, embeddingRidge: number | null, embeddingVarianceFloor: number} | null}
  */
 export function cardCorrectionOptions(card) {
   const oc = card?.adaptation?.output_correction;
@@ -31,7 +33,9 @@ export function cardCorrectionOptions(card) {
     e = Number(e);
     if (!(Number.isFinite(e) && e > 0)) throw new Error(`model card: output_correction.embedding_ridge must be a number > 0 (or absent), got ${JSON.stringify(oc.embedding_ridge)}`);
   }
-  return { gainRidge: g, offsetRidge: o, embeddingRidge: e };
+  const floor = Number(oc.embedding_variance_floor ?? 0);
+  if (!(Number.isFinite(floor) && floor >= 0)) throw new Error(`model card: output_correction.embedding_variance_floor must be a number >= 0, got ${JSON.stringify(oc.embedding_variance_floor)}`);
+  return { gainRidge: g, offsetRidge: o, embeddingRidge: e, embeddingVarianceFloor: floor };
 }
 
 /**
@@ -81,11 +85,13 @@ export function readoutSampleIndices(n, cap = READOUT_MAX_SAMPLES) {
  * @param {ArrayLike<number>[]} embeddings  N x D
  * @param {ArrayLike<number>[]} residuals  N x [x, y]
  * @param {number} ridge  > 0
+ * @param {number} [varianceFloor]  the least per-dimension variance the ridge is relative to
  * @returns {EmbeddingReadout}
  */
-export function fitEmbeddingReadout(embeddings, residuals, ridge) {
+export function fitEmbeddingReadout(embeddings, residuals, ridge, varianceFloor = 0) {
   if (!embeddings.length || embeddings.length !== residuals.length) throw new Error(`fitEmbeddingReadout: need matching non-empty arrays, got ${embeddings.length} and ${residuals.length}`);
   if (!(ridge > 0)) throw new Error(`fitEmbeddingReadout: ridge must be > 0, got ${ridge}`);
+  if (!(varianceFloor >= 0)) throw new Error(`fitEmbeddingReadout: varianceFloor must be >= 0, got ${varianceFloor}`);
   const keep = readoutSampleIndices(embeddings.length);
   if (keep.length < embeddings.length) {
     embeddings = keep.map((i) => embeddings[i]);
@@ -114,7 +120,7 @@ export function fitEmbeddingReadout(embeddings, residuals, ridge) {
     }
     trace += K[i * n + i];
   }
-  const s = trace / (n * d);
+  const s = Math.max(trace / (n * d), varianceFloor);
   const weights = new Float64Array(d * 2);
   if (s > 1e-30) {
     for (let i = 0; i < n; i++) K[i * n + i] += ridge * n * s;
@@ -147,10 +153,11 @@ export function applyEmbeddingReadout(r, embedding) {
 /**
  * @param {ArrayLike<number>[]} pred  N answers [x, y]
  * @param {ArrayLike<number>[]} target  N targets [x, y]
- * @param {{gainRidge: number, offsetRidge: number}} o
+ * @param {{gainRidge: number, offsetRidge: number, embeddingRidge?: number | null, embeddingVarianceFloor?: number}} o
+ * @param {ArrayLike<number>[] | null} [embeddings]  N embeddings (needed with embeddingRidge)
  * @returns {OutputCorrection}
  */
-export function fitOutputCorrection(pred, target, { gainRidge, offsetRidge, embeddingRidge = null }, embeddings = null) {
+export function fitOutputCorrection(pred, target, { gainRidge, offsetRidge, embeddingRidge = null, embeddingVarianceFloor = 0 }, embeddings = null) {
   const n = pred.length;
   if (!n || n !== target.length) throw new Error(`fitOutputCorrection: need matching non-empty arrays, got ${n} and ${target.length}`);
   // dots: samples with the exact same target
@@ -186,7 +193,7 @@ export function fitOutputCorrection(pred, target, { gainRidge, offsetRidge, embe
     const q = applyOutputCorrection(c, [p[0], p[1]]);
     return [target[i][0] - q[0], target[i][1] - q[1]];
   });
-  c.readout = fitEmbeddingReadout(embeddings, residuals, embeddingRidge);
+  c.readout = fitEmbeddingReadout(embeddings, residuals, embeddingRidge, embeddingVarianceFloor);
   return c;
 }
 

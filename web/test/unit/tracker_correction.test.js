@@ -26,7 +26,8 @@ test('the embedding readout matches Python on every shared case', () => {
   assert.ok(golden.embedding_cases.some((c) => c.pred.length > READOUT_MAX_SAMPLES), 'a case past the sample cap');
   assert.deepEqual(readoutSampleIndices(1000).slice(0, 4), [0, 2, 5, 8]);
   for (const c of golden.embedding_cases) {
-    const opts = cardCorrectionOptions({ adaptation: { output_correction: { gain_ridge: c.gain_ridge, offset_ridge: c.offset_ridge, embedding_ridge: c.embedding_ridge } } });
+    const opts = cardCorrectionOptions({ adaptation: { output_correction: { gain_ridge: c.gain_ridge, offset_ridge: c.offset_ridge, embedding_ridge: c.embedding_ridge, embedding_variance_floor: c.embedding_variance_floor } } });
+    assert.equal(opts.embeddingVarianceFloor, c.embedding_variance_floor);
     const got = fitOutputCorrection(c.pred, c.target, opts, c.embeddings);
     const want = c.correction.readout;
     const scale = Math.max(...want.weights.map(Math.abs), 1e-12);
@@ -41,6 +42,8 @@ test('the embedding readout matches Python on every shared case', () => {
   }
   assert.throws(() => checkCorrection({ meanP: [0, 0], gain: [0, 0], offset: [0, 0], readout: { mean: [1, 2], weights: [1], offset: [0, 0] } }), /readout/);
   assert.throws(() => cardCorrectionOptions({ adaptation: { output_correction: { gain_ridge: 0, offset_ridge: 0, embedding_ridge: -1 } } }), /embedding_ridge/);
+  assert.throws(() => cardCorrectionOptions({ adaptation: { output_correction: { gain_ridge: 0, offset_ridge: 0, embedding_ridge: 8, embedding_variance_floor: -1 } } }), /embedding_variance_floor/);
+  assert.equal(cardCorrectionOptions({ adaptation: { output_correction: { gain_ridge: 0, offset_ridge: 0 } } }).embeddingVarianceFloor, 0);
 });
 
 test('fit and apply match Python on every shared case', () => {
@@ -55,7 +58,7 @@ test('fit and apply match Python on every shared case', () => {
 
 test('card options and stored corrections are checked', () => {
   assert.equal(cardCorrectionOptions({ adaptation: {} }), null);
-  assert.deepEqual(cardCorrectionOptions({ adaptation: { output_correction: { gain_ridge: 0.01, offset_ridge: 0 } } }), { gainRidge: 0.01, offsetRidge: 0, embeddingRidge: null });
+  assert.deepEqual(cardCorrectionOptions({ adaptation: { output_correction: { gain_ridge: 0.01, offset_ridge: 0 } } }), { gainRidge: 0.01, offsetRidge: 0, embeddingRidge: null, embeddingVarianceFloor: 0 });
   assert.throws(() => cardCorrectionOptions({ adaptation: { output_correction: { gain_ridge: -1, offset_ridge: 0 } } }), /output_correction/);
   assert.throws(() => cardCorrectionOptions({ adaptation: { output_correction: { offset_ridge: 0 } } }), /output_correction/);
   assert.equal(checkCorrection(null), null);
