@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from webeyetrack.training.blazegaze.cli import _config
 
 from webeyetrack.cli import main
 
@@ -115,14 +116,12 @@ def test_export_writes_tfjs_models_and_card(run):
 def test_the_readouts_variance_floor_comes_from_validation_pose_groups(run):
     """The floor written in the card with the embedding readout: half the median variance of the
     validation subjects' still-head windows, from stage 2's cached embeddings, recomputed here."""
-    from webeyetrack.training.blazegaze.cli import _config
-    from webeyetrack.training.blazegaze.export import _embedding_floor
-    from webeyetrack.training.blazegaze.maml import embedding_variance_floor
+    from webeyetrack.training.blazegaze.maml import embedding_variance_floor, run_embedding_floor
     from webeyetrack.training.blazegaze.stage1 import Prepared
 
     cfg = _config(argparse.Namespace(config=str(TINY), set=[s for s in run["sets"] if s != "--set"]))
-    got = _embedding_floor(cfg, run["out"])
     prep = Prepared(cfg)
+    got = run_embedding_floor(cfg, prep)
     emb = np.load(run["out"] / "stage2" / "embeddings.npy")
     f = prep.ds.frames
     want = []
@@ -136,6 +135,24 @@ def test_the_readouts_variance_floor_comes_from_validation_pose_groups(run):
     assert got["floor"] == pytest.approx(0.5 * np.median(want), rel=1e-9) and got["floor"] > 0
     with pytest.raises(ValueError, match="no pose group"):
         embedding_variance_floor(emb, {"s": (np.arange(3), np.zeros(3))}, 9, 0.5)
+
+
+def test_eval_applies_the_readout_when_the_config_has_one(run, tmp_path):
+    """With ``maml.correction_embedding_ridge`` the corrected method is the card's whole correction:
+    from k = 3 its numbers differ from the gain and offset alone (on a copy of the run)."""
+    import shutil
+
+    from webeyetrack.training.blazegaze.evaluate import run_eval
+
+    copy = tmp_path / "run"
+    for sub in ("stage1", "stage2"):
+        shutil.copytree(run["out"] / sub, copy / sub)
+    sets = [s for s in run["sets"] if s != "--set" and not s.startswith("out_dir=")]
+    base = json.loads((run["out"] / "eval" / "results.json").read_text())["mean"]["blazegaze_corrected"]
+    cfg = _config(argparse.Namespace(config=str(TINY), set=[*sets, f"out_dir={copy}", "maml.correction_embedding_ridge=8"]))
+    got = run_eval(cfg)["mean"]["blazegaze_corrected"]
+    assert got["0"] == base["0"]  # no calibration, no correction
+    assert got["9"]["cm"] != base["9"]["cm"] and np.isfinite(got["9"]["cm"])
 
 
 def test_adaptation_matches_hand_written_sgd(run):

@@ -10,7 +10,9 @@ all poses and the query is the rest. Every method sees exactly the same calibrat
 * ``blazegaze``: meta-learned head adapted with the model card's SGD steps (k = 0: no adaptation);
 * ``blazegaze_corrected``: the same, then the output correction of the config's ridges
   (``maml.correction_*``, what the card ships; webeyetrack/tracker/correction.py) fitted on the k
-  calibration frames; equal to ``blazegaze`` when the config has no correction;
+  calibration frames, with the embedding readout and its variance floor when the config has one
+  (one frame per dot here, where the tracker has 10-20); equal to ``blazegaze`` when the config
+  has no correction;
 * ``blazegaze_stage1_head``: the same adaptation from the stage-1 head (shows what MAML adds);
 * ``webgazer``: :class:`~.baselines.WebGazerRidge` (k = 0: screen centre);
 * ``geometry_ridge``: :class:`~.baselines.GeometryRidge` (k = 0: population fit on training subjects).
@@ -42,7 +44,7 @@ from webeyetrack.tracker.correction import fit_output_correction
 from .baselines import GeometryRidge, WebGazerRidge, webgazer_features
 from .config import Config
 from .data import screen_size_cm, subject_identity
-from .maml import HeadMAML, compute_embeddings, load_stage2
+from .maml import HeadMAML, compute_embeddings, load_stage2, run_embedding_floor
 from .stage1 import Prepared, load_stage1
 
 GRID_ORDER = [(0, 0), (-1, -1), (1, 1), (1, -1), (-1, 1), (0, -1), (0, 1), (-1, 0), (1, 0)]
@@ -133,6 +135,10 @@ def run_eval(cfg: Config) -> dict:
             wf[int(i)] = v
     per: dict[str, dict[str, dict[int, list]]] = {}
     ridges = cfg.maml.correction_ridges()
+    readout = ()
+    if ridges is not None and cfg.maml.correction_embedding_ridge is not None:
+        readout = (cfg.maml.correction_embedding_ridge, run_embedding_floor(cfg, prep)["floor"])
+    d_emb = emb.shape[1]
     comp_res, comp_subj, comp_group = [], [], []
     rng = np.random.default_rng(cfg.seed + 99)
     for s in tqdm(subjects, desc="eval subjects", unit="subject"):
@@ -163,7 +169,12 @@ def run_eval(cfg: Config) -> dict:
                 p_k = maml.predict(w_k, feats[qry])
                 corrected = p_k
                 if k and ridges is not None:
-                    corrected = fit_output_correction(maml.predict(w_k, feats[c]), target[c], *ridges).apply(p_k)
+                    if readout:
+                        corrected = fit_output_correction(
+                            maml.predict(w_k, feats[c]), target[c], *ridges, readout[0], feats[c][:, :d_emb],
+                            readout[1]).apply(p_k, feats[qry][:, :d_emb])
+                    else:
+                        corrected = fit_output_correction(maml.predict(w_k, feats[c]), target[c], *ridges).apply(p_k)
                 preds = {
                     "blazegaze": p_k,
                     "blazegaze_corrected": corrected,

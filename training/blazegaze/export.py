@@ -159,7 +159,9 @@ def export_run(cfg: Config, models: BlazeGazeModels | None = None, out_dir: str 
             evaluations[mode] = {"protocol": r["protocol"], "subjects": r["subjects"], "mean": r["mean"]}
     floor = None
     if cfg.maml.correction_embedding_ridge is not None:
-        floor = _embedding_floor(cfg, run)
+        from .maml import run_embedding_floor
+
+        floor = run_embedding_floor(cfg)
     weight_bytes = sum(p.stat().st_size for p in out.glob("*.bin"))
     chosen = s2["chosen"]
     card = {
@@ -195,24 +197,6 @@ def export_run(cfg: Config, models: BlazeGazeModels | None = None, out_dir: str 
     }
     (out / "model_card.json").write_text(json.dumps(card, indent=2))
     return out
-
-
-def _embedding_floor(cfg: Config, run: Path) -> dict:
-    """The readout's variance floor from stage 2's cached embeddings of the validation subjects."""
-    import numpy as np
-
-    from .maml import embedding_variance_floor, subject_frames
-    from .stage1 import Prepared
-
-    path = run / "stage2" / "embeddings.npy"
-    if not path.exists():
-        raise FileNotFoundError(f"{path}: the embedding readout's variance floor needs stage 2's embeddings (run stage 2)")
-    prep = Prepared(cfg)
-    emb = np.load(path, mmap_mode="r")
-    if len(emb) != len(prep.ds):
-        raise ValueError(f"{path}: {len(emb)} rows for {len(prep.ds)} frames: the data changed since stage 2")
-    val = subject_frames(prep, "val") or subject_frames(prep, "train")
-    return embedding_variance_floor(emb, val, cfg.maml.support_size, cfg.maml.correction_embedding_floor_fraction)
 
 
 def clean_export(out: Path) -> None:

@@ -230,6 +230,22 @@ def embedding_variance_floor(emb: np.ndarray, subjects: dict[str, tuple[np.ndarr
             "pose_groups": len(per_group)}
 
 
+def run_embedding_floor(cfg: Config, prep=None) -> dict:
+    """The readout's variance floor of the run in ``cfg.out_dir``, from stage 2's cached
+    embeddings of the validation subjects (``prep``: the run's Prepared, loaded when None)."""
+    from .stage1 import Prepared
+
+    path = cfg.out_path / "stage2" / "embeddings.npy"
+    if not path.exists():
+        raise FileNotFoundError(f"{path}: the embedding readout's variance floor needs stage 2's embeddings (run stage 2)")
+    prep = prep or Prepared(cfg)
+    emb = np.load(path, mmap_mode="r")
+    if len(emb) != len(prep.ds):
+        raise ValueError(f"{path}: {len(emb)} rows for {len(prep.ds)} frames: the data changed since stage 2")
+    val = subject_frames(prep, "val") or subject_frames(prep, "train")
+    return embedding_variance_floor(emb, val, cfg.maml.support_size, cfg.maml.correction_embedding_floor_fraction)
+
+
 def stage2_train_indices(prep, max_groups: int, seed: int) -> np.ndarray:
     """Training frames stage 2 meta-trains on: all, or ``max_groups`` whole pose groups per subject."""
     idx = prep.idx["train"]
