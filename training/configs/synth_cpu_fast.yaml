@@ -54,6 +54,9 @@ export:
     72.2 M multiply-adds), appearance augmentation in stage 1 (colour gain, desaturation, gamma,
     blur). MAML 1000 steps on 12 pose groups per training subject, both support splits
     meta-trained and the one with the lower validation error kept; the output correction's ridges
-    (gain 0.003, offset 0) as for the previous model. Against the previous (paper-layout) model:
+    (gain 0.003, offset 0) as for the previous model, then (December 22, tenth session) the
+    embedding readout, ridge 8, with its variance floor from the validation subjects. Against the
+    previous (paper-layout) model:
     single frames 5.87 vs 6.01 cm at k = 9; synthetic sessions of 12 faces outside every training
-    set 2.29 / 2.81 cm (head still / moved) vs 2.38 / 2.68. Figures: docs/training/fast_layout/.
+    set 2.29 / 2.81 cm (head still / moved) vs 2.38 / 2.68, with the readout 1.80 / 2.50. Figures:
+    docs/training/fast_layout/, docs/tracker/embedding_readout.md.
