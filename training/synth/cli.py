@@ -41,6 +41,9 @@ def register(subparsers) -> None:
     d.add_argument("--out", type=Path, required=True)
     d.add_argument("--workers", type=int, default=1)
     d.add_argument("--subjects", type=int, default=60)
+    d.add_argument("--identities", default=None,
+                   help="comma-separated identities the subjects cycle through (default: the two photos); "
+                        "painted<K> is a painted face (training/synth/painted.py), painted<A>-<B> a range of them")
     d.add_argument("--shard-size", type=int, default=1000)
     d.add_argument("--poses-per-group", type=int, default=10, help="frames per still head pose (pose_group)")
     d.add_argument("--head-pose-method", choices=["paper", "perspective"], default=None,
@@ -99,10 +102,17 @@ def _session(args) -> int:
 
 
 def _dataset(args) -> int:
+    from webeyetrack.cli import CLIError
+
     from .dataset import write_dataset
+    from .identity import IdentityError, parse_identities
 
     _positive(args, "n", "workers", "subjects", "shard_size", "poses_per_group")
+    try:
+        identities = parse_identities(args.identities) if args.identities else None
+    except IdentityError as exc:
+        raise CLIError(str(exc)) from exc
     write_dataset(args.out, n=args.n, seed=args.seed, workers=args.workers, n_subjects=args.subjects,
                   shard_size=args.shard_size, poses_per_group=args.poses_per_group,
-                  head_pose_method=args.head_pose_method)
+                  head_pose_method=args.head_pose_method, identities=identities)
     return 0

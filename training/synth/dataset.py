@@ -160,11 +160,12 @@ def _render_task(args: tuple) -> dict:
 
 def write_dataset(out: Path, n: int, seed: int = 0, workers: int = 1, n_subjects: int = 60,
                   shard_size: int = 1000, poses_per_group: int = 10, progress: bool = True,
-                  head_pose_method: str | None = None) -> dict:
+                  head_pose_method: str | None = None, identities: tuple[str, ...] | None = None) -> dict:
     """Render ``n`` frames (rounded up to whole pose groups) into shards under ``out`` and write
     ``manifest.json``. Returns the manifest. ``head_pose_method`` is FrameGeometry's (default
     ``constants.HEAD_POSE_METHOD``); a model trained on the shards must be run with the same one,
-    which is why the manifest and the model card record it."""
+    which is why the manifest and the model card record it. ``identities``: what the subjects cycle
+    through (default: the two photos; see ``identity.parse_identities``)."""
     from webeyetrack import constants
 
     head_pose_method = head_pose_method or constants.HEAD_POSE_METHOD
@@ -176,7 +177,7 @@ def write_dataset(out: Path, n: int, seed: int = 0, workers: int = 1, n_subjects
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    names = subject_names(n_subjects)
+    names = subject_names(n_subjects, *([tuple(identities)] if identities else []))
     n_groups = -(-n // poses_per_group)
     # One task = one shard of at most shard_size frames; at least 4 tasks per worker so that
     # all workers stay busy and the progress bar moves.
@@ -211,6 +212,7 @@ def write_dataset(out: Path, n: int, seed: int = 0, workers: int = 1, n_subjects
         "skipped": skipped,
         "attempted": int(sum(r["attempted"] for r in results)),
         "generator": {**_config(seed, n_subjects, poses_per_group, head_pose_method), "workers": workers,
+                      "identities": sorted({n.rsplit("-v", 1)[0] for n in names}),
                       "seconds": round(time.perf_counter() - t0, 2)},
     }
     (out / "manifest.json").write_text(json.dumps(manifest, indent=2))

@@ -129,12 +129,17 @@ def _iris_diameter_px(lm: np.ndarray) -> float:
 
 @functools.lru_cache(maxsize=8)
 def load_identity(name: str, depth_blend: float = 0.5) -> Identity:
-    """Build (and cache) the identity for a package-shipped photo (see :data:`PHOTOS`).
+    """Build (and cache) the identity for a package-shipped photo (see :data:`PHOTOS`), or the
+    painted identity ``painted<K>`` (:mod:`.painted`).
 
     ``depth_blend`` is the weight of MediaPipe's own depth against the canonical face's (0..1).
     """
+    from .painted import is_painted, painted_identity
+
+    if is_painted(name):
+        return painted_identity(name)
     if name not in PHOTOS:
-        raise IdentityError(f"unknown identity {name!r}; known: {sorted(PHOTOS)}")
+        raise IdentityError(f"unknown identity {name!r}; known: {sorted(PHOTOS)} and painted<K> (training/synth/painted.py)")
     photo = PHOTOS[name]()
     from webeyetrack.landmarks import FaceLandmarker
 
@@ -441,6 +446,30 @@ def parse_subject(name: str, seed: int = 0) -> Subject:
         return make_subject(ident, int(v), seed)
     except ValueError as exc:
         raise IdentityError(f"bad subject name {name!r}; expected <identity>-v<number>") from exc
+
+
+def parse_identities(text: str) -> tuple[str, ...]:
+    """``"astronaut,painted0-3"`` -> ("astronaut", "painted0", "painted1", "painted2", "painted3");
+    every name checked (a photo of :data:`PHOTOS` or ``painted<K>``)."""
+    import re
+
+    from .painted import is_painted
+
+    out: list[str] = []
+    for part in (p.strip() for p in text.split(",")):
+        m = re.fullmatch(r"painted(\d+)-(\d+)", part)
+        if m:
+            a, b = int(m.group(1)), int(m.group(2))
+            if b < a:
+                raise IdentityError(f"bad identity range {part!r}: {b} < {a}")
+            out += [f"painted{k}" for k in range(a, b + 1)]
+        elif part in PHOTOS or is_painted(part):
+            out.append(part)
+        else:
+            raise IdentityError(f"unknown identity {part!r}; known: {sorted(PHOTOS)}, painted<K>, painted<A>-<B>")
+    if not out or len(set(out)) != len(out):
+        raise IdentityError(f"identities must be a non-empty list without repeats, got {text!r}")
+    return tuple(out)
 
 
 def subject_names(n: int, identities: tuple[str, ...] = tuple(PHOTOS)) -> list[str]:
