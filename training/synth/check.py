@@ -145,12 +145,13 @@ def render_speed(frames: int = 60, seed: int = 0) -> dict:
 
 
 def contact_sheet(path: Path, n_subjects: int = 60, seed: int = 0, cols: int = 10, cell: int = 160,
-                  progress: bool = True) -> dict:
+                  progress: bool = True, identities: tuple[str, ...] | None = None) -> dict:
     """One render per distinct subject, cropped around the eyes-and-face, true iris centres as
-    green crosses and MediaPipe's as red circles. Returns how many were detected."""
+    green crosses and MediaPipe's as red circles. Returns how many were detected. ``identities``:
+    what the subjects cycle through (default: the two photos)."""
     from webeyetrack.landmarks import FaceLandmarker
 
-    names = subject_names(n_subjects)
+    names = subject_names(n_subjects, *([tuple(identities)] if identities else []))
     sampler = FrameSampler(seed=seed + 1, subjects=tuple(names),
                            poses=PoseRanges(yaw=(-20, 20), pitch=(-12, 12), distance=(42, 55), x=(-4, 4), y=(0, 7)),
                            degradation=0.6)
