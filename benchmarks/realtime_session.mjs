@@ -4,7 +4,10 @@
 //
 //   node benchmarks/realtime_session.mjs [--sessions 2] [--subjects astronaut-v161,grace_hopper-v173]
 //        [--model models_tfjs/blazegaze] [--landmarks auto|cpu|face_mesh] [--fps 30] [--no-webgazer]
-//        [--no-python] [--out build/bench/realtime_session.json]
+//        [--no-python] [--hold-input default|on|off] [--out build/bench/realtime_session.json]
+//
+// --hold-input sets the frame loop's holdInput (frame_loop.js: keep the newest frame offered while
+// the landmark stage is busy, and start on it the moment the stage frees) instead of its default.
 //
 // Printed per session and pooled: per-stage medians (capture, landmarks, tracker worker: geometry,
 // eye patch, BlazeGaze), end-to-end gaze samples per wall-clock second, capture-to-sample latency
@@ -55,6 +58,7 @@ const { values: args } = parseArgs({
     model: { type: 'string', default: path.join(REPO_ROOT, 'models_tfjs', 'blazegaze') },
     landmarks: { type: 'string', default: 'auto' },
     fps: { type: 'string', default: '30' },
+    'hold-input': { type: 'string', default: 'default' },
     'free-ms': { type: 'string', default: '12000' },
     'no-webgazer': { type: 'boolean', default: false },
     'no-python': { type: 'boolean', default: false },
@@ -65,6 +69,7 @@ const nSessions = Number(args.sessions);
 const FPS = Number(args.fps);
 const FREE_MS = Number(args['free-ms']);
 if (!(nSessions >= 1 && FPS > 0 && FREE_MS > 0)) throw new Error('--sessions, --fps and --free-ms must be positive');
+if (!['default', 'on', 'off'].includes(args['hold-input'])) throw new Error('--hold-input must be default, on or off');
 const VIEW = { width: 1280, height: 720 };
 const SCREEN = { widthCm: 34, heightCm: 19, widthPx: VIEW.width, heightPx: VIEW.height, cameraOffsetCm: 1 };
 const SUBJECTS = args.subjects ? args.subjects.split(',').map((s) => s.trim()).filter(Boolean) : ['astronaut-v161', 'grace_hopper-v173', 'astronaut-v187', 'grace_hopper-v149'];
@@ -121,6 +126,16 @@ function prepareSession(i) {
   return s;
 }
 
+/** Load average and the page cache's dirty megabytes (Linux; null elsewhere), before a session. */
+function machineState() {
+  let dirtyMb = null;
+  try {
+    const m = /^Dirty:\s+(\d+) kB/m.exec(readFileSync('/proc/meminfo', 'utf8'));
+    if (m) dirtyMb = Math.round(Number(m[1]) / 1024);
+  } catch { /* not Linux */ }
+  return { load: os.loadavg(), dirtyMb };
+}
+
 /** Frame windows of a session in frame indices. */
 const frameWindows = (wins, fps) => wins.map((w) => ({ ...w, fromFrame: Math.round((w.fromMs * fps) / 1000), toFrame: Math.round((w.toMs * fps) / 1000) }));
 
@@ -138,9 +153,10 @@ async function runOurs(browser, serverUrl, s) {
   await page.goto(`${serverUrl}/api/health`);
   await page.addScriptTag({ content: codeReaderSource() });
   const n = s.truth.length;
-  const res = await page.evaluate(async ({ n, calib, focal, screen, code, landmarks }) => {
+  const res = await page.evaluate(async ({ n, calib, focal, screen, code, landmarks, holdInput }) => {
     const { WebEyeTrack } = await import('/static/webeyetrack.js');
     const tracker = await WebEyeTrack.create({ modelUrl: '/__rt_model__/', focalPx: focal, screen, landmarks, calibration: { bufferMs: 1e9 }, historyMs: 1e9, historyMax: 100000 });
+    if (holdInput !== null) tracker.loop.holdInput = holdInput;
     const samples = [];
     tracker.onGaze((smp) => samples.push({ t: smp.t, x: smp.x, y: smp.y, state: smp.state }));
     await tracker.start();
@@ -192,7 +208,8 @@ async function runOurs(browser, serverUrl, s) {
     const inPass = samples.filter((x) => x.t >= passStart.t && x.t <= passEnd.t);
     const scored = inPass.map((x) => ({ ...x, frame: frameOfT.get(Math.round(x.t * 1000)) ?? null }));
     return { info, stats, adapt, wallMs: passEnd.now - passStart.now, samples: scored, framesSeen: tOfFrame.size };
-  }, { n, fps: s.fps, calib: frameWindows(s.calib, s.fps), focal: s.script.focal_px ?? (320 / Math.tan(Math.PI / 6)), screen: SCREEN, code: CODE, landmarks: args.landmarks });
+  }, { n, fps: s.fps, calib: frameWindows(s.calib, s.fps), focal: s.script.focal_px ?? (320 / Math.tan(Math.PI / 6)), screen: SCREEN, code: CODE, landmarks: args.landmarks,
+    holdInput: args['hold-input'] === 'default' ? null : args['hold-input'] === 'on' });
   await page.close();
   return res;
 }
@@ -273,9 +290,10 @@ const server = await startServer();
 const results = [];
 try {
   for (const s of sessions) {
+    const before = machineState();
     const browser = await launchBrowser({ fakeVideo: s.coded });
     try {
-      console.log(`${s.name}: WebEyeTrack live ...`);
+      console.log(`${s.name}: WebEyeTrack live ... (load ${before.load.map((x) => x.toFixed(2)).join(' ')}, ${before.dirtyMb} MB waiting to be written to disk)`);
       const ours = await runOurs(browser, server.url, s);
       let wg = null;
       if (!args['no-webgazer']) {
@@ -292,7 +310,7 @@ try {
           personalise: ours.adapt,
           initial: scoreWindows(oursT, s.initial, s.script), final: scoreWindows(oursT, s.final, s.script),
         },
-        blocked: browser.blocked.length,
+        blocked: browser.blocked.length, machineBefore: before, holdInput: args['hold-input'],
       };
       if (wg) {
         const wgT = onTruthClock(wg.out, s);
