@@ -34,6 +34,8 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
+from webeyetrack.tracker.correction import PoseSubspace
+
 ROOT = Path(__file__).resolve().parents[1]
 # (label, width cm, height cm, camera above the top edge cm)
 SCREENS = [("15.6 in laptop", 34.0, 19.0, 1.0), ("24 in monitor", 53.1, 29.9, 2.0), ("13.3 in laptop", 28.6, 17.9, 0.7),
@@ -48,15 +50,29 @@ GRID = [("none", None), ("offset only", (1e12, 0.0)), ("gain 1", (1.0, 0.0)), ("
         # then the embedding readout (correction.py) at three ridges
         ("gain 0.003, embedding 4", (0.003, 0.0, 4.0)), ("gain 0.003, embedding 8", (0.003, 0.0, 8.0)),
         ("gain 0.003, embedding 16", (0.003, 0.0, 16.0))]
+#: with --pose-subspace: the readout's head-movement penalty (correction.py): (gain ridge, offset
+#: ridge, embedding ridge, weight mu, rank: the subspace's first rank directions)
+POSE_GRID = [(f"gain 0.003, embedding {e:g}, pose {mu:g} rank {k}", (0.003, 0.0, e, mu, k))
+             for k in (32, 128) for e in (2.0, 4.0, 8.0) for mu in (4.0, 16.0, 64.0)]
 RIDGE_KEYS = ("gain_ridge", "offset_ridge", "embedding_ridge")
 
 
-def correction_options(ridges, floor: float = 0.0) -> dict | None:
+def correction_options(ridges, floor: float = 0.0, pose_subspace=None) -> dict | None:
     """A GRID entry as GazeModel.correction_options (None: no correction); ``floor`` is the
-    readout's variance floor (the model card's ``embedding_variance_floor``)."""
+    readout's variance floor (the model card's ``embedding_variance_floor``); a 4th value is the
+    head-movement penalty's weight, with ``pose_subspace`` (a PoseSubspace)."""
     if ridges is None:
         return None
-    return {**dict(zip(RIDGE_KEYS, (*ridges, None)[:3], strict=True)), "embedding_variance_floor": floor}
+    o = {**dict(zip(RIDGE_KEYS, (*ridges, None)[:3], strict=True)), "embedding_variance_floor": floor}
+    if len(ridges) > 3:
+        if pose_subspace is None:
+            raise ValueError("a head-movement penalty needs --pose-subspace")
+        rank = ridges[4] if len(ridges) > 4 else len(pose_subspace.variances)
+        if rank > len(pose_subspace.variances):
+            raise ValueError(f"the pose subspace has {len(pose_subspace.variances)} directions, not {rank}")
+        sub = PoseSubspace(pose_subspace.basis[: rank * pose_subspace.dim], pose_subspace.variances[:rank])
+        o |= {"embedding_pose_weight": ridges[3], "embedding_pose_subspace": sub}
+    return o
 
 
 def card_floor(model_dir) -> float:
@@ -148,6 +164,12 @@ def score(tracker, ms, val, phases, size, cal):
     return still, moved, dot_accuracy(t, xy, cal, size)
 
 
+def shown(opts: dict) -> dict:
+    """correction options for printing (the subspace as its size)"""
+    ps = opts.get("embedding_pose_subspace")
+    return {**opts, "embedding_pose_subspace": f"{len(ps.variances)} x {ps.dim}"} if ps is not None else opts
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--model", default=str(ROOT / "models_tfjs" / "blazegaze"))
@@ -160,8 +182,17 @@ def main() -> int:
     ap.add_argument("--screens", choices=["cycle", "paired"], default="cycle",
                     help="screen per session: 'cycle' (i mod 6; with --identity one identity only ever gets the laptops, "
                          "the other the monitors) or 'paired' ((i // 2) mod 6: each identity sees every screen)")
+    ap.add_argument("--pose-subspace", help="JSON from benchmarks/readout_pose_subspace.py, or a model card with "
+                    "embedding_pose_subspace: adds the readout's head-movement penalty to the grid")
     ap.add_argument("--out", default=str(ROOT / "build" / "bench" / "calibration_correction.json"))
     a = ap.parse_args()
+
+    pose_subspace = None
+    if a.pose_subspace:  # readout_pose_subspace.py's JSON, or a model card that carries one
+        doc = json.loads(Path(a.pose_subspace).read_text())
+        sub = doc["subspace"] if "subspace" in doc else doc["adaptation"]["output_correction"]["embedding_pose_subspace"]
+        pose_subspace = PoseSubspace.from_dict(sub)
+    grid = GRID + (POSE_GRID if pose_subspace is not None else [])
 
     from webeyetrack.training.blazegaze.evaluate import GRID_ORDER
 
@@ -193,8 +224,8 @@ def main() -> int:
             tracker.add_calibration_point(w["target"], w["from"], w["to"], adapt=False)
         row = {"subject": script["subject"], "screen": label, "still": {}, "moved": {}}
         size = np.array([sc["width_cm"], sc["height_cm"]])
-        for name, ridges in GRID:
-            tracker.model.correction_options = correction_options(ridges, floor)
+        for name, ridges in grid:
+            tracker.model.correction_options = correction_options(ridges, floor, pose_subspace)
             tracker.personalise(ms[-1].t)
             row["still"][name], row["moved"][name], row.setdefault("calibration", {})[name] = score(
                 tracker, ms, val, phases, size, cal)
@@ -208,8 +239,8 @@ def main() -> int:
             tracker.collector.clear_points()
             for w in order[:k]:
                 tracker.add_calibration_point(w["target"], w["from"], w["to"], adapt=False)
-            for name, ridges in GRID:
-                tracker.model.correction_options = correction_options(ridges, floor)
+            for name, ridges in grid:
+                tracker.model.correction_options = correction_options(ridges, floor, pose_subspace)
                 if k:
                     tracker.personalise(ms[-1].t)
                 else:
@@ -224,7 +255,7 @@ def main() -> int:
 
     print(f"\nmodel {a.model}; {len(results)} sessions; accuracy (cm) of each dot's mean answer, mean over dots and sessions")
     print(f"{'correction (ridges x N)':26s} {'head still':>11s} {'head moved':>11s}   per session (still / moved)")
-    for name, _ in GRID:
+    for name, _ in grid:
         s = [r["still"][name] for r in results]
         m = [r["moved"][name] for r in results]
         per = "  ".join(f"{x:.1f}/{y:.1f}" for x, y in zip(s, m, strict=True))
@@ -232,16 +263,16 @@ def main() -> int:
     # the session measures of issue #13: calibration dots (seen by personalisation) vs the final dots
     # (head moved), and their ratio, per session and pooled
     print(f"\n{'correction':26s} {'calibration':>11s} {'final (moved)':>13s} {'ratio pooled':>12s}   per-session ratio")
-    for name, _ in GRID:
+    for name, _ in grid:
         c = np.array([r["calibration"][name] for r in results])
         m = np.array([r["moved"][name] for r in results])
         print(f"{name:26s} {np.nanmean(c):11.2f} {np.nanmean(m):13.2f} {np.nanmean(m) / np.nanmean(c):12.2f}   "
               + " ".join(f"{x:.2f}" for x in m / c))
-    mean_score = {n: np.nanmean([r["still"][n] for r in results] + [r["moved"][n] for r in results]) for n, _ in GRID}
+    mean_score = {n: np.nanmean([r["still"][n] for r in results] + [r["moved"][n] for r in results]) for n, _ in grid}
     best = min(mean_score, key=mean_score.get)
     print(f"lowest mean over both phases: {best} ({mean_score[best]:.2f} cm; none {mean_score['none']:.2f} cm); card: "
-          f"adaptation.output_correction = {correction_options(dict(GRID)[best], floor)}"
-          if dict(GRID)[best] else f"lowest mean over both phases: no correction ({mean_score[best]:.2f} cm)")
+          f"adaptation.output_correction = {shown(correction_options(dict(grid)[best], floor, pose_subspace))}"
+          if dict(grid)[best] else f"lowest mean over both phases: no correction ({mean_score[best]:.2f} cm)")
     print("\nerror vs calibration dots k (first k of centre, corners, edges), cm, head still / head moved")
     print(f"{'correction':26s} " + " ".join(f"{'k=' + str(k):>11s}" for k in KS))
     for name in ("none", best):
@@ -252,7 +283,7 @@ def main() -> int:
             cells.append(f"{st:5.2f}/{mv:5.2f}")
         print(f"{name:26s} " + " ".join(f"{c:>11s}" for c in cells))
     Path(a.out).parent.mkdir(parents=True, exist_ok=True)
-    Path(a.out).write_text(json.dumps({"model": a.model, "identity": a.identity, "screens": a.screens, "grid": [[n, r] for n, r in GRID], "best": best, "sessions": results}, indent=2))
+    Path(a.out).write_text(json.dumps({"model": a.model, "identity": a.identity, "screens": a.screens, "grid": [[n, r] for n, r in grid], "pose_subspace": a.pose_subspace, "best": best, "sessions": results}, indent=2))
     return 0
 
 

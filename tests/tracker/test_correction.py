@@ -8,7 +8,13 @@ import json
 import numpy as np
 import pytest
 
-from webeyetrack.tracker.correction import OutputCorrection, card_correction_options, fit_output_correction
+from webeyetrack.tracker.correction import (
+    OutputCorrection,
+    PoseSubspace,
+    card_correction_options,
+    fit_embedding_readout,
+    fit_output_correction,
+)
 from webeyetrack.tracker.gaze_model import GazeModel, ModelError
 
 from .conftest import TEST_MODEL
@@ -26,6 +32,10 @@ def test_shared_vectors_are_up_to_date():
     for g, w in zip(got["embedding_cases"], want["embedding_cases"], strict=True):
         for k in ("mean", "weights", "offset"):
             np.testing.assert_allclose(g["correction"]["readout"][k], w["correction"]["readout"][k], rtol=1e-9, atol=1e-12)
+        np.testing.assert_allclose(g["corrected"], w["corrected"], rtol=1e-9, atol=1e-12)
+    assert len(got["pose_cases"]) == len(want["pose_cases"]) >= 3
+    for g, w in zip(got["pose_cases"], want["pose_cases"], strict=True):
+        np.testing.assert_allclose(g["correction"]["readout"]["weights"], w["correction"]["readout"]["weights"], rtol=1e-9, atol=1e-12)
         np.testing.assert_allclose(g["corrected"], w["corrected"], rtol=1e-9, atol=1e-12)
 
 
@@ -154,6 +164,74 @@ def test_card_options_are_checked():
                 {"gain_ridge": 0, "offset_ridge": 0, "embedding_ridge": 8, "embedding_variance_floor": -1e-5},
                 {"gain_ridge": 0, "offset_ridge": 0, "embedding_ridge": 8, "embedding_variance_floor": "x"}):
         with pytest.raises(ValueError, match="output_correction"):
+            card_correction_options({"adaptation": {"output_correction": bad}})
+
+
+def _pose_subspace(rng, dim, rank):
+    q, _ = np.linalg.qr(rng.normal(size=(dim, rank)))
+    return PoseSubspace(tuple(q.T.reshape(-1)), tuple(rng.uniform(0.5, 2.0, rank)))
+
+
+def test_pose_penalty_is_the_penalised_least_squares_in_dual_form():
+    """The dual form with A = ridge s I + mu P equals the primal solution of
+    |Xc W - R|^2 + N (ridge s |W|^2 + mu tr(W^T P W)); mu = 0 is the plain readout."""
+    rng = np.random.default_rng(21)
+    n, dim = 50, 20
+    x, r = rng.normal(size=(n, dim)), rng.normal(size=(n, 2))
+    ps = _pose_subspace(rng, dim, 5)
+    got = np.asarray(fit_embedding_readout(x, r, 2.0, 0.0, ps, 1.5).weights).reshape(-1, 2)
+    xc = x - x.mean(axis=0)
+    s = np.trace(xc @ xc.T) / (n * dim)
+    u, v = ps.arrays
+    want = np.linalg.solve(xc.T @ xc + n * (2.0 * s * np.eye(dim) + 1.5 * u.T @ np.diag(v) @ u), xc.T @ (r - r.mean(axis=0)))
+    np.testing.assert_allclose(got, want, rtol=1e-9, atol=1e-12)
+    plain = fit_embedding_readout(x, r, 2.0)
+    np.testing.assert_array_equal(fit_embedding_readout(x, r, 2.0, 0.0, ps, 0.0).weights, plain.weights)
+    with pytest.raises(ValueError, match="pose"):
+        fit_embedding_readout(x, r, 2.0, 0.0, None, 1.0)
+    with pytest.raises(ValueError, match="pose"):
+        fit_embedding_readout(x[:, :10], r, 2.0, 0.0, ps, 1.0)
+
+
+def test_pose_penalty_keeps_a_head_movement_out_of_the_answer():
+    """The embedding carries the target (what the head missed) and, in other directions, where the
+    head is. A calibration with the head still cannot tell the readout to ignore the head
+    directions, but those directions are correlated with the target there by chance (a few frames
+    of sway); after the head moves, the plain readout's answer shifts with them, the penalised one
+    does not, and both still read the target."""
+    rng = np.random.default_rng(8)
+    dim, rank = 40, 4
+    ps = _pose_subspace(rng, dim, rank)
+    u, _ = ps.arrays
+    gaze_dirs = np.linalg.qr(np.concatenate([u.T, rng.normal(size=(dim, 2))], axis=1))[0][:, rank:].T  # orthogonal to U
+    tj = rng.uniform(-0.4, 0.4, (9, 2))
+    t = np.repeat(tj, 10, axis=0)
+    sway = 0.3 * np.repeat(rng.normal(size=(9, rank)), 10, axis=0)  # the head's sway, per dot, in the pose directions
+    e = t @ gaze_dirs + sway @ u + rng.normal(0, 0.05, (len(t), dim))
+    p = 0.5 * t
+    plain = fit_output_correction(p, t, 0.003, 0.0, 1.0, e)
+    pen = fit_output_correction(p, t, 0.003, 0.0, 1.0, e, 0.0, ps, 4.0)
+    qt = rng.uniform(-0.4, 0.4, (50, 2))
+    qe = qt @ gaze_dirs + rng.normal(0, 0.05, (50, dim))
+    moved = qe + 2.0 * u[0]  # the head has moved
+    shift = lambda c: np.abs(c.apply(0.5 * qt, moved) - c.apply(0.5 * qt, qe)).mean()  # noqa: E731
+    err = lambda c: np.abs(c.apply(0.5 * qt, qe) - qt).mean()  # noqa: E731
+    assert shift(pen) < 0.3 * shift(plain), (shift(pen), shift(plain))
+    assert err(pen) < 1.2 * err(plain) + 0.01, (err(pen), err(plain))
+
+
+def test_card_pose_subspace_is_checked():
+    rng = np.random.default_rng(3)
+    ps = _pose_subspace(rng, 6, 2)
+    oc = {"gain_ridge": 0.003, "offset_ridge": 0, "embedding_ridge": 8, "embedding_pose_weight": 1.0,
+          "embedding_pose_subspace": ps.to_dict()}
+    opts = card_correction_options({"adaptation": {"output_correction": oc}})
+    assert opts["embedding_pose_weight"] == 1.0
+    np.testing.assert_allclose(opts["embedding_pose_subspace"].arrays[0], ps.arrays[0])
+    for bad in ({**oc, "embedding_pose_weight": -1}, {**oc, "embedding_pose_subspace": None}, {**oc, "embedding_ridge": None},
+                {**oc, "embedding_pose_subspace": {"basis": [[1, 0], [1, 0]], "variances": [1, 1]}},
+                {**oc, "embedding_pose_subspace": {"basis": [[1, 0]], "variances": [1, 1]}}):
+        with pytest.raises(ValueError, match="output_correction|pose subspace"):
             card_correction_options({"adaptation": {"output_correction": bad}})
 
 

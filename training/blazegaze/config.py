@@ -183,6 +183,11 @@ class MAMLConfig:
     #: head, gaze over the screen), computed at export and written in the card. Below 1 so that real
     #: calibrations use their own variance; a face whose eyes do not move falls far below it.
     correction_embedding_floor_fraction: float = 0.5
+    #: The readout's head-movement penalty (correction.py): its weight mu (null: none) and the
+    #: rank of the subspace, measured at export from stage 2's embeddings of the validation
+    #: subjects' pose groups (maml.py's embedding_pose_subspace) and written in the card.
+    correction_embedding_pose_weight: float | None = None
+    correction_embedding_pose_rank: int = 32
 
     def correction_ridges(self) -> tuple[float, float] | None:
         """(gain ridge, offset ridge) of the output correction, or None when there is none."""

@@ -39,12 +39,12 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from webeyetrack.tracker.correction import fit_output_correction
+from webeyetrack.tracker.correction import PoseSubspace, fit_output_correction
 
 from .baselines import GeometryRidge, WebGazerRidge, webgazer_features
 from .config import Config
 from .data import screen_size_cm, subject_identity
-from .maml import HeadMAML, compute_embeddings, load_stage2, run_embedding_floor
+from .maml import HeadMAML, compute_embeddings, load_stage2, run_embedding_floor, run_embedding_pose_subspace
 from .stage1 import Prepared, load_stage1
 
 GRID_ORDER = [(0, 0), (-1, -1), (1, 1), (1, -1), (-1, 1), (0, -1), (0, 1), (-1, 0), (1, 0)]
@@ -138,6 +138,10 @@ def run_eval(cfg: Config) -> dict:
     readout = ()
     if ridges is not None and cfg.maml.correction_embedding_ridge is not None:
         readout = (cfg.maml.correction_embedding_ridge, run_embedding_floor(cfg, prep)["floor"])
+        if cfg.maml.correction_embedding_pose_weight is not None:
+            sub = run_embedding_pose_subspace(cfg, prep)
+            readout += (PoseSubspace(tuple(np.asarray(sub["basis"]).reshape(-1).tolist()), tuple(sub["variances"].tolist())),
+                        cfg.maml.correction_embedding_pose_weight)
     d_emb = emb.shape[1]
     comp_res, comp_subj, comp_group = [], [], []
     rng = np.random.default_rng(cfg.seed + 99)
@@ -172,7 +176,7 @@ def run_eval(cfg: Config) -> dict:
                     if readout:
                         corrected = fit_output_correction(
                             maml.predict(w_k, feats[c]), target[c], *ridges, readout[0], feats[c][:, :d_emb],
-                            readout[1]).apply(p_k, feats[qry][:, :d_emb])
+                            *readout[1:]).apply(p_k, feats[qry][:, :d_emb])
                     else:
                         corrected = fit_output_correction(maml.predict(w_k, feats[c]), target[c], *ridges).apply(p_k)
                 preds = {

@@ -64,11 +64,14 @@ def save_tfjs(model, out_dir: Path) -> None:
 
 def adaptation_procedure(lr: float, steps: int, support_mode: str, face_origin_scale_cm: float,
                          correction: tuple[float, float] | None = None, eye_norm: dict | None = None,
-                         embedding_ridge: float | None = None, embedding_floor: dict | None = None) -> dict:
+                         embedding_ridge: float | None = None, embedding_floor: dict | None = None,
+                         pose_weight: float | None = None, pose_subspace: dict | None = None) -> dict:
     """The on-device personalisation exactly as meta-training assumed it (model card section);
     ``correction`` = (gain ridge, offset ridge) of the output correction after the head steps;
     ``embedding_ridge``: the correction's embedding readout (None: none; needs ``correction``) and
     ``embedding_floor`` its variance floor (``maml.embedding_variance_floor``; needed with it);
+    ``pose_weight`` and ``pose_subspace`` (``maml.embedding_pose_subspace``): the readout's
+    head-movement penalty (None: none);
     ``eye_norm`` = names, mean and std of the eye features the head input carries (None: none)."""
     out = {
         "model": "head/model.json",
@@ -122,6 +125,22 @@ def adaptation_procedure(lr: float, steps: int, support_mode: str, face_origin_s
                 "readout(e) = mean_r + (e - mean_e) W, W = Xc^T (Xc Xc^T + embedding_ridge N s I)^-1 (R - mean_r), "
                 "Xc the centred embeddings, s = max(their mean variance per dimension, embedding_variance_floor), "
                 "added to the corrected answer")
+            if pose_weight is not None:
+                if pose_subspace is None:
+                    raise ValueError("the readout's head-movement penalty needs its subspace (maml.embedding_pose_subspace)")
+                oc["embedding_pose_weight"] = float(pose_weight)
+                oc["embedding_pose_subspace"] = {
+                    "basis": [[round(float(x), 7) for x in row] for row in pose_subspace["basis"]],
+                    "variances": [float(f"{v:.6g}") for v in pose_subspace["variances"]]}
+                oc["embedding_pose_subspace_source"] = {
+                    "what": "top principal directions of the validation subjects' per-pose-group embedding offsets, each "
+                            "subject's gaze regressed out (training/blazegaze/maml.py embedding_pose_subspace)",
+                    **{k: pose_subspace[k] for k in ("subjects", "pose_groups", "variance_share")}}
+                oc["method"] += (
+                    "; the readout minimises |Xc W - R|^2 / N + embedding_ridge s |W|^2 + embedding_pose_weight "
+                    "tr(W^T P W), P = basis^T diag(variances) basis, the embedding's covariance under head movement")
+        elif pose_weight is not None:
+            raise ValueError("the head-movement penalty acts on the embedding readout: set its ridge too")
     elif embedding_ridge is not None:
         raise ValueError("the embedding readout is part of the output correction: set the gain and offset ridges too")
     return out
@@ -162,6 +181,11 @@ def export_run(cfg: Config, models: BlazeGazeModels | None = None, out_dir: str 
         from .maml import run_embedding_floor
 
         floor = run_embedding_floor(cfg)
+    pose = None
+    if cfg.maml.correction_embedding_pose_weight is not None:
+        from .maml import run_embedding_pose_subspace
+
+        pose = run_embedding_pose_subspace(cfg)
     weight_bytes = sum(p.stat().st_size for p in out.glob("*.bin"))
     chosen = s2["chosen"]
     card = {
@@ -185,7 +209,7 @@ def export_run(cfg: Config, models: BlazeGazeModels | None = None, out_dir: str 
         "adaptation": adaptation_procedure(
             float(chosen["inner_lr"]), int(chosen["inner_steps"]), chosen["support_mode"], cfg.data.face_origin_scale_cm,
             cfg.maml.correction_ridges(), (s1.get("data") or {}).get("eye_features"), cfg.maml.correction_embedding_ridge,
-            floor),
+            floor, cfg.maml.correction_embedding_pose_weight, pose),
         "training": {
             "data": s1.get("data"),
             "stage1": {"epochs_run": len(s1.get("history", [])), "best_val_gaze_loss": s1.get("best_val_gaze_loss"),

@@ -230,6 +230,47 @@ def embedding_variance_floor(emb: np.ndarray, subjects: dict[str, tuple[np.ndarr
             "pose_groups": len(per_group)}
 
 
+def embedding_pose_subspace(emb: np.ndarray, subject: np.ndarray, pose_group: np.ndarray, target: np.ndarray,
+                            rank: int, min_frames: int = 4) -> dict:
+    """How head movements move the embedding, for the readout's head-movement penalty
+    (``webeyetrack/tracker/correction.py``): per subject, the embeddings ``emb`` (N, D) of its pose
+    clusters are modelled as ``e = c_group + t B_subject`` (a cluster's offset plus a linear effect
+    of the gaze target ``t``, (N, 2), shared by the subject's clusters and fitted on the
+    within-cluster deviations), and the cluster offsets, centred per subject, are what moving the
+    head does to the embedding at equal gaze. Returns the top ``rank`` principal directions of those
+    offsets (``basis``, rank x D, orthonormal rows) and their variances (per offset, with one degree
+    of freedom per subject removed), with counts and the share of the offsets' variance they hold.
+    Clusters of fewer than ``min_frames`` frames and subjects with one cluster are left out."""
+    emb = np.asarray(emb, dtype=np.float64)
+    target = np.asarray(target, dtype=np.float64).reshape(-1, 2)
+    offsets, n_subjects = [], 0
+    for s in np.unique(subject):
+        ids = np.flatnonzero(subject == s)
+        groups = [g for g in np.unique(pose_group[ids]) if (pose_group[ids] == g).sum() >= min_frames]
+        if len(groups) < 2:
+            continue
+        gi = [ids[pose_group[ids] == g] for g in groups]
+        e_mean = np.stack([emb[i].mean(axis=0) for i in gi])
+        t_mean = np.stack([target[i].mean(axis=0) for i in gi])
+        ec = np.concatenate([emb[i] - m for i, m in zip(gi, e_mean, strict=True)])
+        tc = np.concatenate([target[i] - m for i, m in zip(gi, t_mean, strict=True)])
+        b = np.linalg.solve(tc.T @ tc + 1e-9 * np.eye(2), tc.T @ ec)  # 2 x D, the gaze effect
+        c = e_mean - t_mean @ b
+        offsets.append(c - c.mean(axis=0))
+        n_subjects += 1
+    if not offsets:
+        raise ValueError(f"embedding pose subspace: no subject has two pose clusters of {min_frames} frames")
+    c = np.concatenate(offsets)
+    dof = len(c) - n_subjects
+    if dof < 1:
+        raise ValueError("embedding pose subspace: too few pose clusters")
+    _, sv, vt = np.linalg.svd(c, full_matrices=False)
+    rank = min(rank, len(sv))
+    var = sv**2 / dof
+    return {"basis": vt[:rank], "variances": var[:rank], "subjects": n_subjects, "pose_groups": len(c),
+            "variance_share": float(var[:rank].sum() / var.sum()), "total_variance": float(var.sum())}
+
+
 def run_embedding_floor(cfg: Config, prep=None) -> dict:
     """The readout's variance floor of the run in ``cfg.out_dir``, from stage 2's cached
     embeddings of the validation subjects (``prep``: the run's Prepared, loaded when None)."""
@@ -244,6 +285,25 @@ def run_embedding_floor(cfg: Config, prep=None) -> dict:
         raise ValueError(f"{path}: {len(emb)} rows for {len(prep.ds)} frames: the data changed since stage 2")
     val = subject_frames(prep, "val") or subject_frames(prep, "train")
     return embedding_variance_floor(emb, val, cfg.maml.support_size, cfg.maml.correction_embedding_floor_fraction)
+
+
+def run_embedding_pose_subspace(cfg: Config, prep=None) -> dict:
+    """The readout's head-movement subspace of the run in ``cfg.out_dir`` (``embedding_pose_subspace``
+    on stage 2's cached embeddings of the validation subjects, the training subjects when there are
+    none), rank ``maml.correction_embedding_pose_rank``."""
+    from .stage1 import Prepared
+
+    path = cfg.out_path / "stage2" / "embeddings.npy"
+    if not path.exists():
+        raise FileNotFoundError(f"{path}: the readout's pose subspace needs stage 2's embeddings (run stage 2)")
+    prep = prep or Prepared(cfg)
+    emb = np.load(path, mmap_mode="r")
+    if len(emb) != len(prep.ds):
+        raise ValueError(f"{path}: {len(emb)} rows for {len(prep.ds)} frames: the data changed since stage 2")
+    idx = prep.idx["val"] if len(prep.idx["val"]) else prep.idx["train"]
+    f = prep.ds.frames
+    return embedding_pose_subspace(np.asarray(emb[idx]), np.asarray([str(s) for s in f["subject"][idx]]),
+                                   np.asarray(f["pose_group"][idx]), prep.target[idx], cfg.maml.correction_embedding_pose_rank)
 
 
 def stage2_train_indices(prep, max_groups: int, seed: int) -> np.ndarray:

@@ -39,7 +39,27 @@ read the noise as gaze. With the floor its readout shrinks toward zero instead. 
 embedding moves with noise, so the fit learns to ignore those directions. It is the person's
 linear read-out of the encoder where the head's few steps cannot reach (a face unlike the
 training faces). Only the embedding, not the head pose: the pose hardly varies during calibration,
-and extrapolating it is the head's job. Chosen, like the ridges above, on synthetic sessions
+and extrapolating it is the head's job.
+
+**Head-movement penalty** (card ``output_correction.embedding_pose_subspace`` and
+``embedding_pose_weight``, optional). A calibration sees the head in one place, so nothing in it
+says how the readout should answer once the head has moved; but a head movement moves the embedding
+too (the eye patch's appearance, the gaze angle to the same dot), and a readout fitted on still-head
+frames turns that shift into an error of its own. The card carries the directions in which head
+movements move the embedding and how much, measured on the training faces: the covariance
+``P = U^T diag(v) U`` (rank m) of per-pose-cluster embedding offsets once each subject's gaze is
+regressed out (``training/blazegaze/maml.py``'s ``embedding_pose_subspace``). The readout then
+minimises, with mu = ``embedding_pose_weight``,
+
+    |Xc W - R|^2 / N + ridge * s * |W|^2 + mu * tr(W^T P W)
+
+where the last term is the mean squared change of the readout's answer that a typical head movement
+would cause: mu = 1 weighs that change like the calibration's own misfit. In dual form, with
+``A = ridge s I + mu P`` (inverted in closed form through U's orthonormal rows),
+
+    W = A^-1 Xc^T (Xc A^-1 Xc^T + N I)^-1 (R - mean_r)
+
+which is the plain readout above when mu = 0. Chosen, like the ridges above, on synthetic sessions
 (``benchmarks/calibration_correction.py``). Hand-written for the same reason: a closed form of a
 few lines, identical in both languages.
 """
@@ -85,6 +105,47 @@ class EmbeddingReadout:
         if not d:
             return None
         return cls(tuple(float(v) for v in d["mean"]), tuple(float(v) for v in d["weights"]), tuple(float(v) for v in d["offset"]))
+
+
+@dataclass(frozen=True)
+class PoseSubspace:
+    """``P = U^T diag(variances) U``: how head movements move the embedding (module docs). ``basis``
+    is U, m orthonormal rows of D values, row-major, flattened."""
+
+    basis: tuple[float, ...]
+    variances: tuple[float, ...]
+
+    def __post_init__(self):
+        m = len(self.variances)
+        if m == 0 or len(self.basis) % m or not all(v >= 0 for v in self.variances):
+            raise ValueError(f"pose subspace: {len(self.basis)} basis values do not make {m} rows, or a variance is negative")
+
+    @property
+    def dim(self) -> int:
+        return len(self.basis) // len(self.variances)
+
+    @functools.cached_property
+    def arrays(self) -> tuple[np.ndarray, np.ndarray]:
+        """(U as m x D, variances as m)"""
+        return np.asarray(self.basis, dtype=np.float64).reshape(len(self.variances), -1), np.asarray(self.variances, dtype=np.float64)
+
+    def to_dict(self) -> dict:
+        u, v = self.arrays
+        return {"basis": [[float(x) for x in row] for row in u], "variances": [float(x) for x in v]}
+
+    @classmethod
+    def from_dict(cls, d: dict) -> PoseSubspace:
+        try:
+            rows = [[float(x) for x in row] for row in d["basis"]]
+            var = [float(x) for x in d["variances"]]
+        except (KeyError, TypeError, ValueError) as exc:
+            raise ValueError(f"pose subspace: needs 'basis' (m rows of D numbers) and 'variances' (m numbers): {exc}") from exc
+        if len(rows) != len(var) or len({len(r) for r in rows}) != 1:
+            raise ValueError(f"pose subspace: {len(rows)} basis rows (of lengths {sorted({len(r) for r in rows})}) for {len(var)} variances")
+        u = np.asarray(rows)
+        if not np.allclose(u @ u.T, np.eye(len(rows)), atol=1e-4):
+            raise ValueError("pose subspace: the basis rows must be orthonormal")
+        return cls(tuple(u.reshape(-1).tolist()), tuple(var))
 
 
 @dataclass(frozen=True)
@@ -147,7 +208,22 @@ def card_correction_options(card: dict) -> dict | None:
         raise ValueError(f"model card: output_correction.embedding_variance_floor must be a number >= 0, got {floor!r}") from exc
     if not floor >= 0:
         raise ValueError(f"model card: output_correction.embedding_variance_floor must be >= 0, got {floor!r}")
-    return {"gain_ridge": g, "offset_ridge": o, "embedding_ridge": e, "embedding_variance_floor": floor}
+    opts = {"gain_ridge": g, "offset_ridge": o, "embedding_ridge": e, "embedding_variance_floor": floor}
+    mu = oc.get("embedding_pose_weight")
+    if mu is not None:
+        try:
+            mu = float(mu)
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"model card: output_correction.embedding_pose_weight must be a number >= 0, got {mu!r}") from exc
+        if not mu >= 0:
+            raise ValueError(f"model card: output_correction.embedding_pose_weight must be >= 0, got {mu!r}")
+        if oc.get("embedding_pose_subspace") is None:
+            raise ValueError("model card: output_correction.embedding_pose_weight needs embedding_pose_subspace")
+        if e is None:
+            raise ValueError("model card: output_correction.embedding_pose_weight needs embedding_ridge (it acts on the readout)")
+        opts["embedding_pose_weight"] = mu
+        opts["embedding_pose_subspace"] = PoseSubspace.from_dict(oc["embedding_pose_subspace"])
+    return opts
 
 
 #: The readout is fitted on at most this many samples, evenly spaced in their order (the dual
@@ -163,9 +239,11 @@ def readout_sample_indices(n: int, cap: int = READOUT_MAX_SAMPLES) -> np.ndarray
     return np.floor(np.arange(cap) * n / cap).astype(np.int64)
 
 
-def fit_embedding_readout(embeddings, residuals, ridge: float, variance_floor: float = 0.0) -> EmbeddingReadout:
+def fit_embedding_readout(embeddings, residuals, ridge: float, variance_floor: float = 0.0,
+                          pose_subspace: PoseSubspace | None = None, pose_weight: float = 0.0) -> EmbeddingReadout:
     """Ridge regression of ``residuals`` (N, 2) on ``embeddings`` (N, D), see the module's docs;
-    ``variance_floor``: the least per-dimension variance the ridge is relative to."""
+    ``variance_floor``: the least per-dimension variance the ridge is relative to; ``pose_subspace``
+    and ``pose_weight`` (mu): the head-movement penalty."""
     x = np.asarray(embeddings, dtype=np.float64)
     r = np.asarray(residuals, dtype=np.float64).reshape(-1, 2)
     if x.ndim != 2 or len(x) != len(r) or len(x) == 0:
@@ -174,6 +252,10 @@ def fit_embedding_readout(embeddings, residuals, ridge: float, variance_floor: f
         raise ValueError(f"fit_embedding_readout: ridge must be > 0, got {ridge}")
     if not variance_floor >= 0:
         raise ValueError(f"fit_embedding_readout: variance_floor must be >= 0, got {variance_floor}")
+    if not pose_weight >= 0:
+        raise ValueError(f"fit_embedding_readout: pose_weight must be >= 0, got {pose_weight}")
+    if pose_weight > 0 and (pose_subspace is None or pose_subspace.dim != x.shape[1]):
+        raise ValueError(f"fit_embedding_readout: pose_weight needs a pose subspace of {x.shape[1]} dimensions")
     keep = readout_sample_indices(len(x))
     x, r = x[keep], r[keep]
     n, d = x.shape
@@ -184,6 +266,14 @@ def fit_embedding_readout(embeddings, residuals, ridge: float, variance_floor: f
     s = max(float(np.trace(k)) / (n * d), float(variance_floor))
     if s <= 1e-30:  # every embedding the same: nothing to read
         w = np.zeros((d, 2))
+    elif pose_weight > 0:
+        # A = ridge s I + mu U^T diag(v) U; A^-1 = (I - U^T diag(c) U) / (ridge s), c = mu v / (ridge s + mu v)
+        u, v = pose_subspace.arrays
+        lam = ridge * s
+        c = pose_weight * v / (lam + pose_weight * v)
+        y = (xc - ((xc @ u.T) * c) @ u) / lam  # Xc A^-1 (N x D)
+        alpha = np.linalg.solve(y @ xc.T + n * np.eye(n), r - mean_r)
+        w = y.T @ alpha
     else:
         alpha = np.linalg.solve(k + ridge * n * s * np.eye(n), r - mean_r)
         w = xc.T @ alpha
@@ -191,7 +281,8 @@ def fit_embedding_readout(embeddings, residuals, ridge: float, variance_floor: f
 
 
 def fit_output_correction(pred, target, gain_ridge: float, offset_ridge: float, embedding_ridge: float | None = None,
-                          embeddings=None, embedding_variance_floor: float = 0.0) -> OutputCorrection:
+                          embeddings=None, embedding_variance_floor: float = 0.0,
+                          embedding_pose_subspace: PoseSubspace | None = None, embedding_pose_weight: float = 0.0) -> OutputCorrection:
     """Fit on calibration answers ``pred`` (N, 2) and their ``target`` (N, 2), same space; samples
     of one dot share the exact same target. With ``embedding_ridge`` also the embedding readout on
     the samples' ``embeddings`` (N, D), its ridge relative to at least ``embedding_variance_floor``."""
@@ -220,5 +311,6 @@ def fit_output_correction(pred, target, gain_ridge: float, offset_ridge: float, 
         return c
     if embeddings is None:
         raise ValueError("fit_output_correction: embedding_ridge needs the samples' embeddings")
-    readout = fit_embedding_readout(embeddings, t - c.apply(p), embedding_ridge, embedding_variance_floor)
+    readout = fit_embedding_readout(embeddings, t - c.apply(p), embedding_ridge, embedding_variance_floor,
+                                    embedding_pose_subspace, embedding_pose_weight)
     return OutputCorrection(c.mean_p, c.gain, c.offset, readout)

@@ -9,17 +9,50 @@
 // calibration frame regressed on its embedding (ridge, dual form, ridge relative to the mean
 // variance per embedding dimension, at least the card's embedding_variance_floor), added to the
 // corrected answer: readout(e) = offset + (e - mean) W.
+// With the card's embedding_pose_subspace and embedding_pose_weight (mu), the readout's
+// head-movement penalty mu tr(W^T P W), P = U^T diag(v) U: the directions in which moving the head
+// moves the embedding (correction.py explains it); still the dual form, with
+// A = ridge s I + mu P inverted in closed form: W = A^-1 Xc^T (Xc A^-1 Xc^T + N I)^-1 (R - meanR).
 
 /**
  * @typedef {{mean: Float64Array | number[], weights: Float64Array | number[], offset: [number, number]}} EmbeddingReadout
  *   weights: D x 2, row-major
  * @typedef {{meanP: [number, number], gain: [number, number], offset: [number, number], readout?: EmbeddingReadout | null}} OutputCorrection
+ * @typedef {{basis: Float64Array, variances: Float64Array, rank: number, dim: number}} PoseSubspace
+ *   basis: rank x dim orthonormal rows, row-major
  */
+
+/**
+ * The card's embedding_pose_subspace, checked (correction.py's PoseSubspace.from_dict).
+ * @param {any} d  {basis: number[][], variances: number[]}
+ * @returns {PoseSubspace}
+ */
+export function parsePoseSubspace(d) {
+  const rows = d?.basis, v = d?.variances;
+  if (!Array.isArray(rows) || !Array.isArray(v) || !rows.length || rows.length !== v.length) {
+    throw new Error('pose subspace: needs \'basis\' (m rows of D numbers) and \'variances\' (m numbers)');
+  }
+  const dim = rows[0]?.length ?? 0;
+  if (!dim || rows.some((r) => !Array.isArray(r) || r.length !== dim)) throw new Error('pose subspace: basis rows of different lengths');
+  const basis = new Float64Array(rows.length * dim);
+  rows.forEach((r, i) => r.forEach((x, k) => { basis[i * dim + k] = Number(x); }));
+  const variances = Float64Array.from(v, Number);
+  if (![...basis, ...variances].every(Number.isFinite) || variances.some((x) => x < 0)) throw new Error('pose subspace: values must be finite, variances >= 0');
+  for (let i = 0; i < rows.length; i++) {
+    for (let j = 0; j <= i; j++) {
+      let dot = 0;
+      for (let k = 0; k < dim; k++) dot += basis[i * dim + k] * basis[j * dim + k];
+      if (Math.abs(dot - (i === j ? 1 : 0)) > 1e-4) throw new Error('pose subspace: the basis rows must be orthonormal');
+    }
+  }
+  return { basis, variances, rank: rows.length, dim };
+}
 
 /**
  * The card's adaptation.output_correction, checked; null when the card has none.
  * @param {any} card
- * @returns {{gainRidge: number, offsetRidge: number, embeddingRidge: number | null, embeddingVarianceFloor: number} | null}
+ * @returns {{gainRidge: number, offsetRidge: number, embeddingRidge: number | null, embeddingVarianceFloor: number,
+ *   embeddingPoseWeight?: number, embeddingPoseSubspace?: PoseSubspace} | null}
  */
 export function cardCorrectionOptions(card) {
   const oc = card?.adaptation?.output_correction;
@@ -35,7 +68,17 @@ export function cardCorrectionOptions(card) {
   }
   const floor = Number(oc.embedding_variance_floor ?? 0);
   if (!(Number.isFinite(floor) && floor >= 0)) throw new Error(`model card: output_correction.embedding_variance_floor must be a number >= 0, got ${JSON.stringify(oc.embedding_variance_floor)}`);
-  return { gainRidge: g, offsetRidge: o, embeddingRidge: e, embeddingVarianceFloor: floor };
+  /** @type {{gainRidge: number, offsetRidge: number, embeddingRidge: number | null, embeddingVarianceFloor: number, embeddingPoseWeight?: number, embeddingPoseSubspace?: PoseSubspace}} */
+  const opts = { gainRidge: g, offsetRidge: o, embeddingRidge: e, embeddingVarianceFloor: floor };
+  if (oc.embedding_pose_weight !== undefined && oc.embedding_pose_weight !== null) {
+    const mu = Number(oc.embedding_pose_weight);
+    if (!(Number.isFinite(mu) && mu >= 0)) throw new Error(`model card: output_correction.embedding_pose_weight must be a number >= 0, got ${JSON.stringify(oc.embedding_pose_weight)}`);
+    if (oc.embedding_pose_subspace === undefined || oc.embedding_pose_subspace === null) throw new Error('model card: output_correction.embedding_pose_weight needs embedding_pose_subspace');
+    if (e === null) throw new Error('model card: output_correction.embedding_pose_weight needs embedding_ridge (it acts on the readout)');
+    opts.embeddingPoseWeight = mu;
+    opts.embeddingPoseSubspace = parsePoseSubspace(oc.embedding_pose_subspace);
+  }
+  return opts;
 }
 
 /**
@@ -86,12 +129,18 @@ export function readoutSampleIndices(n, cap = READOUT_MAX_SAMPLES) {
  * @param {ArrayLike<number>[]} residuals  N x [x, y]
  * @param {number} ridge  > 0
  * @param {number} [varianceFloor]  the least per-dimension variance the ridge is relative to
+ * @param {PoseSubspace | null} [poseSubspace]  with poseWeight > 0: the head-movement penalty
+ * @param {number} [poseWeight]  mu
  * @returns {EmbeddingReadout}
  */
-export function fitEmbeddingReadout(embeddings, residuals, ridge, varianceFloor = 0) {
+export function fitEmbeddingReadout(embeddings, residuals, ridge, varianceFloor = 0, poseSubspace = null, poseWeight = 0) {
   if (!embeddings.length || embeddings.length !== residuals.length) throw new Error(`fitEmbeddingReadout: need matching non-empty arrays, got ${embeddings.length} and ${residuals.length}`);
   if (!(ridge > 0)) throw new Error(`fitEmbeddingReadout: ridge must be > 0, got ${ridge}`);
   if (!(varianceFloor >= 0)) throw new Error(`fitEmbeddingReadout: varianceFloor must be >= 0, got ${varianceFloor}`);
+  if (!(poseWeight >= 0)) throw new Error(`fitEmbeddingReadout: poseWeight must be >= 0, got ${poseWeight}`);
+  if (poseWeight > 0 && (!poseSubspace || poseSubspace.dim !== embeddings[0].length)) {
+    throw new Error(`fitEmbeddingReadout: poseWeight needs a pose subspace of ${embeddings[0].length} dimensions`);
+  }
   const keep = readoutSampleIndices(embeddings.length);
   if (keep.length < embeddings.length) {
     embeddings = keep.map((i) => embeddings[i]);
@@ -122,7 +171,46 @@ export function fitEmbeddingReadout(embeddings, residuals, ridge, varianceFloor 
   }
   const s = Math.max(trace / (n * d), varianceFloor);
   const weights = new Float64Array(d * 2);
-  if (s > 1e-30) {
+  if (s > 1e-30 && poseWeight > 0 && poseSubspace) {
+    // Y = Xc A^-1 = (Xc - (Xc U^T) diag(c) U) / (ridge s), c = mu v / (ridge s + mu v); then
+    // alpha = (Y Xc^T + N I)^-1 (R - meanR), W = Y^T alpha
+    const { basis: u, variances: v, rank: m } = poseSubspace;
+    const lam = ridge * s;
+    const c = Float64Array.from(v, (x) => (poseWeight * x) / (lam + poseWeight * x));
+    const y = new Float64Array(n * d);
+    const proj = new Float64Array(m);
+    for (let i = 0; i < n; i++) {
+      for (let a = 0; a < m; a++) {
+        let p = 0;
+        for (let k = 0; k < d; k++) p += xc[i * d + k] * u[a * d + k];
+        proj[a] = p * c[a];
+      }
+      for (let k = 0; k < d; k++) {
+        let q = xc[i * d + k];
+        for (let a = 0; a < m; a++) q -= proj[a] * u[a * d + k];
+        y[i * d + k] = q / lam;
+      }
+    }
+    const G = new Float64Array(n * n);
+    for (let i = 0; i < n; i++) {
+      for (let j = 0; j <= i; j++) {
+        let g = 0;
+        for (let k = 0; k < d; k++) g += y[i * d + k] * xc[j * d + k];
+        G[i * n + j] = g;
+        G[j * n + i] = g;
+      }
+      G[i * n + i] += n;
+    }
+    const alpha = new Float64Array(n * 2);
+    residuals.forEach((r, i) => { alpha[2 * i] = r[0] - meanR[0]; alpha[2 * i + 1] = r[1] - meanR[1]; });
+    choleskySolve(G, alpha, n);
+    for (let i = 0; i < n; i++) {
+      for (let k = 0; k < d; k++) {
+        weights[2 * k] += y[i * d + k] * alpha[2 * i];
+        weights[2 * k + 1] += y[i * d + k] * alpha[2 * i + 1];
+      }
+    }
+  } else if (s > 1e-30) {
     for (let i = 0; i < n; i++) K[i * n + i] += ridge * n * s;
     const alpha = new Float64Array(n * 2);
     residuals.forEach((r, i) => { alpha[2 * i] = r[0] - meanR[0]; alpha[2 * i + 1] = r[1] - meanR[1]; });
@@ -153,11 +241,12 @@ export function applyEmbeddingReadout(r, embedding) {
 /**
  * @param {ArrayLike<number>[]} pred  N answers [x, y]
  * @param {ArrayLike<number>[]} target  N targets [x, y]
- * @param {{gainRidge: number, offsetRidge: number, embeddingRidge?: number | null, embeddingVarianceFloor?: number}} o
+ * @param {{gainRidge: number, offsetRidge: number, embeddingRidge?: number | null, embeddingVarianceFloor?: number,
+ *   embeddingPoseWeight?: number, embeddingPoseSubspace?: PoseSubspace | null}} o
  * @param {ArrayLike<number>[] | null} [embeddings]  N embeddings (needed with embeddingRidge)
  * @returns {OutputCorrection}
  */
-export function fitOutputCorrection(pred, target, { gainRidge, offsetRidge, embeddingRidge = null, embeddingVarianceFloor = 0 }, embeddings = null) {
+export function fitOutputCorrection(pred, target, { gainRidge, offsetRidge, embeddingRidge = null, embeddingVarianceFloor = 0, embeddingPoseWeight = 0, embeddingPoseSubspace = null }, embeddings = null) {
   const n = pred.length;
   if (!n || n !== target.length) throw new Error(`fitOutputCorrection: need matching non-empty arrays, got ${n} and ${target.length}`);
   // dots: samples with the exact same target
@@ -193,7 +282,7 @@ export function fitOutputCorrection(pred, target, { gainRidge, offsetRidge, embe
     const q = applyOutputCorrection(c, [p[0], p[1]]);
     return [target[i][0] - q[0], target[i][1] - q[1]];
   });
-  c.readout = fitEmbeddingReadout(embeddings, residuals, embeddingRidge, embeddingVarianceFloor);
+  c.readout = fitEmbeddingReadout(embeddings, residuals, embeddingRidge, embeddingVarianceFloor, embeddingPoseSubspace, embeddingPoseWeight);
   return c;
 }
 

@@ -46,6 +46,31 @@ test('the embedding readout matches Python on every shared case', () => {
   assert.equal(cardCorrectionOptions({ adaptation: { output_correction: { gain_ridge: 0, offset_ridge: 0 } } }).embeddingVarianceFloor, 0);
 });
 
+test('the readout\'s head-movement penalty matches Python on every shared case', () => {
+  assert.ok(golden.pose_cases.length >= 3);
+  for (const c of golden.pose_cases) {
+    const opts = cardCorrectionOptions({ adaptation: { output_correction: {
+      gain_ridge: c.gain_ridge, offset_ridge: c.offset_ridge, embedding_ridge: c.embedding_ridge,
+      embedding_pose_weight: c.embedding_pose_weight, embedding_pose_subspace: c.embedding_pose_subspace } } });
+    assert.equal(opts.embeddingPoseWeight, c.embedding_pose_weight);
+    assert.equal(opts.embeddingPoseSubspace.rank, c.embedding_pose_subspace.variances.length);
+    const got = fitOutputCorrection(c.pred, c.target, opts, c.embeddings);
+    const want = c.correction.readout;
+    const scale = Math.max(...want.weights.map(Math.abs), 1e-12);
+    Array.from(got.readout.weights).forEach((v, i) => assert.ok(Math.abs(v - want.weights[i]) <= 1e-9 * scale, `weights[${i}]: ${v} vs ${want.weights[i]}`));
+    c.query.forEach((q, i) => close(applyOutputCorrection(got, q, c.query_embeddings[i]), c.corrected[i], 1e-9, 'corrected'));
+    // without the penalty the same fit is another readout
+    const plain = fitOutputCorrection(c.pred, c.target, { ...opts, embeddingPoseWeight: 0 }, c.embeddings);
+    assert.ok(Array.from(plain.readout.weights).some((v, i) => Math.abs(v - want.weights[i]) > 1e-3 * scale), 'the penalty changes the readout');
+  }
+  const oc = golden.pose_cases[0];
+  const base = { gain_ridge: 0.003, offset_ridge: 0, embedding_ridge: 8, embedding_pose_weight: 1, embedding_pose_subspace: oc.embedding_pose_subspace };
+  for (const bad of [{ ...base, embedding_pose_weight: -1 }, { ...base, embedding_pose_subspace: null }, { ...base, embedding_ridge: null },
+    { ...base, embedding_pose_subspace: { basis: [[1, 0], [1, 0]], variances: [1, 1] } }, { ...base, embedding_pose_subspace: { basis: [[1, 0]], variances: [1, 1] } }]) {
+    assert.throws(() => cardCorrectionOptions({ adaptation: { output_correction: bad } }), /output_correction|pose subspace/);
+  }
+});
+
 test('fit and apply match Python on every shared case', () => {
   for (const c of golden.cases) {
     const got = fitOutputCorrection(c.pred, c.target, { gainRidge: c.gain_ridge, offsetRidge: c.offset_ridge });
