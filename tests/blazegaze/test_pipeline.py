@@ -155,6 +155,41 @@ def test_eval_applies_the_readout_when_the_config_has_one(run, tmp_path):
     assert got["9"]["cm"] != base["9"]["cm"] and np.isfinite(got["9"]["cm"])
 
 
+def test_export_writes_the_readouts_pose_subspace_from_validation_pose_groups(run, tmp_path):
+    """With ``maml.correction_embedding_pose_weight`` the card carries the head-movement subspace
+    (orthonormal rows, variances sorted, from the validation subjects' pose groups) and both the
+    card check and the Python tracker's model accept it; on a copy of the run."""
+    import shutil
+
+    from webeyetrack.training.blazegaze.export import export_run
+    from webeyetrack.training.blazegaze.maml import embedding_pose_subspace, run_embedding_pose_subspace
+
+    from webeyetrack.tracker.correction import card_correction_options
+    from webeyetrack.tracker.gaze_model import GazeModel
+
+    copy = tmp_path / "run"
+    for sub in ("stage1", "stage2", "eval"):
+        shutil.copytree(run["out"] / sub, copy / sub)
+    sets = [s for s in run["sets"] if s != "--set" and not s.startswith("out_dir=")]
+    cfg = _config(argparse.Namespace(config=str(TINY), set=[*sets, f"out_dir={copy}", "maml.correction_embedding_ridge=8",
+                                                            "maml.correction_embedding_pose_weight=4", "maml.correction_embedding_pose_rank=3"]))
+    sub = run_embedding_pose_subspace(cfg)
+    u, v = np.asarray(sub["basis"]), np.asarray(sub["variances"])
+    assert u.shape[0] == 3 and len(v) == 3
+    np.testing.assert_allclose(u @ u.T, np.eye(3), atol=1e-9)
+    assert np.all(np.diff(v) <= 0) and v[0] > 0 and 0 < sub["variance_share"] <= 1
+    out = export_run(cfg, out_dir=tmp_path / "tfjs")
+    card = json.loads((out / "model_card.json").read_text())
+    oc = card["adaptation"]["output_correction"]
+    assert oc["embedding_pose_weight"] == 4.0 and len(oc["embedding_pose_subspace"]["variances"]) == 3
+    assert u.shape[1] == card["embedding_dim"]
+    opts = card_correction_options(card)
+    assert opts["embedding_pose_weight"] == 4.0 and opts["embedding_pose_subspace"].dim == u.shape[1]
+    assert GazeModel(out).correction_options["embedding_pose_weight"] == 4.0
+    with pytest.raises(ValueError, match="two pose clusters"):
+        embedding_pose_subspace(np.zeros((4, 3)), np.array(["a"] * 4), np.zeros(4, int), np.zeros((4, 2)), 2)
+
+
 def test_adaptation_matches_hand_written_sgd(run):
     """HeadMAML.adapt_weights == plain NumPy backprop of the card's loss (the browser's procedure)."""
     from webeyetrack.training.blazegaze.config import load_config
