@@ -4,10 +4,11 @@
 //
 //   node benchmarks/realtime_session.mjs [--sessions 2] [--subjects astronaut-v161,grace_hopper-v173]
 //        [--model models_tfjs/blazegaze] [--landmarks auto|cpu|face_mesh] [--fps 30] [--no-webgazer]
-//        [--no-python] [--hold-input default|on|off] [--out build/bench/realtime_session.json]
+//        [--no-python] [--hold-input default|on|off|adaptive] [--out build/bench/realtime_session.json]
 //
-// --hold-input sets the frame loop's holdInput (frame_loop.js: keep the newest frame offered while
-// the landmark stage is busy, and start on it the moment the stage frees) instead of its default.
+// --hold-input sets the tracker's holdInput option (frame_loop.js: keep the newest frame offered
+// while the landmark stage is busy and start on it the moment the stage frees; 'adaptive': only
+// while the stage keeps up with the camera) instead of its default.
 //
 // Printed per session and pooled: per-stage medians (capture, landmarks, tracker worker: geometry,
 // eye patch, BlazeGaze), end-to-end gaze samples per wall-clock second, capture-to-sample latency
@@ -69,7 +70,7 @@ const nSessions = Number(args.sessions);
 const FPS = Number(args.fps);
 const FREE_MS = Number(args['free-ms']);
 if (!(nSessions >= 1 && FPS > 0 && FREE_MS > 0)) throw new Error('--sessions, --fps and --free-ms must be positive');
-if (!['default', 'on', 'off'].includes(args['hold-input'])) throw new Error('--hold-input must be default, on or off');
+if (!['default', 'on', 'off', 'adaptive'].includes(args['hold-input'])) throw new Error('--hold-input must be default, on, off or adaptive');
 const VIEW = { width: 1280, height: 720 };
 const SCREEN = { widthCm: 34, heightCm: 19, widthPx: VIEW.width, heightPx: VIEW.height, cameraOffsetCm: 1 };
 const SUBJECTS = args.subjects ? args.subjects.split(',').map((s) => s.trim()).filter(Boolean) : ['astronaut-v161', 'grace_hopper-v173', 'astronaut-v187', 'grace_hopper-v149'];
@@ -155,8 +156,7 @@ async function runOurs(browser, serverUrl, s) {
   const n = s.truth.length;
   const res = await page.evaluate(async ({ n, calib, focal, screen, code, landmarks, holdInput }) => {
     const { WebEyeTrack } = await import('/static/webeyetrack.js');
-    const tracker = await WebEyeTrack.create({ modelUrl: '/__rt_model__/', focalPx: focal, screen, landmarks, calibration: { bufferMs: 1e9 }, historyMs: 1e9, historyMax: 100000 });
-    if (holdInput !== null) tracker.loop.holdInput = holdInput;
+    const tracker = await WebEyeTrack.create({ modelUrl: '/__rt_model__/', focalPx: focal, screen, landmarks, calibration: { bufferMs: 1e9 }, historyMs: 1e9, historyMax: 100000, holdInput });
     const samples = [];
     tracker.onGaze((smp) => samples.push({ t: smp.t, x: smp.x, y: smp.y, state: smp.state }));
     await tracker.start();
@@ -209,7 +209,7 @@ async function runOurs(browser, serverUrl, s) {
     const scored = inPass.map((x) => ({ ...x, frame: frameOfT.get(Math.round(x.t * 1000)) ?? null }));
     return { info, stats, adapt, wallMs: passEnd.now - passStart.now, samples: scored, framesSeen: tOfFrame.size };
   }, { n, fps: s.fps, calib: frameWindows(s.calib, s.fps), focal: s.script.focal_px ?? (320 / Math.tan(Math.PI / 6)), screen: SCREEN, code: CODE, landmarks: args.landmarks,
-    holdInput: args['hold-input'] === 'default' ? null : args['hold-input'] === 'on' });
+    holdInput: { default: null, on: true, off: false, adaptive: 'adaptive' }[args['hold-input']] });
   await page.close();
   return res;
 }

@@ -15,7 +15,14 @@
 // A main-thread stage (face_mesh on WebGL) blocks the page: no video frame callback runs meanwhile,
 // so a held frame would be as old as the whole landmark run when it starts. Then (holdInput false,
 // the default for where === 'main') a frame offered while the stage is busy is dropped at once and
-// the next camera frame after the stage frees goes in: fresher frames, at most one frame of idling. For each delivered frame the
+// the next camera frame after the stage frees goes in: fresher frames, at most one frame of idling.
+//
+// holdInput 'adaptive' holds only while the landmark stage keeps up with the camera (its median
+// over the last runs below the camera's frame interval). A stage slower than the camera would run
+// back to back on held frames, and on a machine with two cores that slows every thread enough to
+// keep it slower than the camera (docs/tracker/realtime.md, "Two regimes"); then the loop takes
+// the next camera frame instead, the stage idles a little, and holding resumes once it keeps up.
+// For each delivered frame the
 // loop measures the capture-to-result latency and the per-stage times, and keeps the last
 // `window` of each (by count) for p50 / p95.
 //
@@ -56,8 +63,8 @@ import { RollingWindow } from './stats.js';
  * @property {(result: import('./result.js').TrackerResult, timings: LoopTimings) => void} deliver
  * @property {() => number} [now]  ms clock [performance.now]
  * @property {number} [window=120]  frames kept for the latency and stage percentiles
- * @property {boolean} [holdInput]  keep the newest frame offered while the landmark stage is busy
- *   [true for a worker stage, false for a main-thread one]
+ * @property {boolean | 'adaptive'} [holdInput]  keep the newest frame offered while the landmark stage is busy
+ *   [true for a worker stage, false for a main-thread one]; 'adaptive': only while the stage keeps up with the camera
  * @property {(err: unknown) => void} [onError]  a frame failed in a stage [console.error]
  */
 
@@ -74,7 +81,14 @@ export class FrameLoop {
   constructor(o) {
     this.landmarks = o.landmarks;
     /** hold a frame offered while the landmark stage is busy (see the top of this file) */
+    /** @type {boolean | 'adaptive'} */
     this.holdInput = o.holdInput ?? o.landmarks.where !== 'main';
+    /** the camera's frame interval (ms, running mean of the offered frames' time steps); null before two frames */
+    this.frameIntervalMs = null;
+    /** @type {number | null} */
+    this.lastOfferT = null;
+    /** the landmark stage's last run times ('adaptive' holding) */
+    this.landmarkRuns = new RollingWindow(30);
     this.process = o.process;
     this.deliver = o.deliver;
     this.now = o.now ?? (() => performance.now());
@@ -105,6 +119,13 @@ export class FrameLoop {
     return this.drops.landmarksBusy + this.drops.superseded;
   }
 
+  /** Whether a frame offered while the landmark stage is busy is held now (see holdInput). */
+  get holding() {
+    if (this.holdInput !== 'adaptive') return Boolean(this.holdInput);
+    const lm = this.landmarkRuns.percentile(50);
+    return lm === null || this.frameIntervalMs === null || lm < this.frameIntervalMs;
+  }
+
   /** True when no frame is in either stage or in the slot. */
   get idle() {
     return !this.landmarkBusy && !this.trackerBusy && !this.waiting && !this.pending;
@@ -119,7 +140,12 @@ export class FrameLoop {
    * @returns {boolean}  false when the frame was dropped without being captured
    */
   offer(capture, tMs, captureMs = this.now()) {
-    if (this.stepping || (this.landmarkBusy && !this.holdInput)) {
+    if (this.lastOfferT !== null) {
+      const d = tMs - this.lastOfferT;
+      if (d > 0 && d < 1000) this.frameIntervalMs = this.frameIntervalMs === null ? d : 0.9 * this.frameIntervalMs + 0.1 * d;
+    }
+    this.lastOfferT = tMs;
+    if (this.stepping || (this.landmarkBusy && !this.holding)) {
       this.drops.landmarksBusy++;
       return false;
     }
@@ -150,6 +176,10 @@ export class FrameLoop {
     this._landmarks(capture, tMs, captureMs).then((frame) => {
       this.landmarkBusy = false;
       if (frame) this._hand(frame);
+      if (this.pending && !this.holding) { // the stage no longer keeps up: wait for the next camera frame
+        this._dropPending();
+        this.drops.landmarksBusy++;
+      }
       const next = this.pending;
       if (next) {
         this.pending = null;
@@ -218,6 +248,7 @@ export class FrameLoop {
       bitmap = await capture();
       const c1 = this.now();
       const out = await this.landmarks.detect(bitmap, tMs);
+      this.landmarkRuns.push(out.ms);
       if (out.bitmap !== bitmap) bitmap = null; // the stage consumed it (a worker stage read its pixels)
       return {
         tMs, captureMs, landmarks: out.result, bitmap: out.bitmap, pixels: out.pixels,

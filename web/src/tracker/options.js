@@ -42,6 +42,8 @@ import { LANDMARK_CHOICES } from './landmark_stage.js';
  * @property {number} [historyMs=120000]  GazeSamples kept for validationReport(), by age...
  * @property {number} [historyMax=10000]  ...and at most this many
  * @property {number} [statsWindow=120]  frames over which lastTimings' latency p50 / p95 are taken
+ * @property {boolean | 'adaptive' | null} [holdInput=null]  the frame loop's holdInput (frame_loop.js): hold the
+ *   newest frame offered while landmarks run; null: true for the CPU (worker) landmark path, false on the main thread
  */
 
 export const TRACKER_DEFAULTS = Object.freeze({
@@ -70,6 +72,7 @@ export const TRACKER_DEFAULTS = Object.freeze({
   historyMs: 120000,
   historyMax: 10000,
   statsWindow: 120,
+  holdInput: null,
 });
 
 /**
@@ -90,6 +93,7 @@ export function resolveOptions(options = {}, display = globalThis.screen) {
   }
   if (!['wasm', 'webgl', 'cpu'].includes(opts.backend)) throw new RangeError(`backend must be wasm, webgl or cpu, got ${opts.backend}`);
   if (!LANDMARK_CHOICES.includes(opts.landmarks)) throw new RangeError(`landmarks must be one of ${LANDMARK_CHOICES.join(', ')}, got ${opts.landmarks}`);
+  if (![null, true, false, 'adaptive'].includes(opts.holdInput)) throw new RangeError(`holdInput must be true, false, 'adaptive' or null, got ${opts.holdInput}`);
   for (const k of ['historyMax', 'statsWindow']) if (!(Number.isInteger(opts[k]) && opts[k] >= 1)) throw new RangeError(`${k} must be an integer >= 1, got ${opts[k]}`);
   opts.screen = {
     widthCm: DEFAULT_SCREEN_WIDTH_CM, heightCm: DEFAULT_SCREEN_HEIGHT_CM, cameraOffsetCm: DEFAULT_CAMERA_OFFSET_CM,

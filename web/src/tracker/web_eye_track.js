@@ -61,6 +61,7 @@ export class WebEyeTrack {
       process: (frame) => this._track(frame),
       deliver: (result, timings) => this._deliver(result, timings),
       window: opts.statsWindow,
+      holdInput: opts.holdInput ?? undefined,
     });
     /** @type {import('./video_source.js').VideoSource | null} */
     this.source = null;

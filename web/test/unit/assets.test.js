@@ -42,6 +42,12 @@ test('resolveOptions: assetBase fills the asset options not given; without it th
   assert.equal(d.assetBase, null);
 });
 
+test('resolveOptions: holdInput is null (the loop chooses), true, false or adaptive', () => {
+  assert.equal(resolveOptions({}, DISPLAY).holdInput, null);
+  for (const v of [true, false, 'adaptive']) assert.equal(resolveOptions({ holdInput: v }, DISPLAY).holdInput, v);
+  for (const v of ['yes', 1, 0]) assert.throws(() => resolveOptions({ holdInput: v }, DISPLAY), /holdInput/);
+});
+
 test('the packaged face_geometry.json loads and equals the one `webeyetrack build-assets` writes', { skip: !existsSync(path.join(ROOT, 'webeyetrack', 'assets', 'face_geometry.json')) && 'webeyetrack build-assets not run' }, () => {
   const packaged = JSON.parse(readFileSync(path.join(ROOT, 'web', 'assets', 'face_geometry.json'), 'utf8'));
   const built = JSON.parse(readFileSync(path.join(ROOT, 'webeyetrack', 'assets', 'face_geometry.json'), 'utf8'));

@@ -33,19 +33,24 @@ class FakeBitmap {
 }
 
 /** A loop whose landmark stage takes `lmMs` and tracker stage `trMs` (per frame, or functions of the frame number). */
-function rig({ lmMs, trMs, window = 120, where = 'worker', failLandmarks = () => false, failTracker = () => false }) {
+function rig({ lmMs, trMs, window = 120, where = 'worker', holdInput = undefined, failLandmarks = () => false, failTracker = () => false }) {
   const sim = new Sim();
   const bitmaps = [];
   const delivered = [];
   const errors = [];
   let lmActive = 0, trActive = 0, overlap = 0;
+  /** [start, end] of every landmark run */
+  const runs = [];
   const landmarks = {
     where, backend: 'fake',
     async detect(bitmap, tMs) {
+      const run = [sim.t, null];
+      runs.push(run);
       lmActive++;
       if (trActive) overlap++;
       const ms = typeof lmMs === 'function' ? lmMs(tMs) : lmMs;
       await sim.sleep(ms);
+      run[1] = sim.t;
       lmActive--;
       if (failLandmarks(tMs)) throw new Error(`landmarks failed on ${tMs}`);
       return { result: { facePresent: true, landmarksPx: new Float64Array(3), numFaces: 1, width: 640, height: 480 }, bitmap, pixels: null, ms };
@@ -56,6 +61,7 @@ function rig({ lmMs, trMs, window = 120, where = 'worker', failLandmarks = () =>
     landmarks,
     now: sim.now,
     window,
+    holdInput,
     async process(frame) {
       trActive++;
       if (lmActive) overlap++;
@@ -80,7 +86,7 @@ function rig({ lmMs, trMs, window = 120, where = 'worker', failLandmarks = () =>
       });
     }
   };
-  return { sim, loop, delivered, errors, bitmaps, camera, get offered() { return offered; }, get overlap() { return overlap; } };
+  return { sim, loop, delivered, errors, bitmaps, camera, runs, get offered() { return offered; }, get overlap() { return overlap; } };
 }
 
 test('stages overlap: throughput is the slowest stage (landmarks 100 ms, tracker 60 ms), not their sum', async () => {
@@ -121,6 +127,31 @@ test('a main-thread landmark stage: no frame is held (it would be stale), the ne
   assert.equal(s.latency.p50, 160, 'capture to result: landmarks + tracker, no frame waits');
   assert.equal(s.latency.p95, 160);
   assert.ok(r.overlap > 50, 'the stages still overlap');
+});
+
+test('adaptive holding: held frames while the landmark stage keeps up with the camera, none once it is slower', async () => {
+  /** idle time between one landmark run's end and the next one's start, per run after the first */
+  const gaps = (r) => r.runs.slice(1).map((run, i) => run[0] - r.runs[i][1]);
+  // slower than the camera (45 ms against 33): holding runs it back to back, adaptive leaves gaps
+  const held = rig({ lmMs: 45, trMs: 10, holdInput: true });
+  const adaptive = rig({ lmMs: 45, trMs: 10, holdInput: 'adaptive' });
+  for (const r of [held, adaptive]) { r.camera(30, 10); await r.sim.run(20000); await r.loop.drain(); }
+  assert.ok(gaps(held).every((g) => g === 0), 'held: every run starts the moment the previous ends');
+  const idle = gaps(adaptive).slice(2);
+  assert.ok(idle.every((g) => g > 0), 'adaptive: the stage waits for the next camera frame');
+  assert.ok(adaptive.loop.frameIntervalMs > 33.2 && adaptive.loop.frameIntervalMs < 33.5, `${adaptive.loop.frameIntervalMs}`);
+  assert.equal(adaptive.loop.holding, false);
+  const s = adaptive.loop.stats();
+  assert.equal(adaptive.offered, s.frames + s.dropped + s.failed, 'every frame delivered, dropped or failed');
+  assert.ok(adaptive.bitmaps.every((b) => b.closed), 'dropped frames\' bitmaps are closed');
+  assert.ok(s.latency.p95 <= 45 + 10 + 1e-9, `no frame waits: latency p95 ${s.latency.p95}`);
+  // keeping up (25 ms), or slow at first and then keeping up: adaptive holds again
+  const fast = rig({ lmMs: 25, trMs: 10, holdInput: 'adaptive' });
+  const recovers = rig({ lmMs: (t) => (t < 3000 ? 45 : 25), trMs: 10, holdInput: 'adaptive' });
+  for (const r of [fast, recovers]) { r.camera(30, 10); await r.sim.run(20000); await r.loop.drain(); }
+  assert.equal(fast.loop.holding, true);
+  assert.ok(fast.delivered.length >= 295, `${fast.delivered.length} of 300 frames`);
+  assert.equal(recovers.loop.holding, true, 'holding resumes once the stage keeps up');
 });
 
 test('a slow tracker stage: the freshest frame waits, an older waiting one is dropped as superseded', async () => {
