@@ -51,9 +51,9 @@ GRID = [("none", None), ("offset only", (1e12, 0.0)), ("gain 1", (1.0, 0.0)), ("
         ("gain 0.003, embedding 4", (0.003, 0.0, 4.0)), ("gain 0.003, embedding 8", (0.003, 0.0, 8.0)),
         ("gain 0.003, embedding 16", (0.003, 0.0, 16.0))]
 #: with --pose-subspace: the readout's head-movement penalty (correction.py): (gain ridge, offset
-#: ridge, embedding ridge, weight mu, rank: the subspace's first rank directions)
-POSE_GRID = [(f"gain 0.003, embedding {e:g}, pose {mu:g} rank {k}", (0.003, 0.0, e, mu, k))
-             for k in (32, 128) for e in (2.0, 4.0, 8.0) for mu in (4.0, 16.0, 64.0)]
+#: ridge, embedding ridge, weight mu, rank: the subspace's first rank directions, None: all)
+POSE_GRID = [(f"gain 0.003, embedding {e:g}, pose {mu:g} rank {k or 'all'}", (0.003, 0.0, e, mu, k))
+             for k in (32, None) for e in (2.0, 4.0, 8.0) for mu in (4.0, 16.0, 64.0)]
 RIDGE_KEYS = ("gain_ridge", "offset_ridge", "embedding_ridge")
 
 
@@ -67,7 +67,7 @@ def correction_options(ridges, floor: float = 0.0, pose_subspace=None) -> dict |
     if len(ridges) > 3:
         if pose_subspace is None:
             raise ValueError("a head-movement penalty needs --pose-subspace")
-        rank = ridges[4] if len(ridges) > 4 else len(pose_subspace.variances)
+        rank = ridges[4] if len(ridges) > 4 and ridges[4] is not None else len(pose_subspace.variances)
         if rank > len(pose_subspace.variances):
             raise ValueError(f"the pose subspace has {len(pose_subspace.variances)} directions, not {rank}")
         sub = PoseSubspace(pose_subspace.basis[: rank * pose_subspace.dim], pose_subspace.variances[:rank])
