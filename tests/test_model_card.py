@@ -68,3 +68,16 @@ def test_export_writes_the_embedding_readout_inside_the_correction():
     assert "embedding_ridge" not in adaptation_procedure(0.01, 5, "random", 50.0, (0.003, 0.0))["output_correction"]
     with pytest.raises(ValueError, match="part of the output correction"):
         adaptation_procedure(0.01, 5, "random", 50.0, None, None, 8.0)
+    # the readout's head-movement penalty: needs its subspace, and the readout it acts on
+    import numpy as np
+
+    sub = {"basis": np.eye(3, 5), "variances": np.array([3e-3, 2e-3, 1e-3]), "subjects": 9, "pose_groups": 100,
+           "variance_share": 0.8}
+    a = adaptation_procedure(0.01, 5, "random", 50.0, (0.003, 0.0), None, 8.0, floor, 16.0, sub)
+    opts = card_correction_options({"adaptation": a})
+    assert opts["embedding_pose_weight"] == 16.0 and opts["embedding_pose_subspace"].dim == 5
+    assert a["output_correction"]["embedding_pose_subspace_source"]["pose_groups"] == 100
+    with pytest.raises(ValueError, match="subspace"):
+        adaptation_procedure(0.01, 5, "random", 50.0, (0.003, 0.0), None, 8.0, floor, 16.0)
+    with pytest.raises(ValueError, match="embedding readout"):
+        adaptation_procedure(0.01, 5, "random", 50.0, (0.003, 0.0), None, None, None, 16.0, sub)
