@@ -59,7 +59,8 @@ would cause: mu = 1 weighs that change like the calibration's own misfit. In dua
 
     W = A^-1 Xc^T (Xc A^-1 Xc^T + N I)^-1 (R - mean_r)
 
-which is the plain readout above when mu = 0. Chosen, like the ridges above, on synthetic sessions
+which is the plain readout above when mu = 0. The readout's ridge and this weight are chosen, like
+the ridges above, on synthetic sessions
 (``benchmarks/calibration_correction.py``). Hand-written for the same reason: a closed form of a
 few lines, identical in both languages.
 """
@@ -267,13 +268,14 @@ def fit_embedding_readout(embeddings, residuals, ridge: float, variance_floor: f
     if s <= 1e-30:  # every embedding the same: nothing to read
         w = np.zeros((d, 2))
     elif pose_weight > 0:
-        # A = ridge s I + mu U^T diag(v) U; A^-1 = (I - U^T diag(c) U) / (ridge s), c = mu v / (ridge s + mu v)
+        # A = ridge s I + mu U^T diag(v) U; A^-1 = (I - U^T diag(c) U) / (ridge s), c = mu v / (ridge s + mu v);
+        # with Z = Xc U^T: Xc A^-1 Xc^T = (K - Z diag(c) Z^T) / (ridge s), A^-1 Xc^T = (Xc^T - U^T diag(c) Z^T) / (ridge s)
         u, v = pose_subspace.arrays
         lam = ridge * s
         c = pose_weight * v / (lam + pose_weight * v)
-        y = (xc - ((xc @ u.T) * c) @ u) / lam  # Xc A^-1 (N x D)
-        alpha = np.linalg.solve(y @ xc.T + n * np.eye(n), r - mean_r)
-        w = y.T @ alpha
+        z = xc @ u.T  # N x m
+        alpha = np.linalg.solve((k - (z * c) @ z.T) / lam + n * np.eye(n), r - mean_r)  # Xc A^-1 Xc^T + N I
+        w = (xc.T @ alpha - u.T @ (c[:, None] * (z.T @ alpha))) / lam
     else:
         alpha = np.linalg.solve(k + ridge * n * s * np.eye(n), r - mean_r)
         w = xc.T @ alpha

@@ -172,44 +172,51 @@ export function fitEmbeddingReadout(embeddings, residuals, ridge, varianceFloor 
   const s = Math.max(trace / (n * d), varianceFloor);
   const weights = new Float64Array(d * 2);
   if (s > 1e-30 && poseWeight > 0 && poseSubspace) {
-    // Y = Xc A^-1 = (Xc - (Xc U^T) diag(c) U) / (ridge s), c = mu v / (ridge s + mu v); then
-    // alpha = (Y Xc^T + N I)^-1 (R - meanR), W = Y^T alpha
+    // with Z = Xc U^T (N x m) and c = mu v / (ridge s + mu v):
+    //   Xc A^-1 Xc^T = (K - Z diag(c) Z^T) / (ridge s),  alpha = (that + N I)^-1 (R - meanR),
+    //   W = A^-1 Xc^T alpha = (Xc^T alpha - U^T (c * (Z^T alpha))) / (ridge s)
     const { basis: u, variances: v, rank: m } = poseSubspace;
     const lam = ridge * s;
     const c = Float64Array.from(v, (x) => (poseWeight * x) / (lam + poseWeight * x));
-    const y = new Float64Array(n * d);
-    const proj = new Float64Array(m);
+    const z = new Float64Array(n * m);
     for (let i = 0; i < n; i++) {
       for (let a = 0; a < m; a++) {
         let p = 0;
         for (let k = 0; k < d; k++) p += xc[i * d + k] * u[a * d + k];
-        proj[a] = p * c[a];
-      }
-      for (let k = 0; k < d; k++) {
-        let q = xc[i * d + k];
-        for (let a = 0; a < m; a++) q -= proj[a] * u[a * d + k];
-        y[i * d + k] = q / lam;
+        z[i * m + a] = p;
       }
     }
-    const G = new Float64Array(n * n);
     for (let i = 0; i < n; i++) {
       for (let j = 0; j <= i; j++) {
-        let g = 0;
-        for (let k = 0; k < d; k++) g += y[i * d + k] * xc[j * d + k];
-        G[i * n + j] = g;
-        G[j * n + i] = g;
+        let q = 0;
+        for (let a = 0; a < m; a++) q += z[i * m + a] * c[a] * z[j * m + a];
+        const g = (K[i * n + j] - q) / lam;
+        K[i * n + j] = g;
+        K[j * n + i] = g;
       }
-      G[i * n + i] += n;
+      K[i * n + i] += n;
     }
     const alpha = new Float64Array(n * 2);
     residuals.forEach((r, i) => { alpha[2 * i] = r[0] - meanR[0]; alpha[2 * i + 1] = r[1] - meanR[1]; });
-    choleskySolve(G, alpha, n);
+    choleskySolve(K, alpha, n);
+    const za = new Float64Array(m * 2);
     for (let i = 0; i < n; i++) {
+      for (let a = 0; a < m; a++) {
+        za[2 * a] += z[i * m + a] * alpha[2 * i] * c[a];
+        za[2 * a + 1] += z[i * m + a] * alpha[2 * i + 1] * c[a];
+      }
       for (let k = 0; k < d; k++) {
-        weights[2 * k] += y[i * d + k] * alpha[2 * i];
-        weights[2 * k + 1] += y[i * d + k] * alpha[2 * i + 1];
+        weights[2 * k] += xc[i * d + k] * alpha[2 * i];
+        weights[2 * k + 1] += xc[i * d + k] * alpha[2 * i + 1];
       }
     }
+    for (let a = 0; a < m; a++) {
+      for (let k = 0; k < d; k++) {
+        weights[2 * k] -= u[a * d + k] * za[2 * a];
+        weights[2 * k + 1] -= u[a * d + k] * za[2 * a + 1];
+      }
+    }
+    for (let k = 0; k < 2 * d; k++) weights[k] /= lam;
   } else if (s > 1e-30) {
     for (let i = 0; i < n; i++) K[i * n + i] += ridge * n * s;
     const alpha = new Float64Array(n * 2);
