@@ -400,7 +400,7 @@ export interface TrackerOptions {
   /** the CPU path's detector and mesh models (default '/assets/landmarks/') */ landmarkModelBase?: string;
   /** every result carries the frame's features (onResult; default false) */ features?: boolean;
   /** frames over which lastTimings' latency p50 / p95 are taken (default 120) */ statsWindow?: number;
-  /** hold the newest frame offered while landmarks run (FrameLoop's holdInput); null (default): true for the CPU landmark path, false on the main thread */ holdInput?: boolean | 'adaptive' | null;
+  /** hold the newest frame offered while landmarks run (FrameLoop's holdInput); null (default): 'adaptive' for the CPU landmark path, false on the main thread */ holdInput?: boolean | 'adaptive' | null;
 }
 export declare const TRACKER_DEFAULTS: Readonly<Required<TrackerOptions>>;
 
@@ -467,7 +467,7 @@ export declare class FrameLoop {
   constructor(o: {
     landmarks: LandmarkStage; process: (frame: any) => Promise<TrackerResult>;
     deliver: (result: TrackerResult, timings: LoopTimings) => void; now?: () => number; window?: number; onError?: (err: unknown) => void;
-    /** hold the newest frame offered while the landmark stage is busy (default: true for a worker stage, false on the main thread); 'adaptive': only while the stage keeps up with the camera */ holdInput?: boolean | 'adaptive';
+    /** hold the newest frame offered while the landmark stage is busy (default: 'adaptive' for a worker stage, false on the main thread); 'adaptive': only while the stage keeps up with the camera */ holdInput?: boolean | 'adaptive';
   });
   readonly frames: number;
   readonly dropped: number;

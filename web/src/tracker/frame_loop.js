@@ -17,7 +17,7 @@
 // the default for where === 'main') a frame offered while the stage is busy is dropped at once and
 // the next camera frame after the stage frees goes in: fresher frames, at most one frame of idling.
 //
-// holdInput 'adaptive' holds only while the landmark stage keeps up with the camera (its median
+// holdInput 'adaptive' (the default for a worker stage) holds only while the landmark stage keeps up with the camera (its median
 // over the last runs below the camera's frame interval). A stage slower than the camera would run
 // back to back on held frames, and on a machine with two cores that slows every thread enough to
 // keep it slower than the camera (docs/tracker/realtime.md, "Two regimes"); then the loop takes
@@ -64,7 +64,7 @@ import { RollingWindow } from './stats.js';
  * @property {() => number} [now]  ms clock [performance.now]
  * @property {number} [window=120]  frames kept for the latency and stage percentiles
  * @property {boolean | 'adaptive'} [holdInput]  keep the newest frame offered while the landmark stage is busy
- *   [true for a worker stage, false for a main-thread one]; 'adaptive': only while the stage keeps up with the camera
+ *   ['adaptive' for a worker stage, false for a main-thread one]; 'adaptive': only while the stage keeps up with the camera
  * @property {(err: unknown) => void} [onError]  a frame failed in a stage [console.error]
  */
 
@@ -82,7 +82,7 @@ export class FrameLoop {
     this.landmarks = o.landmarks;
     /** hold a frame offered while the landmark stage is busy (see the top of this file) */
     /** @type {boolean | 'adaptive'} */
-    this.holdInput = o.holdInput ?? o.landmarks.where !== 'main';
+    this.holdInput = o.holdInput ?? (o.landmarks.where !== 'main' ? 'adaptive' : false);
     /** the camera's frame interval (ms, running mean of the offered frames' time steps); null before two frames */
     this.frameIntervalMs = null;
     /** @type {number | null} */

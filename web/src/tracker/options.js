@@ -43,7 +43,7 @@ import { LANDMARK_CHOICES } from './landmark_stage.js';
  * @property {number} [historyMax=10000]  ...and at most this many
  * @property {number} [statsWindow=120]  frames over which lastTimings' latency p50 / p95 are taken
  * @property {boolean | 'adaptive' | null} [holdInput=null]  the frame loop's holdInput (frame_loop.js): hold the
- *   newest frame offered while landmarks run; null: true for the CPU (worker) landmark path, false on the main thread
+ *   newest frame offered while landmarks run; null: 'adaptive' for the CPU (worker) landmark path, false on the main thread
  */
 
 export const TRACKER_DEFAULTS = Object.freeze({

@@ -90,7 +90,7 @@ function rig({ lmMs, trMs, window = 120, where = 'worker', holdInput = undefined
 }
 
 test('stages overlap: throughput is the slowest stage (landmarks 100 ms, tracker 60 ms), not their sum', async () => {
-  const r = rig({ lmMs: 100, trMs: 60 });
+  const r = rig({ lmMs: 100, trMs: 60, holdInput: true });
   r.camera(30, 10);
   await r.sim.run(20000);
   await r.loop.drain();
@@ -152,6 +152,9 @@ test('adaptive holding: held frames while the landmark stage keeps up with the c
   assert.equal(fast.loop.holding, true);
   assert.ok(fast.delivered.length >= 295, `${fast.delivered.length} of 300 frames`);
   assert.equal(recovers.loop.holding, true, 'holding resumes once the stage keeps up');
+  // the defaults: adaptive for a worker stage, never on the main thread
+  assert.equal(rig({ lmMs: 1, trMs: 1 }).loop.holdInput, 'adaptive');
+  assert.equal(rig({ lmMs: 1, trMs: 1, where: 'main' }).loop.holdInput, false);
 });
 
 test('a slow tracker stage: the freshest frame waits, an older waiting one is dropped as superseded', async () => {
@@ -201,7 +204,7 @@ test('a failing stage is reported and counted, its bitmap closed, and the loop g
 });
 
 test('step(): one frame through both stages, nothing dropped; live frames meanwhile are dropped and counted', async () => {
-  const r = rig({ lmMs: 50, trMs: 50 });
+  const r = rig({ lmMs: 50, trMs: 50, holdInput: true });
   const p = r.loop.step(() => new FakeBitmap('x'), 1);
   await new Promise((res) => setImmediate(res));
   assert.equal(r.loop.offer(() => new FakeBitmap('y'), 2), false, 'the landmark stage is busy');
