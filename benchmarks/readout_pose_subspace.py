@@ -59,22 +59,19 @@ def main() -> int:
     ap.add_argument("--write-card", type=float, metavar="WEIGHT",
                     help="write the subspace into the model card's output_correction with this embedding_pose_weight")
     a = ap.parse_args()
-    from webeyetrack.training.blazegaze.maml import embedding_pose_subspace
+    from webeyetrack.training.blazegaze.maml import embedding_pose_subspace, embedding_variance_floor
 
     model_dir = Path(a.model)
     emb, f = model_embeddings(model_dir, a.data)
     subj = np.asarray([str(s) for s in f["subject"]])
     res = embedding_pose_subspace(emb, subj, np.asarray(f["pose_group"]), np.asarray(f["target_norm"]), a.rank)
-    within = []
-    for s in np.unique(subj):
-        for g in np.unique(f["pose_group"][subj == s]):
-            x = emb[(subj == s) & (f["pose_group"] == g)].astype(np.float64)
-            if len(x) >= 4:
-                within.append(float(((x - x.mean(axis=0)) ** 2).mean()))
+    groups = np.asarray(f["pose_group"])
+    by_subject = {s: (np.flatnonzero(subj == s), groups[subj == s]) for s in np.unique(subj)}
+    within = embedding_variance_floor(emb, by_subject, 4, 1.0)["median_pose_group_variance"]
     summary = {"frames": int(len(emb)), "subjects": res["subjects"], "pose_groups": res["pose_groups"], "rank": len(res["variances"]),
                "variance_share": res["variance_share"], "total_variance": res["total_variance"],
                "mean_variance_per_dim": res["total_variance"] / emb.shape[1],
-               "median_within_group_variance_per_dim": float(np.median(within)),
+               "median_within_group_variance_per_dim": within,
                "top_variances": [float(v) for v in res["variances"][:8]]}
     print(json.dumps(summary, indent=1))
     sub = {"basis": [[round(float(x), 7) for x in row] for row in res["basis"]],

@@ -271,18 +271,25 @@ def embedding_pose_subspace(emb: np.ndarray, subject: np.ndarray, pose_group: np
             "variance_share": float(var[:rank].sum() / var.sum()), "total_variance": float(var.sum())}
 
 
-def run_embedding_floor(cfg: Config, prep=None) -> dict:
-    """The readout's variance floor of the run in ``cfg.out_dir``, from stage 2's cached
-    embeddings of the validation subjects (``prep``: the run's Prepared, loaded when None)."""
+def stage2_embeddings(cfg: Config, prep, what: str):
+    """(stage 2's cached embeddings of the run in ``cfg.out_dir``, the run's Prepared): checked
+    against the data; ``prep`` is loaded when None; ``what`` names the caller in the errors."""
     from .stage1 import Prepared
 
     path = cfg.out_path / "stage2" / "embeddings.npy"
     if not path.exists():
-        raise FileNotFoundError(f"{path}: the embedding readout's variance floor needs stage 2's embeddings (run stage 2)")
+        raise FileNotFoundError(f"{path}: {what} needs stage 2's embeddings (run stage 2)")
     prep = prep or Prepared(cfg)
     emb = np.load(path, mmap_mode="r")
     if len(emb) != len(prep.ds):
         raise ValueError(f"{path}: {len(emb)} rows for {len(prep.ds)} frames: the data changed since stage 2")
+    return emb, prep
+
+
+def run_embedding_floor(cfg: Config, prep=None) -> dict:
+    """The readout's variance floor of the run in ``cfg.out_dir``, from stage 2's cached
+    embeddings of the validation subjects (``prep``: the run's Prepared, loaded when None)."""
+    emb, prep = stage2_embeddings(cfg, prep, "the embedding readout's variance floor")
     val = subject_frames(prep, "val") or subject_frames(prep, "train")
     return embedding_variance_floor(emb, val, cfg.maml.support_size, cfg.maml.correction_embedding_floor_fraction)
 
@@ -291,15 +298,7 @@ def run_embedding_pose_subspace(cfg: Config, prep=None) -> dict:
     """The readout's head-movement subspace of the run in ``cfg.out_dir`` (``embedding_pose_subspace``
     on stage 2's cached embeddings of the validation subjects, the training subjects when there are
     none), rank ``maml.correction_embedding_pose_rank``."""
-    from .stage1 import Prepared
-
-    path = cfg.out_path / "stage2" / "embeddings.npy"
-    if not path.exists():
-        raise FileNotFoundError(f"{path}: the readout's pose subspace needs stage 2's embeddings (run stage 2)")
-    prep = prep or Prepared(cfg)
-    emb = np.load(path, mmap_mode="r")
-    if len(emb) != len(prep.ds):
-        raise ValueError(f"{path}: {len(emb)} rows for {len(prep.ds)} frames: the data changed since stage 2")
+    emb, prep = stage2_embeddings(cfg, prep, "the readout's pose subspace")
     idx = prep.idx["val"] if len(prep.idx["val"]) else prep.idx["train"]
     f = prep.ds.frames
     return embedding_pose_subspace(np.asarray(emb[idx]), np.asarray([str(s) for s in f["subject"][idx]]),

@@ -183,6 +183,21 @@ class OutputCorrection:
                    readout=EmbeddingReadout.from_dict(d.get("readout")))
 
 
+def _card_number(oc: dict, key: str, default: float | None, positive: bool = False) -> float | None:
+    """``output_correction[key]`` as a float >= 0 (> 0 with ``positive``); ``default`` when absent or null."""
+    v = oc.get(key)
+    if v is None:
+        return default
+    bound = "> 0" if positive else ">= 0"
+    try:
+        x = float(v)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"model card: output_correction.{key} must be a number {bound} (or absent), got {v!r}") from exc
+    if not (x > 0 if positive else x >= 0):
+        raise ValueError(f"model card: output_correction.{key} must be {bound} (or absent), got {v!r}")
+    return x
+
+
 def card_correction_options(card: dict) -> dict | None:
     """``adaptation.output_correction`` of a model card, checked (None when the card has none)."""
     oc = (card.get("adaptation") or {}).get("output_correction")
@@ -194,30 +209,11 @@ def card_correction_options(card: dict) -> dict | None:
         raise ValueError(f"model card: adaptation.output_correction needs numeric gain_ridge and offset_ridge, got {oc!r}") from exc
     if not (g >= 0 and o >= 0):
         raise ValueError(f"model card: output_correction ridges must be >= 0, got {oc!r}")
-    e = oc.get("embedding_ridge")
-    if e is not None:
-        try:
-            e = float(e)
-        except (TypeError, ValueError) as exc:
-            raise ValueError(f"model card: output_correction.embedding_ridge must be a number > 0 or null, got {e!r}") from exc
-        if not e > 0:
-            raise ValueError(f"model card: output_correction.embedding_ridge must be > 0 (or absent), got {e!r}")
-    floor = oc.get("embedding_variance_floor", 0.0)
-    try:
-        floor = float(floor if floor is not None else 0.0)
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"model card: output_correction.embedding_variance_floor must be a number >= 0, got {floor!r}") from exc
-    if not floor >= 0:
-        raise ValueError(f"model card: output_correction.embedding_variance_floor must be >= 0, got {floor!r}")
+    e = _card_number(oc, "embedding_ridge", None, positive=True)
+    floor = _card_number(oc, "embedding_variance_floor", 0.0)
     opts = {"gain_ridge": g, "offset_ridge": o, "embedding_ridge": e, "embedding_variance_floor": floor}
-    mu = oc.get("embedding_pose_weight")
+    mu = _card_number(oc, "embedding_pose_weight", None)
     if mu is not None:
-        try:
-            mu = float(mu)
-        except (TypeError, ValueError) as exc:
-            raise ValueError(f"model card: output_correction.embedding_pose_weight must be a number >= 0, got {mu!r}") from exc
-        if not mu >= 0:
-            raise ValueError(f"model card: output_correction.embedding_pose_weight must be >= 0, got {mu!r}")
         if oc.get("embedding_pose_subspace") is None:
             raise ValueError("model card: output_correction.embedding_pose_weight needs embedding_pose_subspace")
         if e is None:
