@@ -55,6 +55,10 @@ GRID = [("none", None), ("offset only", (1e12, 0.0)), ("gain 1", (1.0, 0.0)), ("
 POSE_GRID = [(f"gain 0.003, embedding {e:g}, pose {mu:g} rank {k or 'all'}", (0.003, 0.0, e, mu, k))
              for k in (32, None) for e in (2.0, 4.0, 8.0) for mu in (4.0, 16.0, 64.0)]
 RIDGE_KEYS = ("gain_ridge", "offset_ridge", "embedding_ridge")
+#: with --response-map: these GRID entries again, each answer first through the response map
+#: (correction.py, "Response map")
+RESPONSE_OF = ("gain 0.003", "gain 0.003, embedding 4", "gain 0.003, embedding 8", "gain 0.003, embedding 16")
+RESPONSE_SUFFIX = ", response map"
 
 
 def correction_options(ridges, floor: float = 0.0, pose_subspace=None) -> dict | None:
@@ -166,8 +170,9 @@ def score(tracker, ms, val, phases, size, cal):
 
 def shown(opts: dict) -> dict:
     """correction options for printing (the subspace as its size)"""
-    ps = opts.get("embedding_pose_subspace")
-    return {**opts, "embedding_pose_subspace": f"{len(ps.variances)} x {ps.dim}"} if ps is not None else opts
+    ps, rm = opts.get("embedding_pose_subspace"), opts.get("response_map")
+    opts = {**opts, "embedding_pose_subspace": f"{len(ps.variances)} x {ps.dim}"} if ps is not None else opts
+    return {**opts, "response_map": f"{len(rm.pred[0])} + {len(rm.pred[1])} knots"} if rm is not None else opts
 
 
 def main() -> int:
@@ -184,8 +189,18 @@ def main() -> int:
                          "the other the monitors) or 'paired' ((i // 2) mod 6: each identity sees every screen)")
     ap.add_argument("--pose-subspace", help="JSON from benchmarks/readout_pose_subspace.py, or a model card with "
                     "embedding_pose_subspace: adds the readout's head-movement penalty to the grid")
+    ap.add_argument("--response-map", help="JSON from benchmarks/response_map.py, or a model card with "
+                    "output_correction.response_map: adds the grid's main entries with the response map first")
     ap.add_argument("--out", default=str(ROOT / "build" / "bench" / "calibration_correction.json"))
     a = ap.parse_args()
+
+    from webeyetrack.tracker.correction import ResponseMap
+
+    response_map = None
+    if a.response_map:
+        doc = json.loads(Path(a.response_map).read_text())
+        knots = doc["knots"] if "knots" in doc else doc["adaptation"]["output_correction"]["response_map"]
+        response_map = ResponseMap.from_dict(knots)
 
     pose_subspace = None
     if a.pose_subspace:  # readout_pose_subspace.py's JSON, or a model card that carries one
@@ -193,6 +208,14 @@ def main() -> int:
         sub = doc["subspace"] if "subspace" in doc else doc["adaptation"]["output_correction"]["embedding_pose_subspace"]
         pose_subspace = PoseSubspace.from_dict(sub)
     grid = GRID + (POSE_GRID if pose_subspace is not None else [])
+    if response_map is not None:
+        grid += [(name + RESPONSE_SUFFIX, r) for name, r in GRID if name in RESPONSE_OF]
+
+    def options(name, ridges):
+        o = correction_options(ridges, floor, pose_subspace)
+        if o is not None and name.endswith(RESPONSE_SUFFIX):
+            o["response_map"] = response_map
+        return o
 
     from webeyetrack.training.blazegaze.evaluate import GRID_ORDER
 
@@ -225,7 +248,7 @@ def main() -> int:
         row = {"subject": script["subject"], "screen": label, "still": {}, "moved": {}}
         size = np.array([sc["width_cm"], sc["height_cm"]])
         for name, ridges in grid:
-            tracker.model.correction_options = correction_options(ridges, floor, pose_subspace)
+            tracker.model.correction_options = options(name, ridges)
             tracker.personalise(ms[-1].t)
             row["still"][name], row["moved"][name], row.setdefault("calibration", {})[name] = score(
                 tracker, ms, val, phases, size, cal)
@@ -240,7 +263,7 @@ def main() -> int:
             for w in order[:k]:
                 tracker.add_calibration_point(w["target"], w["from"], w["to"], adapt=False)
             for name, ridges in grid:
-                tracker.model.correction_options = correction_options(ridges, floor, pose_subspace)
+                tracker.model.correction_options = options(name, ridges)
                 if k:
                     tracker.personalise(ms[-1].t)
                 else:
@@ -254,36 +277,36 @@ def main() -> int:
               flush=True)
 
     print(f"\nmodel {a.model}; {len(results)} sessions; accuracy (cm) of each dot's mean answer, mean over dots and sessions")
-    print(f"{'correction (ridges x N)':26s} {'head still':>11s} {'head moved':>11s}   per session (still / moved)")
+    print(f"{'correction (ridges x N)':40s} {'head still':>11s} {'head moved':>11s}   per session (still / moved)")
     for name, _ in grid:
         s = [r["still"][name] for r in results]
         m = [r["moved"][name] for r in results]
         per = "  ".join(f"{x:.1f}/{y:.1f}" for x, y in zip(s, m, strict=True))
-        print(f"{name:26s} {np.nanmean(s):11.2f} {np.nanmean(m):11.2f}   {per}")
+        print(f"{name:40s} {np.nanmean(s):11.2f} {np.nanmean(m):11.2f}   {per}")
     # the session measures of issue #13: calibration dots (seen by personalisation) vs the final dots
     # (head moved), and their ratio, per session and pooled
-    print(f"\n{'correction':26s} {'calibration':>11s} {'final (moved)':>13s} {'ratio pooled':>12s}   per-session ratio")
+    print(f"\n{'correction':40s} {'calibration':>11s} {'final (moved)':>13s} {'ratio pooled':>12s}   per-session ratio")
     for name, _ in grid:
         c = np.array([r["calibration"][name] for r in results])
         m = np.array([r["moved"][name] for r in results])
-        print(f"{name:26s} {np.nanmean(c):11.2f} {np.nanmean(m):13.2f} {np.nanmean(m) / np.nanmean(c):12.2f}   "
+        print(f"{name:40s} {np.nanmean(c):11.2f} {np.nanmean(m):13.2f} {np.nanmean(m) / np.nanmean(c):12.2f}   "
               + " ".join(f"{x:.2f}" for x in m / c))
     mean_score = {n: np.nanmean([r["still"][n] for r in results] + [r["moved"][n] for r in results]) for n, _ in grid}
     best = min(mean_score, key=mean_score.get)
     print(f"lowest mean over both phases: {best} ({mean_score[best]:.2f} cm; none {mean_score['none']:.2f} cm); card: "
-          f"adaptation.output_correction = {shown(correction_options(dict(grid)[best], floor, pose_subspace))}"
+          f"adaptation.output_correction = {shown(options(best, dict(grid)[best]))}"
           if dict(grid)[best] else f"lowest mean over both phases: no correction ({mean_score[best]:.2f} cm)")
     print("\nerror vs calibration dots k (first k of centre, corners, edges), cm, head still / head moved")
-    print(f"{'correction':26s} " + " ".join(f"{'k=' + str(k):>11s}" for k in KS))
+    print(f"{'correction':40s} " + " ".join(f"{'k=' + str(k):>11s}" for k in KS))
     for name in ("none", best):
         cells = []
         for k in KS:
             st = np.nanmean([r["k"][name][str(k)][0] for r in results])
             mv = np.nanmean([r["k"][name][str(k)][1] for r in results])
             cells.append(f"{st:5.2f}/{mv:5.2f}")
-        print(f"{name:26s} " + " ".join(f"{c:>11s}" for c in cells))
+        print(f"{name:40s} " + " ".join(f"{c:>11s}" for c in cells))
     Path(a.out).parent.mkdir(parents=True, exist_ok=True)
-    Path(a.out).write_text(json.dumps({"model": a.model, "identity": a.identity, "screens": a.screens, "grid": [[n, r] for n, r in grid], "pose_subspace": a.pose_subspace, "best": best, "sessions": results}, indent=2))
+    Path(a.out).write_text(json.dumps({"model": a.model, "identity": a.identity, "screens": a.screens, "grid": [[n, r] for n, r in grid], "pose_subspace": a.pose_subspace, "response_map": a.response_map, "best": best, "sessions": results}, indent=2))
     return 0
 
 

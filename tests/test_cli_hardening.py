@@ -181,3 +181,11 @@ def test_spoofed_forwarded_for_through_uvicorn_as_serve_configures_it(no_uvicorn
     app.state.link_limiter = type(app.state.link_limiter)(0.001 / 60, 3)  # a fresh budget
     assert codes(loaded(**{k: v for k, v in kw.items() if k in ("proxy_headers",)})) == [201, 201, 201, 429, 429]
     app.state.db.dispose()
+
+
+def test_response_map_needs_an_exported_model(tmp_path, capsys):
+    """`response-map` on a folder without a model card stops before rendering anything."""
+    rc = main(["response-map", "--model", str(tmp_path / "nothing"), "--data", str(tmp_path / "renders"),
+               "--out", str(tmp_path / "out")])
+    assert rc == 2 and "model_card.json" in capsys.readouterr().err
+    assert not (tmp_path / "renders").exists()

@@ -11,6 +11,7 @@ import pytest
 from webeyetrack.tracker.correction import (
     OutputCorrection,
     PoseSubspace,
+    ResponseMap,
     card_correction_options,
     fit_embedding_readout,
     fit_output_correction,
@@ -37,6 +38,65 @@ def test_shared_vectors_are_up_to_date():
     for g, w in zip(got["pose_cases"], want["pose_cases"], strict=True):
         np.testing.assert_allclose(g["correction"]["readout"]["weights"], w["correction"]["readout"]["weights"], rtol=1e-9, atol=1e-12)
         np.testing.assert_allclose(g["corrected"], w["corrected"], rtol=1e-9, atol=1e-12)
+
+
+def test_response_vectors_are_up_to_date():
+    got, want = build()["response_cases"], json.loads(OUT.read_text())["response_cases"]
+    assert len(got) == len(want) >= 3
+    for g, w in zip(got, want, strict=True):
+        np.testing.assert_allclose(g["mapped"], w["mapped"], rtol=1e-12, atol=1e-15)
+        np.testing.assert_allclose(g["corrected"], w["corrected"], rtol=1e-9, atol=1e-12)
+
+
+def test_response_map_inverts_the_mean_response_and_keeps_slope_one_outside():
+    m = ResponseMap(((-0.3, 0.0, 0.25), (-0.2, 0.1, 0.3)), ((-0.4, 0.0, 0.4), (-0.3, 0.0, 0.3)))
+    np.testing.assert_allclose(m.apply([[-0.3, -0.2], [0.0, 0.1], [0.25, 0.3]]), [[-0.4, -0.3], [0.0, 0.0], [0.4, 0.3]])
+    np.testing.assert_allclose(m.apply([0.125, 0.2]), [0.2, 0.15])  # halfway along a segment
+    np.testing.assert_allclose(m.apply([[0.35, -0.5], [-0.5, 0.5]]), [[0.5, -0.6], [-0.6, 0.5]])  # beyond: shifted, not stretched
+    assert ResponseMap.from_dict(m.to_dict()) == m
+    for bad in (((0.0, 0.0), (0.0, 1.0)), ((0.1,), (0.0,)), ((0.0, float("nan")), (0.0, 1.0))):
+        with pytest.raises(ValueError, match="response map"):
+            ResponseMap((bad[0], (0.0, 1.0)), (bad[1], (0.0, 1.0)))
+    with pytest.raises(ValueError, match="response map"):
+        ResponseMap.from_dict({"x": {"pred": [0, 1]}})
+
+
+def test_response_map_undoes_a_bend_that_the_gain_cannot():
+    """A head whose answers bend toward the edges, calibrated on a 3 x 3 grid at +-0.4: with the
+    gain alone the interior dots are overshot; with the bend's inverse first they are not."""
+    bend = lambda v: 0.42 * np.tanh(v / 0.42)  # noqa: E731
+    grid = np.array([[x, y] for y in (-0.4, 0.0, 0.4) for x in (-0.4, 0.0, 0.4)])
+    t = np.repeat(grid, 10, axis=0)
+    p = bend(t + 0.05)  # a person's offset (kappa), then the head's bend
+    knots = np.linspace(-0.5, 0.5, 21)
+    rmap = ResponseMap((tuple(bend(knots)),) * 2, (tuple(knots),) * 2)
+    plain = fit_output_correction(p, t, 0.003, 0.0)
+    mapped = fit_output_correction(p, t, 0.003, 0.0, response_map=rmap)
+    q = np.array([[x, y] for y in (-0.25, 0.25) for x in (-0.25, 0.25)])
+    err_plain = np.abs(plain.apply(bend(q + 0.05)) - q).max()
+    err_mapped = np.abs(mapped.apply(bend(q + 0.05)) - q).max()
+    assert err_plain > 0.01 and err_mapped < 0.2 * err_plain, (err_plain, err_mapped)
+    assert OutputCorrection.from_dict(mapped.to_dict()) == mapped
+    card = {"adaptation": {"output_correction": {"gain_ridge": 0.003, "offset_ridge": 0.0, "response_map": rmap.to_dict()}}}
+    assert card_correction_options(card)["response_map"] == rmap
+
+
+def test_response_knots_recover_a_known_compression():
+    from webeyetrack.training.blazegaze.response_map import response_knots
+
+    rng = np.random.default_rng(3)
+    n = 4000
+    t = rng.uniform(-0.45, 0.45, (n, 2))
+    subjects = np.array([f"s{i % 20}" for i in range(n)])
+    person = {s: rng.normal(0, 0.05, 2) for s in set(subjects)}
+    p = 0.42 * np.tanh(t / 0.42) + np.array([person[s] for s in subjects]) + rng.normal(0, 0.03, t.shape)
+    k = response_knots(p, t, subjects)
+    for ax in "xy":
+        kt, kp = np.array(k[ax]["target"]), np.array(k[ax]["pred"])
+        assert (np.diff(kp) > 0).all() and len(kt) >= 8
+        np.testing.assert_allclose(kp, 0.42 * np.tanh(kt / 0.42), atol=0.012)
+    with pytest.raises(ValueError, match="2 bins"):
+        response_knots(p[:20], t[:20], subjects[:20])
 
 
 def test_embedding_readout_finds_what_the_head_missed():

@@ -3,6 +3,7 @@
     webeyetrack train --config training/configs/synth.yaml [--stage all|1|2] [--fresh]
     webeyetrack export --config training/configs/synth.yaml [--out models_tfjs/blazegaze]
     webeyetrack eval --config training/configs/synth.yaml
+    webeyetrack response-map --model models_tfjs/blazegaze --write-card
     webeyetrack convert-dataset mpiifacegaze /data/MPIIFaceGaze --out data/mpiifacegaze
     webeyetrack convert-dataset webeyetrack-recordings study-1_dataset.zip --out data/lab
 
@@ -37,6 +38,13 @@ def register(subparsers) -> None:
     p = subparsers.add_parser("eval", help="evaluate BlazeGaze and the baselines on held-out subjects")
     _add_common(p)
     p.set_defaults(func=_eval)
+    p = subparsers.add_parser(
+        "response-map", help="measure an exported model's mean response on unseen synthetic faces; its inverse "
+                             "goes into the card (output_correction.response_map) with --write-card")
+    from .response_map import add_arguments
+
+    add_arguments(p)
+    p.set_defaults(func=_response_map)
     p = subparsers.add_parser(
         "eval-compare", help="one table of several `eval` results (e.g. subject split vs identity held out)")
     p.add_argument("runs", nargs="+", metavar="NAME=RESULTS_JSON",
@@ -103,6 +111,17 @@ def _train(args) -> int:
     except (ShardFormatError, FileNotFoundError, ValueError) as exc:
         raise CLIError(str(exc)) from exc
     return 0
+
+
+def _response_map(args) -> int:
+    from webeyetrack.cli import CLIError
+
+    from .response_map import run
+
+    try:
+        return run(args)
+    except (FileNotFoundError, ValueError) as exc:
+        raise CLIError(str(exc)) from exc
 
 
 def _export(args) -> int:

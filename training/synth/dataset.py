@@ -160,12 +160,14 @@ def _render_task(args: tuple) -> dict:
 
 def write_dataset(out: Path, n: int, seed: int = 0, workers: int = 1, n_subjects: int = 60,
                   shard_size: int = 1000, poses_per_group: int = 10, progress: bool = True,
-                  head_pose_method: str | None = None, identities: tuple[str, ...] | None = None) -> dict:
+                  head_pose_method: str | None = None, identities: tuple[str, ...] | None = None,
+                  first_variation: int = 0) -> dict:
     """Render ``n`` frames (rounded up to whole pose groups) into shards under ``out`` and write
     ``manifest.json``. Returns the manifest. ``head_pose_method`` is FrameGeometry's (default
     ``constants.HEAD_POSE_METHOD``); a model trained on the shards must be run with the same one,
     which is why the manifest and the model card record it. ``identities``: what the subjects cycle
-    through (default: the two photos; see ``identity.parse_identities``)."""
+    through (default: the two photos; see ``identity.parse_identities``); ``first_variation``: the
+    subjects' first variation index (training sets use 0..; validation renders of unseen faces 120..)."""
     from webeyetrack import constants
 
     head_pose_method = head_pose_method or constants.HEAD_POSE_METHOD
@@ -173,11 +175,13 @@ def write_dataset(out: Path, n: int, seed: int = 0, workers: int = 1, n_subjects
         raise ValueError(f"head_pose_method must be one of {constants.HEAD_POSE_METHODS}, got {head_pose_method!r}")
     if n <= 0 or workers <= 0 or n_subjects <= 0 or shard_size <= 0 or poses_per_group <= 0:
         raise ValueError("n, workers, subjects, shard_size and poses_per_group must be positive")
-    from .identity import subject_names
+    if first_variation < 0:
+        raise ValueError("first_variation must be >= 0")
+    from .identity import PHOTOS, subject_names
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    names = subject_names(n_subjects, *([tuple(identities)] if identities else []))
+    names = subject_names(n_subjects, tuple(identities) if identities else tuple(PHOTOS), first_variation)
     n_groups = -(-n // poses_per_group)
     # One task = one shard of at most shard_size frames; at least 4 tasks per worker so that
     # all workers stay busy and the progress bar moves.

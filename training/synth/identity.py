@@ -472,9 +472,10 @@ def parse_identities(text: str) -> tuple[str, ...]:
     return tuple(out)
 
 
-def subject_names(n: int, identities: tuple[str, ...] = tuple(PHOTOS)) -> list[str]:
-    """``n`` distinct subject names, alternating identities: astronaut-v000, grace_hopper-v000, ..."""
-    return [f"{identities[i % len(identities)]}-v{i // len(identities):03d}" for i in range(n)]
+def subject_names(n: int, identities: tuple[str, ...] = tuple(PHOTOS), first_variation: int = 0) -> list[str]:
+    """``n`` distinct subject names, alternating identities: astronaut-v000, grace_hopper-v000, ...
+    (from variation ``first_variation`` on: e.g. 120 for faces no training set renders)."""
+    return [f"{identities[i % len(identities)]}-v{first_variation + i // len(identities):03d}" for i in range(n)]
 
 
 def eye_kappa_deg(var: Variation, temporal_sign: float) -> tuple[float, float]:

@@ -340,8 +340,10 @@ export declare class GazePipeline {
 export interface NamedWeight { name: string; shape: number[]; data: Float32Array }
 /** The residual after gain and offset read from the frame's embedding: offset + (e - mean) W (weights D x 2, row-major). */
 export interface EmbeddingReadout { mean: Float64Array | number[]; weights: Float64Array | number[]; offset: [number, number] }
-/** Per-axis correction after the head steps: corrected = p + gain (p - meanP) + offset (model output space), plus the embedding readout when the card has embedding_ridge. */
-export interface OutputCorrection { meanP: [number, number]; gain: [number, number]; offset: [number, number]; readout?: EmbeddingReadout | null }
+/** Inverse of the head's measured mean response (card output_correction.response_map): knots per axis [x, y], increasing; piecewise linear between them, slope 1 beyond. */
+export interface ResponseMap { pred: [number[], number[]]; target: [number[], number[]] }
+/** Per-axis correction after the head steps: corrected = p + gain (p - meanP) + offset (model output space), plus the embedding readout when the card has embedding_ridge; with the card's response_map, p is first mapped through it. */
+export interface OutputCorrection { meanP: [number, number]; gain: [number, number]; offset: [number, number]; readout?: EmbeddingReadout | null; response?: ResponseMap | null }
 export interface AdaptResult { samples: number; steps: number; learningRate: number; startLoss: number; finalLoss: number; ms: number; correction: OutputCorrection | null }
 export declare function checkCard(card: unknown): object;
 /** The head's second input: R row-major (9), faceOriginCm / scaleCm (3), then (models whose card has

@@ -63,6 +63,23 @@ which is the plain readout above when mu = 0. The readout's ridge and this weigh
 the ridges above, on synthetic sessions
 (``benchmarks/calibration_correction.py``). Hand-written for the same reason: a closed form of a
 few lines, identical in both languages.
+
+**Response map** (card ``output_correction.response_map``, optional). The head's mean answer is not
+a straight line of the target: like any regressor trained on a bounded spread of targets it is
+pulled toward where the training targets were dense, so toward the edges of the model screen its
+answers fall short (measured on unseen subjects for the shipped model: a target at x = +0.38 of
+the model screen is answered +0.34 on average, one 8 cm below the middle at +0.29 only +0.13;
+``benchmarks/response_map.py``). A per-axis linear gain fitted on nine dots cannot undo a bend: on a
+big monitor the edge dots sit where the answers are compressed, the fitted gain stretches to
+reach them, and every dot in between is overshot. The card carries the model's measured mean
+response as knots (``pred_k`` = mean answer to targets near ``target_k``, increasing) and every
+answer ``p`` is first mapped through its inverse, piecewise linear per axis,
+
+    h(p) = target_k + (p - pred_k) (target_k+1 - target_k) / (pred_k+1 - pred_k)   on [pred_k, pred_k+1]
+
+and beyond the end knots ``h(p) = p + (target_end - pred_end)`` (slope 1: no extrapolated
+stretch). Gain, offset and readout are then fitted and applied on ``h(p)``. Hand-written: a
+monotone piecewise-linear lookup of a dozen knots, which both languages must compute identically.
 """
 
 from __future__ import annotations
@@ -150,6 +167,49 @@ class PoseSubspace:
 
 
 @dataclass(frozen=True)
+class ResponseMap:
+    """Inverse of the head's mean response, per axis (module doc, "Response map")."""
+
+    pred: tuple[tuple[float, ...], tuple[float, ...]]  # (x knots, y knots), strictly increasing
+    target: tuple[tuple[float, ...], tuple[float, ...]]
+
+    def __post_init__(self):
+        for a in (0, 1):
+            p, t = np.asarray(self.pred[a], float), np.asarray(self.target[a], float)
+            if p.ndim != 1 or len(p) < 2 or p.shape != t.shape:
+                raise ValueError("response map: each axis needs >= 2 knots, as many answers as targets")
+            if not (np.isfinite(p).all() and np.isfinite(t).all()):
+                raise ValueError("response map: knots must be finite")
+            if (np.diff(p) <= 0).any() or (np.diff(t) <= 0).any():
+                raise ValueError("response map: answers and targets must both increase strictly along the knots")
+
+    def apply(self, p) -> np.ndarray:
+        """h(p) of answers ``p`` (..., 2)."""
+        p = np.asarray(p, dtype=np.float64)
+        out = np.empty_like(p)
+        for a in (0, 1):
+            kp, kt = np.asarray(self.pred[a]), np.asarray(self.target[a])
+            x = p[..., a]
+            y = np.interp(x, kp, kt)
+            y = np.where(x < kp[0], x + (kt[0] - kp[0]), y)
+            out[..., a] = np.where(x > kp[-1], x + (kt[-1] - kp[-1]), y)
+        return out
+
+    def to_dict(self) -> dict:
+        return {ax: {"pred": list(self.pred[a]), "target": list(self.target[a])} for a, ax in enumerate("xy")}
+
+    @classmethod
+    def from_dict(cls, d: dict | None) -> ResponseMap | None:
+        if not d:
+            return None
+        try:
+            return cls(tuple(tuple(float(v) for v in d[ax]["pred"]) for ax in "xy"),
+                       tuple(tuple(float(v) for v in d[ax]["target"]) for ax in "xy"))
+        except (KeyError, TypeError) as exc:
+            raise ValueError(f"response map: needs x and y, each with pred and target knots, got {d!r}") from exc
+
+
+@dataclass(frozen=True)
 class OutputCorrection:
     """Per-axis ``corrected = p + gain * (p - mean_p) + offset`` (x, y), plus the embedding readout
     when the card asks for one."""
@@ -158,10 +218,13 @@ class OutputCorrection:
     gain: tuple[float, float] = (0.0, 0.0)
     offset: tuple[float, float] = (0.0, 0.0)
     readout: EmbeddingReadout | None = None
+    response: ResponseMap | None = None  # applied to the head's answer first
 
     def apply(self, p, embedding=None) -> np.ndarray:
         """Corrected answer(s) ``p`` (..., 2); with a readout also the frame's ``embedding`` (..., D)."""
         p = np.asarray(p, dtype=np.float64)
+        if self.response is not None:
+            p = self.response.apply(p)
         out = p + np.asarray(self.gain) * (p - np.asarray(self.mean_p)) + np.asarray(self.offset)
         if self.readout is not None:
             if embedding is None:
@@ -173,6 +236,8 @@ class OutputCorrection:
         d = {k: list(getattr(self, k)) for k in ("mean_p", "gain", "offset")}
         if self.readout is not None:
             d["readout"] = self.readout.to_dict()
+        if self.response is not None:
+            d["response"] = self.response.to_dict()
         return d
 
     @classmethod
@@ -180,7 +245,7 @@ class OutputCorrection:
         if not d:
             return None
         return cls(*(tuple(float(v) for v in d[k]) for k in ("mean_p", "gain", "offset")),
-                   readout=EmbeddingReadout.from_dict(d.get("readout")))
+                   readout=EmbeddingReadout.from_dict(d.get("readout")), response=ResponseMap.from_dict(d.get("response")))
 
 
 def _card_number(oc: dict, key: str, default: float | None, positive: bool = False) -> float | None:
@@ -220,6 +285,8 @@ def card_correction_options(card: dict) -> dict | None:
             raise ValueError("model card: output_correction.embedding_pose_weight needs embedding_ridge (it acts on the readout)")
         opts["embedding_pose_weight"] = mu
         opts["embedding_pose_subspace"] = PoseSubspace.from_dict(oc["embedding_pose_subspace"])
+    if oc.get("response_map") is not None:
+        opts["response_map"] = ResponseMap.from_dict(oc["response_map"])
     return opts
 
 
@@ -280,14 +347,18 @@ def fit_embedding_readout(embeddings, residuals, ridge: float, variance_floor: f
 
 def fit_output_correction(pred, target, gain_ridge: float, offset_ridge: float, embedding_ridge: float | None = None,
                           embeddings=None, embedding_variance_floor: float = 0.0,
-                          embedding_pose_subspace: PoseSubspace | None = None, embedding_pose_weight: float = 0.0) -> OutputCorrection:
+                          embedding_pose_subspace: PoseSubspace | None = None, embedding_pose_weight: float = 0.0,
+                          response_map: ResponseMap | None = None) -> OutputCorrection:
     """Fit on calibration answers ``pred`` (N, 2) and their ``target`` (N, 2), same space; samples
     of one dot share the exact same target. With ``embedding_ridge`` also the embedding readout on
-    the samples' ``embeddings`` (N, D), its ridge relative to at least ``embedding_variance_floor``."""
+    the samples' ``embeddings`` (N, D), its ridge relative to at least ``embedding_variance_floor``.
+    With ``response_map`` every answer goes through it first (the fit and the correction alike)."""
     p = np.asarray(pred, dtype=np.float64).reshape(-1, 2)
     t = np.asarray(target, dtype=np.float64).reshape(-1, 2)
     if len(p) == 0 or len(p) != len(t):
         raise ValueError(f"fit_output_correction: need matching non-empty (N, 2) arrays, got {p.shape} and {t.shape}")
+    if response_map is not None:
+        p = response_map.apply(p)
     n = len(p)
     # dots: samples with the same target (exact equality: they come from one calibration point)
     _, group, counts = np.unique(t, axis=0, return_inverse=True, return_counts=True)
@@ -306,9 +377,9 @@ def fit_output_correction(pred, target, gain_ridge: float, offset_ridge: float, 
     gain = np.where(den > 1e-15, (w * r * d).sum(axis=0) / np.where(den > 1e-15, den, 1.0), 0.0)
     c = OutputCorrection(tuple(mean_p.tolist()), tuple(gain.tolist()), tuple(offset.tolist()))
     if embedding_ridge is None:
-        return c
+        return OutputCorrection(c.mean_p, c.gain, c.offset, response=response_map)
     if embeddings is None:
         raise ValueError("fit_output_correction: embedding_ridge needs the samples' embeddings")
     readout = fit_embedding_readout(embeddings, t - c.apply(p), embedding_ridge, embedding_variance_floor,
                                     embedding_pose_subspace, embedding_pose_weight)
-    return OutputCorrection(c.mean_p, c.gain, c.offset, readout)
+    return OutputCorrection(c.mean_p, c.gain, c.offset, readout, response_map)

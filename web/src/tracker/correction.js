@@ -13,11 +13,16 @@
 // head-movement penalty mu tr(W^T P W), P = U^T diag(v) U: the directions in which moving the head
 // moves the embedding (correction.py explains it); still the dual form, with
 // A = ridge s I + mu P inverted in closed form: W = A^-1 Xc^T (Xc A^-1 Xc^T + N I)^-1 (R - meanR).
+// With the card's response_map, every answer first goes through the inverse of the head's measured
+// mean response (piecewise linear per axis between the knots, slope 1 beyond the end knots); the
+// fit and the correction both act on the mapped answers (correction.py, "Response map").
 
 /**
  * @typedef {{mean: Float64Array | number[], weights: Float64Array | number[], offset: [number, number]}} EmbeddingReadout
  *   weights: D x 2, row-major
- * @typedef {{meanP: [number, number], gain: [number, number], offset: [number, number], readout?: EmbeddingReadout | null}} OutputCorrection
+ * @typedef {{pred: [number[], number[]], target: [number[], number[]]}} ResponseMap  knots per axis (x, y), increasing
+ * @typedef {{meanP: [number, number], gain: [number, number], offset: [number, number], readout?: EmbeddingReadout | null,
+ *   response?: ResponseMap | null}} OutputCorrection
  * @typedef {{basis: Float64Array, variances: Float64Array, rank: number, dim: number}} PoseSubspace
  *   basis: rank x dim orthonormal rows, row-major
  */
@@ -49,10 +54,54 @@ export function parsePoseSubspace(d) {
 }
 
 /**
+ * The card's (or a stored correction's) response map, checked (correction.py's ResponseMap).
+ * @param {any} d  {x: {pred, target}, y: {pred, target}}
+ * @returns {ResponseMap}
+ */
+export function parseResponseMap(d) {
+  /** @type {any} */
+  const out = { pred: [], target: [] };
+  for (const ax of ['x', 'y']) {
+    const p = d?.[ax]?.pred, t = d?.[ax]?.target;
+    if (!Array.isArray(p) || !Array.isArray(t) || p.length < 2 || p.length !== t.length) {
+      throw new Error('response map: each axis needs >= 2 knots, as many answers as targets');
+    }
+    const pn = p.map(Number), tn = t.map(Number);
+    if (![...pn, ...tn].every(Number.isFinite)) throw new Error('response map: knots must be finite');
+    for (let k = 1; k < pn.length; k++) {
+      if (!(pn[k] > pn[k - 1]) || !(tn[k] > tn[k - 1])) throw new Error('response map: answers and targets must both increase strictly along the knots');
+    }
+    out.pred.push(pn);
+    out.target.push(tn);
+  }
+  return out;
+}
+
+/**
+ * h(p): an answer through the response map (inverse of the head's mean response).
+ * @param {ResponseMap} m @param {[number, number]} p @returns {[number, number]}
+ */
+export function applyResponseMap(m, p) {
+  /** @type {[number, number]} */
+  const out = [0, 0];
+  for (let a = 0; a < 2; a++) {
+    const kp = m.pred[a], kt = m.target[a], x = p[a], last = kp.length - 1;
+    if (x < kp[0]) out[a] = x + (kt[0] - kp[0]);
+    else if (x > kp[last]) out[a] = x + (kt[last] - kp[last]);
+    else {
+      let k = 0;
+      while (k < last - 1 && x > kp[k + 1]) k++;
+      out[a] = kt[k] + (x - kp[k]) * (kt[k + 1] - kt[k]) / (kp[k + 1] - kp[k]);
+    }
+  }
+  return out;
+}
+
+/**
  * The card's adaptation.output_correction, checked; null when the card has none.
  * @param {any} card
  * @returns {{gainRidge: number, offsetRidge: number, embeddingRidge: number | null, embeddingVarianceFloor: number,
- *   embeddingPoseWeight?: number, embeddingPoseSubspace?: PoseSubspace} | null}
+ *   embeddingPoseWeight?: number, embeddingPoseSubspace?: PoseSubspace, responseMap?: ResponseMap} | null}
  */
 export function cardCorrectionOptions(card) {
   const oc = card?.adaptation?.output_correction;
@@ -68,7 +117,7 @@ export function cardCorrectionOptions(card) {
   }
   const floor = Number(oc.embedding_variance_floor ?? 0);
   if (!(Number.isFinite(floor) && floor >= 0)) throw new Error(`model card: output_correction.embedding_variance_floor must be a number >= 0, got ${JSON.stringify(oc.embedding_variance_floor)}`);
-  /** @type {{gainRidge: number, offsetRidge: number, embeddingRidge: number | null, embeddingVarianceFloor: number, embeddingPoseWeight?: number, embeddingPoseSubspace?: PoseSubspace}} */
+  /** @type {{gainRidge: number, offsetRidge: number, embeddingRidge: number | null, embeddingVarianceFloor: number, embeddingPoseWeight?: number, embeddingPoseSubspace?: PoseSubspace, responseMap?: ResponseMap}} */
   const opts = { gainRidge: g, offsetRidge: o, embeddingRidge: e, embeddingVarianceFloor: floor };
   if (oc.embedding_pose_weight !== undefined && oc.embedding_pose_weight !== null) {
     const mu = Number(oc.embedding_pose_weight);
@@ -78,6 +127,7 @@ export function cardCorrectionOptions(card) {
     opts.embeddingPoseWeight = mu;
     opts.embeddingPoseSubspace = parsePoseSubspace(oc.embedding_pose_subspace);
   }
+  if (oc.response_map !== undefined && oc.response_map !== null) opts.responseMap = parseResponseMap(oc.response_map);
   return opts;
 }
 
@@ -253,9 +303,10 @@ export function applyEmbeddingReadout(r, embedding) {
  * @param {ArrayLike<number>[] | null} [embeddings]  N embeddings (needed with embeddingRidge)
  * @returns {OutputCorrection}
  */
-export function fitOutputCorrection(pred, target, { gainRidge, offsetRidge, embeddingRidge = null, embeddingVarianceFloor = 0, embeddingPoseWeight = 0, embeddingPoseSubspace = null }, embeddings = null) {
+export function fitOutputCorrection(pred, target, { gainRidge, offsetRidge, embeddingRidge = null, embeddingVarianceFloor = 0, embeddingPoseWeight = 0, embeddingPoseSubspace = null, responseMap = null }, embeddings = null) {
   const n = pred.length;
   if (!n || n !== target.length) throw new Error(`fitOutputCorrection: need matching non-empty arrays, got ${n} and ${target.length}`);
+  if (responseMap) pred = pred.map((p) => applyResponseMap(responseMap, [p[0], p[1]]));
   // dots: samples with the exact same target
   /** @type {Map<string, {n: number, p: [number, number], t: [number, number]}>} */
   const dots = new Map();
@@ -283,13 +334,15 @@ export function fitOutputCorrection(pred, target, { gainRidge, offsetRidge, embe
     c.offset[a] = sr / (n * (1 + offsetRidge));
     c.gain[a] = den > 1e-15 ? srd / den : 0;
   }
-  if (embeddingRidge === null || embeddingRidge === undefined) return c;
-  if (!embeddings) throw new Error('fitOutputCorrection: embeddingRidge needs the samples\' embeddings');
-  const residuals = pred.map((p, i) => {
-    const q = applyOutputCorrection(c, [p[0], p[1]]);
-    return [target[i][0] - q[0], target[i][1] - q[1]];
-  });
-  c.readout = fitEmbeddingReadout(embeddings, residuals, embeddingRidge, embeddingVarianceFloor, embeddingPoseSubspace, embeddingPoseWeight);
+  if (embeddingRidge !== null && embeddingRidge !== undefined) {
+    if (!embeddings) throw new Error('fitOutputCorrection: embeddingRidge needs the samples\' embeddings');
+    const residuals = pred.map((p, i) => {
+      const q = applyOutputCorrection(c, [p[0], p[1]]); // c has no response map yet: pred is already mapped
+      return [target[i][0] - q[0], target[i][1] - q[1]];
+    });
+    c.readout = fitEmbeddingReadout(embeddings, residuals, embeddingRidge, embeddingVarianceFloor, embeddingPoseSubspace, embeddingPoseWeight);
+  }
+  if (responseMap) c.response = responseMap;
   return c;
 }
 
@@ -299,6 +352,7 @@ export function fitOutputCorrection(pred, target, { gainRidge, offsetRidge, embe
  * @returns {[number, number]}
  */
 export function applyOutputCorrection(c, p, embedding = null) {
+  if (c.response) p = applyResponseMap(c.response, p);
   const q = [p[0] + c.gain[0] * (p[0] - c.meanP[0]) + c.offset[0], p[1] + c.gain[1] * (p[1] - c.meanP[1]) + c.offset[1]];
   if (!c.readout) return /** @type {[number, number]} */ (q);
   if (!embedding) throw new Error('this correction reads the embedding: pass the frame\'s embedding');
@@ -321,5 +375,6 @@ export function checkCorrection(c) {
     }
     out.readout = { mean: Float64Array.from(r.mean), weights: Float64Array.from(r.weights), offset: [r.offset[0], r.offset[1]] };
   }
+  if (c.response) out.response = parseResponseMap({ x: { pred: c.response.pred[0], target: c.response.target[0] }, y: { pred: c.response.pred[1], target: c.response.target[1] } });
   return out;
 }

@@ -7,7 +7,7 @@ import fs from 'node:fs';
 import path from 'node:path';
 import { fileURLToPath } from 'node:url';
 import * as tf from '@tensorflow/tfjs';
-import { applyOutputCorrection, cardCorrectionOptions, checkCorrection, fitOutputCorrection, READOUT_MAX_SAMPLES, readoutSampleIndices } from '../../src/tracker/correction.js';
+import { applyOutputCorrection, applyResponseMap, cardCorrectionOptions, checkCorrection, fitOutputCorrection, parseResponseMap, READOUT_MAX_SAMPLES, readoutSampleIndices } from '../../src/tracker/correction.js';
 import { GazeModel, checkCard } from '../../src/tracker/gaze_model.js';
 import { diskModelHandler } from './golden.js';
 
@@ -68,6 +68,27 @@ test('the readout\'s head-movement penalty matches Python on every shared case',
   for (const bad of [{ ...base, embedding_pose_weight: -1 }, { ...base, embedding_pose_subspace: null }, { ...base, embedding_ridge: null },
     { ...base, embedding_pose_subspace: { basis: [[1, 0], [1, 0]], variances: [1, 1] } }, { ...base, embedding_pose_subspace: { basis: [[1, 0]], variances: [1, 1] } }]) {
     assert.throws(() => cardCorrectionOptions({ adaptation: { output_correction: bad } }), /output_correction|pose subspace/);
+  }
+});
+
+test('the response map matches Python on every shared case', () => {
+  assert.ok(golden.response_cases.length >= 3);
+  for (const c of golden.response_cases) {
+    const oc = { gain_ridge: c.gain_ridge, offset_ridge: c.offset_ridge, response_map: c.response_map };
+    if (c.embedding_ridge !== null) oc.embedding_ridge = c.embedding_ridge;
+    const opts = cardCorrectionOptions({ adaptation: { output_correction: oc } });
+    c.query.forEach((q, i) => close(applyResponseMap(opts.responseMap, q), c.mapped[i], 1e-12, 'mapped'));
+    const got = fitOutputCorrection(c.pred, c.target, opts, c.embeddings);
+    close(got.gain, c.correction.gain, 1e-10, 'gain');
+    close(got.offset, c.correction.offset, 1e-10, 'offset');
+    c.query.forEach((q, i) => close(applyOutputCorrection(got, q, c.query_embeddings?.[i] ?? null), c.corrected[i], 1e-8, 'corrected'));
+    const back = checkCorrection(structuredClone(got));
+    c.query.forEach((q, i) => close(applyOutputCorrection(back, q, c.query_embeddings?.[i] ?? null), c.corrected[i], 1e-8, 'restored'));
+  }
+  for (const bad of [{ x: { pred: [0, 0], target: [0, 1] }, y: { pred: [0, 1], target: [0, 1] } }, { x: { pred: [0], target: [0] }, y: { pred: [0, 1], target: [0, 1] } },
+    { x: { pred: [0, NaN], target: [0, 1] }, y: { pred: [0, 1], target: [0, 1] } }, { x: { pred: [0, 1], target: [0, 1] } }]) {
+    assert.throws(() => parseResponseMap(bad), /response map/);
+    assert.throws(() => cardCorrectionOptions({ adaptation: { output_correction: { gain_ridge: 0, offset_ridge: 0, response_map: bad } } }), /response map/);
   }
 });
 
