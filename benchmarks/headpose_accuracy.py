@@ -15,7 +15,11 @@ landmarks to every estimator:
 * ``naive PnP``: ``cv2.solvePnP`` (iterative) of MediaPipe's canonical face (468 vertices, cm) on
   the 468 landmarks, and the face origin put on its ray at the per-frame iris depth
   ``f * 1.2 cm / iris_px`` (iris_px = mean of both ring diameters, MediaPipe's own convention);
-* ``perspective`` and ``perspective, tracked``: the same two with ``method="perspective"``.
+* ``perspective`` and ``perspective, tracked``: the same two with ``method="perspective"``;
+* ``oracle shape (468)`` and ``oracle shape (33, MediaPipe weights)``: an upper bound for any
+  per-person face shape, not an estimator: the subject's TRUE head-frame mesh (the renderer's)
+  fitted to MediaPipe's landmarks by the same perspective refinement, from the "perspective"
+  pose, with the "perspective" face origin (rotation only differs).
 
 Per estimator: rotation error (angle of R_est R_true^T) median / p90, face-origin depth error
 |z_est - z_true| / z_true median / p90 and its signed median (bias; + = too far), the error of the
@@ -44,10 +48,11 @@ from webeyetrack.geometry import landmark_ids as ids
 from webeyetrack.geometry.camera import Intrinsics
 from webeyetrack.geometry.face_model import FaceModel
 from webeyetrack.geometry.frame import FrameGeometry
-from webeyetrack.geometry.head_pose import MeasurementError, iris_diameter, reconstruct_face
+from webeyetrack.geometry.head_pose import MeasurementError, iris_diameter, reconstruct_face, refine_rotation
 from webeyetrack.landmarks import FaceLandmarker
 
-ESTIMATORS = ("paper", "paper, tracked", "naive PnP", "perspective", "perspective, tracked")
+ESTIMATORS = ("paper", "paper, tracked", "naive PnP", "perspective", "perspective, tracked",
+              "oracle shape (468)", "oracle shape (33, MediaPipe weights)")
 _CORNERS = [ids.RIGHT_EYE_OUTER, ids.RIGHT_EYE_INNER, ids.LEFT_EYE_INNER, ids.LEFT_EYE_OUTER]
 
 
@@ -91,6 +96,7 @@ def load_average() -> list[float]:
 
 
 def main() -> None:
+    from webeyetrack.training.synth.identity import parse_subject
     from webeyetrack.training.synth.sweep import render_pose_sweep
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -104,6 +110,7 @@ def main() -> None:
     load_start, t0 = load_average(), time.time()
     fm = FaceModel.load()
     geos: dict[tuple[str, str], FrameGeometry] = {}
+    shapes: dict[str, np.ndarray] = {}
     per: dict[str, list[dict]] = {e: [] for e in ESTIMATORS}
     ring: list[dict] = []
     missed = 0
@@ -130,6 +137,12 @@ def main() -> None:
                 rec = geo.process(lm).recon
                 out[f"{method}, tracked"] = (rec.R, rec.face_origin_cm)
             out["naive PnP"] = naive_pnp(lm, intr, fm)
+            true_mesh = shapes.setdefault(lab["subject"], parse_subject(lab["subject"]).vertices[:468])
+            rp = est["perspective"]
+            for name, sel, w in (("oracle shape (468)", np.arange(468), np.full(468, 1 / 468)),
+                                 ("oracle shape (33, MediaPipe weights)", fm.procrustes_ids, fm.procrustes_weights)):
+                R_o, _ = refine_rotation(intr.rays(lm[sel, :2]), true_mesh[sel], w, rp.R, rp.t_cm, iterations=40)
+                out[name] = (R_o, rp.face_origin_cm)
             true_px = intr.fx * lab["iris_diameter_cm"] / o_true[2]
             ring.append({"identity": lab["identity"], **{
                 name: float(np.mean([np.linalg.norm(lm[ring_ids[i], :2] - lm[ring_ids[i + 2], :2])
