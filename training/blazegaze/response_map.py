@@ -36,6 +36,10 @@ import numpy as np
 EDGES = (-0.5, -0.35, -0.25, -0.15, -0.05, 0.05, 0.15, 0.25, 0.35, 0.5)
 #: A bin needs at least this many frames to give a knot.
 MIN_FRAMES = 30
+#: What the card's output_correction.method says about the map.
+RESPONSE_METHOD = ("; first, every answer p goes through response_map, per axis piecewise linear from its pred "
+                   "knots to its target knots (slope 1 beyond the end knots), and all of the above acts on the mapped "
+                   "answers")
 
 
 def model_answers(model_dir: str | Path, shard_paths, batch: int = 64) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -160,6 +164,8 @@ def run(a) -> int:
             raise ValueError(f"{card_path}: no adaptation.output_correction to add the response map to")
         oc["response_map"] = {ax: {"pred": knots[ax]["pred"], "target": knots[ax]["target"]} for ax in "xy"}
         oc["response_map_source"] = src
+        if RESPONSE_METHOD not in oc.get("method", ""):
+            oc["method"] = oc.get("method", "") + RESPONSE_METHOD
         card_path.write_text(json.dumps(card, indent=2) + "\n")
         print(f"wrote the response map into {card_path}")
     print(f"{time.time() - t0:.0f} s")
