@@ -190,6 +190,37 @@ def test_export_writes_the_readouts_pose_subspace_from_validation_pose_groups(ru
         embedding_pose_subspace(np.zeros((4, 3)), np.array(["a"] * 4), np.zeros(4, int), np.zeros((4, 2)), 2)
 
 
+def test_export_measures_the_response_map_on_validation_subjects(run, tmp_path):
+    """With ``maml.correction_response_map`` the card carries the head's mean response on the
+    validation subjects (increasing knots, as ``response_knots`` gives on the same answers), the
+    card check and the Python tracker's model accept it; on a copy of the run."""
+    import shutil
+
+    from webeyetrack.training.blazegaze.export import export_run
+    from webeyetrack.training.blazegaze.maml import run_response_map
+
+    from webeyetrack.tracker.correction import ResponseMap
+    from webeyetrack.tracker.gaze_model import GazeModel
+
+    copy = tmp_path / "run"
+    for sub in ("stage1", "stage2", "eval"):
+        shutil.copytree(run["out"] / sub, copy / sub)
+    sets = [s for s in run["sets"] if s != "--set" and not s.startswith("out_dir=")]
+    cfg = _config(argparse.Namespace(config=str(TINY), set=[*sets, f"out_dir={copy}", "maml.correction_response_map=true",
+                                                            "maml.correction_response_min_frames=3"]))
+    out = export_run(cfg, out_dir=tmp_path / "tfjs")
+    oc = json.loads((out / "model_card.json").read_text())["adaptation"]["output_correction"]
+    rmap = ResponseMap.from_dict(oc["response_map"])
+    assert all(len(rmap.pred[a]) >= 2 for a in (0, 1)) and oc["response_map_source"]["frames"] > 0
+    assert "response_map" in oc["method"]
+    assert GazeModel(out).correction_options["response_map"] == rmap
+    from webeyetrack.training.blazegaze.stage1 import load_stage1
+
+    models = load_stage1(cfg)
+    models.head.load_weights(str(copy / "stage2" / "head.h5"))
+    assert run_response_map(cfg, models)["knots"]["x"]["pred"] == oc["response_map"]["x"]["pred"]
+
+
 def test_adaptation_matches_hand_written_sgd(run):
     """HeadMAML.adapt_weights == plain NumPy backprop of the card's loss (the browser's procedure)."""
     from webeyetrack.training.blazegaze.config import load_config

@@ -188,6 +188,13 @@ class MAMLConfig:
     #: subjects' pose groups (maml.py's embedding_pose_subspace) and written in the card.
     correction_embedding_pose_weight: float | None = None
     correction_embedding_pose_rank: int = 32
+    #: The response map (correction.py): the meta-learned head's mean answer per target bin on the
+    #: validation subjects (stage 2's embeddings, each subject's offset removed), measured at export
+    #: and written in the card; false: none. ``webeyetrack response-map`` measures it on freshly
+    #: rendered unseen faces instead (what the shipped card carries).
+    correction_response_map: bool = False
+    #: ... a target bin needs this many validation frames to give a knot.
+    correction_response_min_frames: int = 30
 
     def correction_ridges(self) -> tuple[float, float] | None:
         """(gain ridge, offset ridge) of the output correction, or None when there is none."""

@@ -65,13 +65,15 @@ def save_tfjs(model, out_dir: Path) -> None:
 def adaptation_procedure(lr: float, steps: int, support_mode: str, face_origin_scale_cm: float,
                          correction: tuple[float, float] | None = None, eye_norm: dict | None = None,
                          embedding_ridge: float | None = None, embedding_floor: dict | None = None,
-                         pose_weight: float | None = None, pose_subspace: dict | None = None) -> dict:
+                         pose_weight: float | None = None, pose_subspace: dict | None = None,
+                         response_map: dict | None = None) -> dict:
     """The on-device personalisation exactly as meta-training assumed it (model card section);
     ``correction`` = (gain ridge, offset ridge) of the output correction after the head steps;
     ``embedding_ridge``: the correction's embedding readout (None: none; needs ``correction``) and
     ``embedding_floor`` its variance floor (``maml.embedding_variance_floor``; needed with it);
     ``pose_weight`` and ``pose_subspace`` (``maml.embedding_pose_subspace``): the readout's
-    head-movement penalty (None: none);
+    head-movement penalty (None: none); ``response_map`` (``maml.run_response_map``): the map
+    applied to the head's answers before the correction (None: none; needs ``correction``);
     ``eye_norm`` = names, mean and std of the eye features the head input carries (None: none)."""
     out = {
         "model": "head/model.json",
@@ -141,8 +143,22 @@ def adaptation_procedure(lr: float, steps: int, support_mode: str, face_origin_s
                     "tr(W^T P W), P = basis^T diag(variances) basis, the embedding's covariance under head movement")
         elif pose_weight is not None:
             raise ValueError("the head-movement penalty acts on the embedding readout: set its ridge too")
+        if response_map is not None:
+            from .response_map import RESPONSE_METHOD
+
+            oc = out["output_correction"]
+            oc["response_map"] = {ax: {"pred": response_map["knots"][ax]["pred"],
+                                       "target": response_map["knots"][ax]["target"]} for ax in "xy"}
+            oc["response_map_source"] = {
+                "what": "the meta-learned head's mean answer per target bin on the validation subjects (stage 2's "
+                        "embeddings, each subject's offset removed; training/blazegaze/maml.py run_response_map)",
+                "frames": response_map["frames"], "subjects": response_map["subjects"],
+                "frames_per_knot": {ax: response_map["knots"][ax]["frames"] for ax in "xy"}}
+            oc["method"] += RESPONSE_METHOD
     elif embedding_ridge is not None:
         raise ValueError("the embedding readout is part of the output correction: set the gain and offset ridges too")
+    elif response_map is not None:
+        raise ValueError("the response map is part of the output correction: set the gain and offset ridges too")
     return out
 
 
@@ -181,6 +197,11 @@ def export_run(cfg: Config, models: BlazeGazeModels | None = None, out_dir: str 
         from .maml import run_embedding_floor
 
         floor = run_embedding_floor(cfg)
+    rmap = None
+    if cfg.maml.correction_response_map and cfg.maml.correction_ridges() is not None:
+        from .maml import run_response_map
+
+        rmap = run_response_map(cfg, models)
     pose = None
     if cfg.maml.correction_embedding_pose_weight is not None:
         from .maml import run_embedding_pose_subspace
@@ -209,7 +230,7 @@ def export_run(cfg: Config, models: BlazeGazeModels | None = None, out_dir: str 
         "adaptation": adaptation_procedure(
             float(chosen["inner_lr"]), int(chosen["inner_steps"]), chosen["support_mode"], cfg.data.face_origin_scale_cm,
             cfg.maml.correction_ridges(), (s1.get("data") or {}).get("eye_features"), cfg.maml.correction_embedding_ridge,
-            floor, cfg.maml.correction_embedding_pose_weight, pose),
+            floor, cfg.maml.correction_embedding_pose_weight, pose, rmap),
         "training": {
             "data": s1.get("data"),
             "stage1": {"epochs_run": len(s1.get("history", [])), "best_val_gaze_loss": s1.get("best_val_gaze_loss"),

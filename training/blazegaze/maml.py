@@ -294,6 +294,23 @@ def run_embedding_floor(cfg: Config, prep=None) -> dict:
     return embedding_variance_floor(emb, val, cfg.maml.support_size, cfg.maml.correction_embedding_floor_fraction)
 
 
+def run_response_map(cfg: Config, models: BlazeGazeModels, prep=None) -> dict:
+    """The response map of the run in ``cfg.out_dir`` (``training/blazegaze/response_map.py``'s
+    ``response_knots``): ``models.head`` (the meta-learned head, unadapted) on stage 2's cached
+    embeddings and the pose inputs of the validation subjects (the training subjects when there are
+    none), each subject's mean offset removed. Returns the knots and what they came from."""
+    from .response_map import response_knots
+
+    emb, prep = stage2_embeddings(cfg, prep, "the response map")
+    subjects = subject_frames(prep, "val") or subject_frames(prep, "train")
+    idx = np.sort(np.concatenate([ids for ids, _ in subjects.values()]))
+    pred = models.head.predict([np.asarray(emb[idx], np.float32), prep.pose[idx].astype(np.float32)], batch_size=1024,
+                               verbose=0)
+    knots = response_knots(pred, prep.target[idx], prep.ds.frames["subject"][idx],
+                           min_frames=cfg.maml.correction_response_min_frames)
+    return {"knots": knots, "frames": int(len(idx)), "subjects": len(subjects)}
+
+
 def run_embedding_pose_subspace(cfg: Config, prep=None) -> dict:
     """The readout's head-movement subspace of the run in ``cfg.out_dir`` (``embedding_pose_subspace``
     on stage 2's cached embeddings of the validation subjects, the training subjects when there are
