@@ -11,7 +11,8 @@ all poses and the query is the rest. Every method sees exactly the same calibrat
 * ``blazegaze_corrected``: the same, then the output correction of the config's ridges
   (``maml.correction_*``, what the card ships; webeyetrack/tracker/correction.py) fitted on the k
   calibration frames, with the embedding readout and its variance floor when the config has one
-  (one frame per dot here, where the tracker has 10-20); equal to ``blazegaze`` when the config
+  and the response map (measured on the validation subjects, as export does) when
+  ``maml.correction_response_map`` is set (one frame per dot here, where the tracker has 10-20); equal to ``blazegaze`` when the config
   has no correction;
 * ``blazegaze_stage1_head``: the same adaptation from the stage-1 head (shows what MAML adds);
 * ``webgazer``: :class:`~.baselines.WebGazerRidge` (k = 0: screen centre);
@@ -39,12 +40,19 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from webeyetrack.tracker.correction import PoseSubspace, fit_output_correction
+from webeyetrack.tracker.correction import PoseSubspace, ResponseMap, fit_output_correction
 
 from .baselines import GeometryRidge, WebGazerRidge, webgazer_features
 from .config import Config
 from .data import screen_size_cm, subject_identity
-from .maml import HeadMAML, compute_embeddings, load_stage2, run_embedding_floor, run_embedding_pose_subspace
+from .maml import (
+    HeadMAML,
+    compute_embeddings,
+    load_stage2,
+    run_embedding_floor,
+    run_embedding_pose_subspace,
+    run_response_map,
+)
 from .stage1 import Prepared, load_stage1
 
 GRID_ORDER = [(0, 0), (-1, -1), (1, 1), (1, -1), (-1, 1), (0, -1), (0, 1), (-1, 0), (1, 0)]
@@ -142,6 +150,9 @@ def run_eval(cfg: Config) -> dict:
             sub = run_embedding_pose_subspace(cfg, prep)
             readout += (PoseSubspace(tuple(np.asarray(sub["basis"]).reshape(-1).tolist()), tuple(sub["variances"].tolist())),
                         cfg.maml.correction_embedding_pose_weight)
+    rmap = None  # the response map, measured on the validation subjects as export does
+    if ridges is not None and cfg.maml.correction_response_map:
+        rmap = ResponseMap.from_dict(run_response_map(cfg, models, prep)["knots"])
     d_emb = emb.shape[1]
     comp_res, comp_subj, comp_group = [], [], []
     rng = np.random.default_rng(cfg.seed + 99)
@@ -176,9 +187,10 @@ def run_eval(cfg: Config) -> dict:
                     if readout:
                         corrected = fit_output_correction(
                             maml.predict(w_k, feats[c]), target[c], *ridges, readout[0], feats[c][:, :d_emb],
-                            *readout[1:]).apply(p_k, feats[qry][:, :d_emb])
+                            *readout[1:], response_map=rmap).apply(p_k, feats[qry][:, :d_emb])
                     else:
-                        corrected = fit_output_correction(maml.predict(w_k, feats[c]), target[c], *ridges).apply(p_k)
+                        corrected = fit_output_correction(maml.predict(w_k, feats[c]), target[c], *ridges,
+                                                          response_map=rmap).apply(p_k)
                 preds = {
                     "blazegaze": p_k,
                     "blazegaze_corrected": corrected,
