@@ -40,10 +40,10 @@ maml:
   # median still-head variance, written in the card at export), so a face whose eyes do not move
   # (a still photo) is not read as gaze.
   correction_embedding_ridge: 8.0
-  # the response map before the gain (docs/tracker/response_map.md): the head's mean answer per
-  # target bin on the validation subjects, measured at export. The shipped card's map was measured
-  # by `webeyetrack response-map` on 40 freshly rendered unseen subjects instead (same bend).
-  correction_response_map: true
+  # the response map before the gain (docs/tracker/response_map.md) is off: it helped the 12
+  # benchmark sessions (grace_hopper faces on monitors) but not the same faces on paired screens,
+  # the live sessions or a held-out identity, so the shipped card has none
+  correction_response_map: false
   correction_embedding_floor_fraction: 0.5
 eval:
   repeats: 3

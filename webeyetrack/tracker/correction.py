@@ -80,6 +80,8 @@ answer ``p`` is first mapped through its inverse, piecewise linear per axis,
 and beyond the end knots ``h(p) = p + (target_end - pred_end)`` (slope 1: no extrapolated
 stretch). Gain, offset and readout are then fitted and applied on ``h(p)``. Hand-written: a
 monotone piecewise-linear lookup of a dozen knots, which both languages must compute identically.
+The shipped card carries none: measured, the map helped one benchmark's sessions and not others
+(docs/tracker/response_map.md).
 """
 
 from __future__ import annotations
