@@ -137,19 +137,24 @@ def test_the_readouts_variance_floor_comes_from_validation_pose_groups(run):
         embedding_variance_floor(emb, {"s": (np.arange(3), np.zeros(3))}, 9, 0.5)
 
 
+def _config_on_copy(run, tmp_path, subdirs, *sets):
+    """The tiny run's config with ``sets`` added, on a copy of its ``subdirs`` (tmp_path / "run")."""
+    import shutil
+
+    copy = tmp_path / "run"
+    for sub in subdirs:
+        shutil.copytree(run["out"] / sub, copy / sub)
+    base = [s for s in run["sets"] if s != "--set" and not s.startswith("out_dir=")]
+    return _config(argparse.Namespace(config=str(TINY), set=[*base, f"out_dir={copy}", *sets]))
+
+
 def test_eval_applies_the_readout_when_the_config_has_one(run, tmp_path):
     """With ``maml.correction_embedding_ridge`` the corrected method is the card's whole correction:
     from k = 3 its numbers differ from the gain and offset alone (on a copy of the run)."""
-    import shutil
-
     from webeyetrack.training.blazegaze.evaluate import run_eval
 
-    copy = tmp_path / "run"
-    for sub in ("stage1", "stage2"):
-        shutil.copytree(run["out"] / sub, copy / sub)
-    sets = [s for s in run["sets"] if s != "--set" and not s.startswith("out_dir=")]
     base = json.loads((run["out"] / "eval" / "results.json").read_text())["mean"]["blazegaze_corrected"]
-    cfg = _config(argparse.Namespace(config=str(TINY), set=[*sets, f"out_dir={copy}", "maml.correction_embedding_ridge=8"]))
+    cfg = _config_on_copy(run, tmp_path, ("stage1", "stage2"), "maml.correction_embedding_ridge=8")
     got = run_eval(cfg)["mean"]["blazegaze_corrected"]
     assert got["0"] == base["0"]  # no calibration, no correction
     assert got["9"]["cm"] != base["9"]["cm"] and np.isfinite(got["9"]["cm"])
@@ -159,20 +164,14 @@ def test_export_writes_the_readouts_pose_subspace_from_validation_pose_groups(ru
     """With ``maml.correction_embedding_pose_weight`` the card carries the head-movement subspace
     (orthonormal rows, variances sorted, from the validation subjects' pose groups) and both the
     card check and the Python tracker's model accept it; on a copy of the run."""
-    import shutil
-
     from webeyetrack.training.blazegaze.export import export_run
     from webeyetrack.training.blazegaze.maml import embedding_pose_subspace, run_embedding_pose_subspace
 
     from webeyetrack.tracker.correction import card_correction_options
     from webeyetrack.tracker.gaze_model import GazeModel
 
-    copy = tmp_path / "run"
-    for sub in ("stage1", "stage2", "eval"):
-        shutil.copytree(run["out"] / sub, copy / sub)
-    sets = [s for s in run["sets"] if s != "--set" and not s.startswith("out_dir=")]
-    cfg = _config(argparse.Namespace(config=str(TINY), set=[*sets, f"out_dir={copy}", "maml.correction_embedding_ridge=8",
-                                                            "maml.correction_embedding_pose_weight=4", "maml.correction_embedding_pose_rank=3"]))
+    cfg = _config_on_copy(run, tmp_path, ("stage1", "stage2", "eval"), "maml.correction_embedding_ridge=8",
+                          "maml.correction_embedding_pose_weight=4", "maml.correction_embedding_pose_rank=3")
     sub = run_embedding_pose_subspace(cfg)
     u, v = np.asarray(sub["basis"]), np.asarray(sub["variances"])
     assert u.shape[0] == 3 and len(v) == 3
@@ -194,20 +193,15 @@ def test_export_measures_the_response_map_on_validation_subjects(run, tmp_path):
     """With ``maml.correction_response_map`` the card carries the head's mean response on the
     validation subjects (increasing knots, as ``response_knots`` gives on the same answers), the
     card check and the Python tracker's model accept it; on a copy of the run."""
-    import shutil
-
     from webeyetrack.training.blazegaze.export import export_run
     from webeyetrack.training.blazegaze.maml import run_response_map
 
     from webeyetrack.tracker.correction import ResponseMap
     from webeyetrack.tracker.gaze_model import GazeModel
 
+    cfg = _config_on_copy(run, tmp_path, ("stage1", "stage2", "eval"), "maml.correction_response_map=true",
+                          "maml.correction_response_min_frames=3")
     copy = tmp_path / "run"
-    for sub in ("stage1", "stage2", "eval"):
-        shutil.copytree(run["out"] / sub, copy / sub)
-    sets = [s for s in run["sets"] if s != "--set" and not s.startswith("out_dir=")]
-    cfg = _config(argparse.Namespace(config=str(TINY), set=[*sets, f"out_dir={copy}", "maml.correction_response_map=true",
-                                                            "maml.correction_response_min_frames=3"]))
     out = export_run(cfg, out_dir=tmp_path / "tfjs")
     oc = json.loads((out / "model_card.json").read_text())["adaptation"]["output_correction"]
     rmap = ResponseMap.from_dict(oc["response_map"])
