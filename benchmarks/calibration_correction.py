@@ -189,7 +189,7 @@ def main() -> int:
                          "the other the monitors) or 'paired' ((i // 2) mod 6: each identity sees every screen)")
     ap.add_argument("--pose-subspace", help="JSON from benchmarks/readout_pose_subspace.py, or a model card with "
                     "embedding_pose_subspace: adds the readout's head-movement penalty to the grid")
-    ap.add_argument("--response-map", help="JSON from benchmarks/response_map.py, or a model card with "
+    ap.add_argument("--response-map", help="response_map.json from webeyetrack response-map, or a model card with "
                     "output_correction.response_map: adds the grid's main entries with the response map first")
     ap.add_argument("--out", default=str(ROOT / "build" / "bench" / "calibration_correction.json"))
     a = ap.parse_args()

@@ -191,7 +191,7 @@ class MAMLConfig:
     #: The response map (correction.py): the meta-learned head's mean answer per target bin on the
     #: validation subjects (stage 2's embeddings, each subject's offset removed), measured at export
     #: and written in the card; false: none. ``webeyetrack response-map`` measures it on freshly
-    #: rendered unseen faces instead (what the shipped card carries).
+    #: rendered unseen faces instead. The shipped card has none (docs/tracker/response_map.md).
     correction_response_map: bool = False
     #: ... a target bin needs this many validation frames to give a knot.
     correction_response_min_frames: int = 30

@@ -12,8 +12,8 @@ all poses and the query is the rest. Every method sees exactly the same calibrat
   (``maml.correction_*``, what the card ships; webeyetrack/tracker/correction.py) fitted on the k
   calibration frames, with the embedding readout and its variance floor when the config has one
   and the response map (measured on the validation subjects, as export does) when
-  ``maml.correction_response_map`` is set (one frame per dot here, where the tracker has 10-20); equal to ``blazegaze`` when the config
-  has no correction;
+  ``maml.correction_response_map`` is set (one frame per dot here, where the tracker has 10-20);
+  equal to ``blazegaze`` when the config has no correction;
 * ``blazegaze_stage1_head``: the same adaptation from the stage-1 head (shows what MAML adds);
 * ``webgazer``: :class:`~.baselines.WebGazerRidge` (k = 0: screen centre);
 * ``geometry_ridge``: :class:`~.baselines.GeometryRidge` (k = 0: population fit on training subjects).

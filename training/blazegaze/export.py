@@ -144,17 +144,13 @@ def adaptation_procedure(lr: float, steps: int, support_mode: str, face_origin_s
         elif pose_weight is not None:
             raise ValueError("the head-movement penalty acts on the embedding readout: set its ridge too")
         if response_map is not None:
-            from .response_map import RESPONSE_METHOD
+            from .response_map import write_into_card
 
-            oc = out["output_correction"]
-            oc["response_map"] = {ax: {"pred": response_map["knots"][ax]["pred"],
-                                       "target": response_map["knots"][ax]["target"]} for ax in "xy"}
-            oc["response_map_source"] = {
+            write_into_card(out["output_correction"], response_map["knots"], {
                 "what": "the meta-learned head's mean answer per target bin on the validation subjects (stage 2's "
                         "embeddings, each subject's offset removed; training/blazegaze/maml.py run_response_map)",
                 "frames": response_map["frames"], "subjects": response_map["subjects"],
-                "frames_per_knot": {ax: response_map["knots"][ax]["frames"] for ax in "xy"}}
-            oc["method"] += RESPONSE_METHOD
+                "frames_per_knot": {ax: response_map["knots"][ax]["frames"] for ax in "xy"}})
     elif embedding_ridge is not None:
         raise ValueError("the embedding readout is part of the output correction: set the gain and offset ridges too")
     elif response_map is not None:

@@ -93,6 +93,15 @@ def response_knots(pred, target, subjects, edges=EDGES, min_frames: int = MIN_FR
     return out
 
 
+def write_into_card(oc: dict, knots: dict, source: dict) -> None:
+    """Put ``knots`` (``response_knots``) into a card's ``output_correction`` ``oc`` as
+    ``response_map``, with ``response_map_source`` and the map's step in ``method``."""
+    oc["response_map"] = {ax: {"pred": knots[ax]["pred"], "target": knots[ax]["target"]} for ax in "xy"}
+    oc["response_map_source"] = source
+    if RESPONSE_METHOD not in oc.get("method", ""):
+        oc["method"] = oc.get("method", "") + RESPONSE_METHOD
+
+
 def plot_response(pred, target, knots: dict, path: Path, title: str) -> None:
     import matplotlib
 
@@ -162,10 +171,7 @@ def run(a) -> int:
         oc = card.setdefault("adaptation", {}).get("output_correction")
         if oc is None:
             raise ValueError(f"{card_path}: no adaptation.output_correction to add the response map to")
-        oc["response_map"] = {ax: {"pred": knots[ax]["pred"], "target": knots[ax]["target"]} for ax in "xy"}
-        oc["response_map_source"] = src
-        if RESPONSE_METHOD not in oc.get("method", ""):
-            oc["method"] = oc.get("method", "") + RESPONSE_METHOD
+        write_into_card(oc, knots, src)
         card_path.write_text(json.dumps(card, indent=2) + "\n")
         print(f"wrote the response map into {card_path}")
     print(f"{time.time() - t0:.0f} s")

@@ -67,9 +67,9 @@ few lines, identical in both languages.
 **Response map** (card ``output_correction.response_map``, optional). The head's mean answer is not
 a straight line of the target: like any regressor trained on a bounded spread of targets it is
 pulled toward where the training targets were dense, so toward the edges of the model screen its
-answers fall short (measured on unseen subjects for the shipped model: a target at x = +0.38 of
-the model screen is answered +0.34 on average, one 8 cm below the middle at +0.29 only +0.13;
-``benchmarks/response_map.py``). A per-axis linear gain fitted on nine dots cannot undo a bend: on a
+answers fall short (measured on unseen subjects for the shipped model: a target at x = +0.39 of
+the model screen is answered +0.33 on average, one 12 cm below the middle at +0.29 only +0.14;
+``webeyetrack response-map``). A per-axis linear gain fitted on nine dots cannot undo a bend: on a
 big monitor the edge dots sit where the answers are compressed, the fitted gain stretches to
 reach them, and every dot in between is overshot. The card carries the model's measured mean
 response as knots (``pred_k`` = mean answer to targets near ``target_k``, increasing) and every
