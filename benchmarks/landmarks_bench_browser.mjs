@@ -1,5 +1,6 @@
 // Face landmarks per frame in headless Chromium (--disable-gpu), each path alone on the machine:
-// the CPU path (landmark_worker.js: MediaPipe's face mesh pipeline on TF.js wasm, in a worker) and
+// the CPU path (landmark_worker.js: MediaPipe's face mesh pipeline on wasm, in a worker; its mesh on
+// onnxruntime-web and on TF.js, in alternating rounds) and
 // the legacy @mediapipe/face_mesh build (WebGL, here on SwiftShader, main thread), on the same
 // frames of the fake-webcam clip. Prints median / p90 ms per frame: for the CPU path the whole
 // worker round trip (transfer, pixel read, crop, mesh, post-processing) and the compute inside the
@@ -43,35 +44,46 @@ try {
     const grab = async () => createImageBitmap(v);
     const q = (a, p) => { const s = [...a].sort((x, y) => x - y); return s[Math.min(s.length - 1, Math.floor(p * s.length))]; };
     const summary = (a) => ({ median: q(a, 0.5), p90: q(a, 0.9), n: a.length });
-    // the CPU path: the landmark worker on the one RPC envelope
-    const w = new Worker('/static/landmark_worker.js', { type: 'module' });
-    let id = 0;
-    const call = (type, fields, transfer = []) => new Promise((resolve, reject) => {
-      const my = ++id;
-      const on = (ev) => {
-        if (ev.data?.rpc !== 1 || ev.data.id !== my) return;
-        w.removeEventListener('message', on);
-        if (ev.data.ok) resolve(ev.data.result); else reject(new Error(ev.data.error.message));
-      };
-      w.addEventListener('message', on);
-      w.postMessage({ rpc: 1, id: my, type, fields }, transfer);
-    });
-    const info = await call('init', { modelBase: '/assets/landmarks/', wasmBase: '/vendor/tfjs-backend-wasm/' });
-    const cpu = { roundTrip: [], compute: [], mesh: [], detector: [], read: [], detections: 0, faces: 0 };
-    for (let k = 0; k < n + 10; k++) {
-      const bitmap = await grab();
+    // the CPU path: the landmark worker on the one RPC envelope, with the mesh on onnxruntime-web
+    // and on TF.js, in alternating rounds (two workers each), so both meet the same machine
+    const runCpu = async (meshRuntime, frames, acc) => {
+      const w = new Worker('/static/landmark_worker.js', { type: 'module' });
+      let id = 0;
+      const call = (type, fields, transfer = []) => new Promise((resolve, reject) => {
+        const my = ++id;
+        const on = (ev) => {
+          if (ev.data?.rpc !== 1 || ev.data.id !== my) return;
+          w.removeEventListener('message', on);
+          if (ev.data.ok) resolve(ev.data.result); else reject(new Error(ev.data.error.message));
+        };
+        w.addEventListener('message', on);
+        w.postMessage({ rpc: 1, id: my, type, fields }, transfer);
+      });
       const t0 = performance.now();
-      const r = await call('detect', { bitmap, t: k }, [bitmap]);
-      const dt = performance.now() - t0;
-      if (k < 10) continue; // warm-up
-      cpu.roundTrip.push(dt);
-      cpu.compute.push(r.result.timings.totalMs);
-      cpu.mesh.push(r.result.timings.meshMs);
-      cpu.read.push(r.result.timings.readMs);
-      if (r.result.detected) { cpu.detections++; cpu.detector.push(r.result.timings.detectorMs); }
-      if (r.result.facePresent) cpu.faces++;
-    }
-    w.terminate();
+      acc.info = await call('init', { modelBase: '/assets/landmarks/', wasmBase: '/vendor/tfjs-backend-wasm/', ortBase: '/vendor/onnxruntime-web/', meshRuntime });
+      acc.startMs.push(performance.now() - t0);
+      for (let k = 0; k < frames + 10; k++) {
+        const bitmap = await grab();
+        const t1 = performance.now();
+        const r = await call('detect', { bitmap, t: k }, [bitmap]);
+        const dt = performance.now() - t1;
+        if (k < 10) continue; // warm-up
+        acc.roundTrip.push(dt);
+        acc.compute.push(r.result.timings.totalMs);
+        acc.mesh.push(r.result.timings.meshMs);
+        acc.read.push(r.result.timings.readMs);
+        if (r.result.detected) { acc.detections++; acc.detector.push(r.result.timings.detectorMs); }
+        if (r.result.facePresent) acc.faces++;
+      }
+      w.terminate();
+    };
+    const RUNTIMES = ['onnx', 'tfjs'];
+    const acc = Object.fromEntries(RUNTIMES.map((rt) => [rt, { roundTrip: [], compute: [], mesh: [], detector: [], read: [], detections: 0, faces: 0, startMs: [], info: null }]));
+    for (let round = 0; round < 2; round++) for (const rt of RUNTIMES) await runCpu(rt, Math.ceil(n / 2), acc[rt]);
+    const cpuSummary = (c) => ({
+      info: c.info, startMs: c.startMs, roundTrip: summary(c.roundTrip), compute: summary(c.compute), mesh: summary(c.mesh), read: summary(c.read),
+      detector: c.detector.length ? summary(c.detector) : null, detections: c.detections, faces: c.faces, frames: c.roundTrip.length,
+    });
     // the WebGL path on the main thread
     const fm = await createFaceLandmarker();
     const gl = { perFrame: [], faces: 0 };
@@ -93,8 +105,8 @@ try {
       return c ? c.getParameter(ext ? ext.UNMASKED_RENDERER_WEBGL : c.RENDERER) : null;
     })();
     return {
-      info, glRenderer: glInfo,
-      cpu: { roundTrip: summary(cpu.roundTrip), compute: summary(cpu.compute), mesh: summary(cpu.mesh), read: summary(cpu.read), detector: cpu.detector.length ? summary(cpu.detector) : null, detections: cpu.detections, faces: cpu.faces, frames: cpu.roundTrip.length },
+      glRenderer: glInfo,
+      cpu: Object.fromEntries(RUNTIMES.map((rt) => [rt, cpuSummary(acc[rt])])),
       faceMesh: { perFrame: summary(gl.perFrame), faces: gl.faces, frames: gl.perFrame.length },
     };
   }, frames);
@@ -108,10 +120,14 @@ report.load = os.loadavg();
 mkdirSync(path.dirname(args.out), { recursive: true });
 writeFileSync(args.out, JSON.stringify(report, null, 2));
 const f = (s) => `${s.median.toFixed(1)} / ${s.p90.toFixed(1)}`;
-console.log(`headless Chromium --disable-gpu; WebGL renderer: ${report.glRenderer}; TF.js ${report.info.backend}, SIMD ${report.info.simd}, threads ${report.info.threads}`);
+const info = report.cpu.onnx.info;
+console.log(`headless Chromium --disable-gpu; WebGL renderer: ${report.glRenderer}; TF.js ${info.backend}, SIMD ${info.simd}, threads ${info.threads}`);
 console.log('landmarks per frame, ms (median / p90)');
-console.log(`  CPU path, worker round trip        ${f(report.cpu.roundTrip)}   (${report.cpu.frames} frames, face on ${report.cpu.faces})`);
-console.log(`  CPU path, compute in the worker    ${f(report.cpu.compute)}   (mesh ${f(report.cpu.mesh)}, pixel read ${f(report.cpu.read)})`);
-console.log(`  CPU path, detector (ran ${report.cpu.detections}x)       ${report.cpu.detector ? f(report.cpu.detector) : '-'}`);
+for (const [rt, c] of Object.entries(report.cpu)) {
+  const label = `CPU path, mesh on ${c.info.meshRuntime} (asked ${rt})`;
+  console.log(`  ${label.padEnd(36)} round trip ${f(c.roundTrip)}, compute ${f(c.compute)}, mesh ${f(c.mesh)}, pixel read ${f(c.read)}   (${c.frames} frames, face on ${c.faces}, detector ${c.detections}x, start ${c.startMs.map((x) => x.toFixed(0)).join(' / ')} ms)`);
+}
+const ratio = report.cpu.onnx.mesh.median / report.cpu.tfjs.mesh.median;
+console.log(`  mesh median onnx / tfjs: ${ratio.toFixed(2)}`);
 console.log(`  face_mesh (WebGL, main thread)     ${f(report.faceMesh.perFrame)}   (${report.faceMesh.frames} frames, face on ${report.faceMesh.faces})`);
 console.log(`load average at the end: ${report.load.map((x) => x.toFixed(2)).join(' ')}; requests outside 127.0.0.1: ${report.blocked.length}`);

@@ -4,7 +4,11 @@
 //
 //   node benchmarks/realtime_session.mjs [--sessions 2] [--subjects astronaut-v161,grace_hopper-v173]
 //        [--model models_tfjs/blazegaze] [--landmarks auto|cpu|face_mesh] [--fps 30] [--no-webgazer]
-//        [--no-python] [--hold-input default|on|off|adaptive] [--out build/bench/realtime_session.json]
+//        [--no-python] [--hold-input default|on|off|adaptive] [--mesh-runtime auto|onnx|tfjs]
+//        [--out build/bench/realtime_session.json]
+//
+// --mesh-runtime sets the tracker's meshRuntime option: where the CPU landmark path's mesh runs
+// (onnxruntime-web or TF.js; auto, the default, is onnxruntime-web when it starts).
 //
 // --hold-input sets the tracker's holdInput option (frame_loop.js: keep the newest frame offered
 // while the landmark stage is busy and start on it the moment the stage frees; 'adaptive': only
@@ -60,6 +64,7 @@ const { values: args } = parseArgs({
     landmarks: { type: 'string', default: 'auto' },
     fps: { type: 'string', default: '30' },
     'hold-input': { type: 'string', default: 'default' },
+    'mesh-runtime': { type: 'string', default: 'auto' },
     'free-ms': { type: 'string', default: '12000' },
     'no-webgazer': { type: 'boolean', default: false },
     'no-python': { type: 'boolean', default: false },
@@ -71,6 +76,7 @@ const FPS = Number(args.fps);
 const FREE_MS = Number(args['free-ms']);
 if (!(nSessions >= 1 && FPS > 0 && FREE_MS > 0)) throw new Error('--sessions, --fps and --free-ms must be positive');
 if (!['default', 'on', 'off', 'adaptive'].includes(args['hold-input'])) throw new Error('--hold-input must be default, on, off or adaptive');
+if (!['auto', 'onnx', 'tfjs'].includes(args['mesh-runtime'])) throw new Error('--mesh-runtime must be auto, onnx or tfjs');
 const VIEW = { width: 1280, height: 720 };
 const SCREEN = { widthCm: 34, heightCm: 19, widthPx: VIEW.width, heightPx: VIEW.height, cameraOffsetCm: 1 };
 const SUBJECTS = args.subjects ? args.subjects.split(',').map((s) => s.trim()).filter(Boolean) : ['astronaut-v161', 'grace_hopper-v173', 'astronaut-v187', 'grace_hopper-v149'];
@@ -154,9 +160,9 @@ async function runOurs(browser, serverUrl, s) {
   await page.goto(`${serverUrl}/api/health`);
   await page.addScriptTag({ content: codeReaderSource() });
   const n = s.truth.length;
-  const res = await page.evaluate(async ({ n, calib, focal, screen, code, landmarks, holdInput }) => {
+  const res = await page.evaluate(async ({ n, calib, focal, screen, code, landmarks, holdInput, meshRuntime }) => {
     const { WebEyeTrack } = await import('/static/webeyetrack.js');
-    const tracker = await WebEyeTrack.create({ modelUrl: '/__rt_model__/', focalPx: focal, screen, landmarks, calibration: { bufferMs: 1e9 }, historyMs: 1e9, historyMax: 100000, holdInput });
+    const tracker = await WebEyeTrack.create({ modelUrl: '/__rt_model__/', focalPx: focal, screen, landmarks, calibration: { bufferMs: 1e9 }, historyMs: 1e9, historyMax: 100000, holdInput, meshRuntime });
     const samples = [];
     tracker.onGaze((smp) => samples.push({ t: smp.t, x: smp.x, y: smp.y, state: smp.state }));
     await tracker.start();
@@ -209,7 +215,7 @@ async function runOurs(browser, serverUrl, s) {
     const scored = inPass.map((x) => ({ ...x, frame: frameOfT.get(Math.round(x.t * 1000)) ?? null }));
     return { info, stats, adapt, wallMs: passEnd.now - passStart.now, samples: scored, framesSeen: tOfFrame.size };
   }, { n, fps: s.fps, calib: frameWindows(s.calib, s.fps), focal: s.script.focal_px ?? (320 / Math.tan(Math.PI / 6)), screen: SCREEN, code: CODE, landmarks: args.landmarks,
-    holdInput: { default: null, on: true, off: false, adaptive: 'adaptive' }[args['hold-input']] });
+    holdInput: { default: null, on: true, off: false, adaptive: 'adaptive' }[args['hold-input']], meshRuntime: args['mesh-runtime'] });
   await page.close();
   return res;
 }
@@ -335,7 +341,7 @@ const f = (x, d = 2) => (x === null || x === undefined || !Number.isFinite(x) ? 
 const acc = (rep) => rep?.overall?.accuracy?.cm ?? null;
 console.log(`\nmachine: ${os.cpus().length} cores, load ${os.loadavg().map((x) => x.toFixed(2)).join(' ')}; model ${path.relative(REPO_ROOT, modelDir)}`);
 for (const r of results) {
-  console.log(`\n${r.name} (${r.frames} frames at ${r.fps} fps; landmarks ${r.landmarks.backend} in ${r.landmarks.where}, TF.js ${r.backend})`);
+  console.log(`\n${r.name} (${r.frames} frames at ${r.fps} fps; landmarks ${r.landmarks.backend} in ${r.landmarks.where}${r.landmarks.meshRuntime ? `, mesh on ${r.landmarks.meshRuntime}` : ''}, TF.js ${r.backend})`);
   const o = r.ours;
   console.log(`  WebEyeTrack: ${f(o.samplesPerSecond, 1)} samples/s; latency p50 ${f(o.latency.p50, 0)} ms, p95 ${f(o.latency.p95, 0)} ms; dropped ${o.dropped} (${JSON.stringify(o.drops)}), failed ${o.failed}`);
   console.log(`  stage medians (ms): ${Object.entries(o.stages).map(([k, v]) => `${k} ${f(v, 1)}`).join(', ')}`);

@@ -91,6 +91,9 @@ export const KIT = [
   { to: 'face_geometry.json', from: path.join(here, 'assets', 'face_geometry.json') },
   { to: 'landmarks', from: path.join(repo, 'webeyetrack', 'assets', 'landmarks') },
   { to: 'tfjs-backend-wasm', from: path.join(repo, 'node_modules', '@tensorflow', 'tfjs-backend-wasm', 'dist'), filter: (f) => f.endsWith('.wasm') },
+  // onnxruntime-web's wasm build (ort.wasm.min.mjs and the SIMD binary it loads): the CPU path's mesh
+  ...['ort.wasm.min.mjs', 'ort-wasm-simd-threaded.mjs', 'ort-wasm-simd-threaded.wasm']
+    .map((f) => ({ to: `onnxruntime-web/${f}`, from: path.join(repo, 'node_modules', 'onnxruntime-web', 'dist', f) })),
   // @mediapipe/face_mesh (the GPU landmark path), so that the kit served at /static/ is whole; 17 MB, so the
   // npm package leaves it out (package.json `files`): deployers copy it from the optional peer dependency.
   { to: 'face_mesh', from: path.join(repo, 'node_modules', '@mediapipe', 'face_mesh') },

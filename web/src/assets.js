@@ -9,6 +9,7 @@
 //   landmarks/                                       the CPU landmark path's detector and mesh models
 //   models/blazegaze/                                BlazeGaze (model_card.json, encoder/, head/)
 //   tfjs-backend-wasm/                               TF.js's wasm binaries
+//   onnxruntime-web/                                 onnxruntime-web's wasm module (the CPU path's mesh)
 //   face_mesh/                                       @mediapipe/face_mesh's files (copied by the deployer)
 //
 // Without it the defaults are the routes of `webeyetrack serve` (/static/, /assets/, /vendor/, /models/).
@@ -21,6 +22,7 @@ export const ASSET_LAYOUT = Object.freeze({
   landmarkModelBase: 'landmarks/',
   modelUrl: 'models/blazegaze/',
   tfjsWasmBase: 'tfjs-backend-wasm/',
+  ortBase: 'onnxruntime-web/',
   faceMeshBase: 'face_mesh/',
 });
 

@@ -66,17 +66,28 @@ export interface CpuLandmarkerOptions {
   /** URL prefix of the detector and mesh graph models ['/assets/landmarks/'] */
   modelBase?: string;
   /** tf.io handlers instead of URLs */
-  ioHandlers?: { detector: unknown; mesh: unknown };
+  ioHandlers?: { detector: unknown; mesh?: unknown };
+  /** where the mesh runs: onnxruntime-web ('onnx'), TF.js ('tfjs'), or onnx with TF.js when it cannot start ['auto'] */
+  meshRuntime?: 'auto' | 'onnx' | 'tfjs';
+  /** the onnxruntime-web module (else imported from ortBase) */
+  ort?: unknown;
+  /** URL folder of onnxruntime-web's ort.wasm.min.mjs and wasm ['/vendor/onnxruntime-web/'] */
+  ortBase?: string;
+  /** the ONNX mesh, URL or bytes [modelBase + 'facemesh-attention.onnx'] */
+  onnxModel?: string | Uint8Array;
   /** detect on every call instead of tracking [false] */
   staticImageMode?: boolean;
   minDetectionConfidence?: number;
   minTrackingConfidence?: number;
 }
-/** MediaPipe's face mesh pipeline on TF.js (the tracker's 'cpu' landmark path). */
+/** MediaPipe's face mesh pipeline on wasm (the tracker's 'cpu' landmark path). */
 export declare class CpuFaceLandmarker {
   readonly backend: 'cpu';
-  /** landmarks of the tracked (or newly detected) face; image: RGBA (ImageData) or RGB bytes */
-  detect(image: { data: Uint8Array | Uint8ClampedArray; width: number; height: number; channels?: number }): CpuLandmarkResult;
+  /** where the mesh runs, and why */
+  readonly meshRuntime: 'onnx' | 'tfjs';
+  readonly meshRuntimeReason: string;
+  /** landmarks of the tracked (or newly detected) face; image: RGBA (ImageData) or RGB bytes; calls run in order */
+  detect(image: { data: Uint8Array | Uint8ClampedArray; width: number; height: number; channels?: number }): Promise<CpuLandmarkResult>;
   /** forget the tracked face: the next frame runs the detector */
   reset(): void;
   close(): void;
@@ -373,7 +384,7 @@ export declare class GazeModel {
 
 export interface TrackerOptions {
   /** one URL prefix for every asset (the package's web/dist/ layout: tracker_worker.js, landmark_worker.js,
-   * face_geometry.json, landmarks/, models/blazegaze/, tfjs-backend-wasm/, face_mesh/); explicit asset options win.
+   * face_geometry.json, landmarks/, models/blazegaze/, tfjs-backend-wasm/, onnxruntime-web/, face_mesh/); explicit asset options win.
    * Workers on another origin are started through a same-origin blob (the host must send CORS headers). Default null */
   assetBase?: string | URL | null;
   /** BlazeGaze export directory (default '/models/blazegaze/'); null: no model, gaze stays 'uncalibrated' */
@@ -400,6 +411,8 @@ export interface TrackerOptions {
   /** where face landmarks run (default 'auto': cpu where WebGL is missing or software, else face_mesh) */ landmarks?: LandmarkChoice;
   /** the bundled CPU landmark worker (default '/static/landmark_worker.js') */ landmarkWorkerUrl?: string;
   /** the CPU path's detector and mesh models (default '/assets/landmarks/') */ landmarkModelBase?: string;
+  /** onnxruntime-web's files, the CPU path's mesh runtime (default '/vendor/onnxruntime-web/') */ ortBase?: string;
+  /** where the CPU path's mesh runs (default 'auto': onnxruntime-web, TF.js when it cannot start) */ meshRuntime?: 'auto' | 'onnx' | 'tfjs';
   /** every result carries the frame's features (onResult; default false) */ features?: boolean;
   /** frames over which lastTimings' latency p50 / p95 are taken (default 120) */ statsWindow?: number;
   /** hold the newest frame offered while landmarks run (FrameLoop's holdInput); null (default): 'adaptive' for the CPU landmark path, false on the main thread */ holdInput?: boolean | 'adaptive' | null;
@@ -453,7 +466,7 @@ export interface LandmarkOutput {
   ms: number;
 }
 export interface LandmarkStage { where: 'main' | 'worker'; backend: string; detect(bitmap: ImageBitmap, tMs: number): Promise<LandmarkOutput>; close(): void; /** why 'auto' fell back to face_mesh */ fallback?: string }
-export declare function createLandmarkStage(opts: { landmarks?: LandmarkChoice; faceMeshBase?: string; taskModelUrl?: string | null; maxFaces?: number; landmarkWorkerUrl?: string; landmarkModelBase?: string; tfjsWasmBase?: string }): Promise<LandmarkStage>;
+export declare function createLandmarkStage(opts: { landmarks?: LandmarkChoice; faceMeshBase?: string; taskModelUrl?: string | null; maxFaces?: number; landmarkWorkerUrl?: string; landmarkModelBase?: string; tfjsWasmBase?: string; ortBase?: string; meshRuntime?: 'auto' | 'onnx' | 'tfjs' }): Promise<LandmarkStage>;
 export interface Percentiles { p50: number | null; p95: number | null; count: number }
 export interface LoopTimings {
   capture: number; landmarks: number; wait: number; worker: number; geometry: number; eyePatch: number; model: number;
@@ -528,7 +541,7 @@ export declare class WebEyeTrack {
 /** option name -> path under assetBase */
 export declare const ASSET_LAYOUT: Readonly<{
   workerUrl: string; landmarkWorkerUrl: string; faceGeometryUrl: string; landmarkModelBase: string;
-  modelUrl: string; tfjsWasmBase: string; faceMeshBase: string;
+  modelUrl: string; tfjsWasmBase: string; ortBase: string; faceMeshBase: string;
 }>;
 /** absolute URL of every asset under base (relative bases against pageUrl, default location.href) */
 export declare function assetUrls(base: string | URL, pageUrl?: string): Record<keyof typeof ASSET_LAYOUT, string>;

@@ -1,7 +1,9 @@
 // Web Worker entry of the CPU landmark path (web/src/landmarks/cpu_landmarker.js): MediaPipe's face
-// mesh pipeline on TF.js's wasm backend, off the main thread, on the one RPC protocol (rpc.js).
+// mesh pipeline on wasm (the detector on TF.js, the mesh on onnxruntime-web or TF.js), off the main
+// thread, on the one RPC protocol (rpc.js).
 //
-//   init {modelBase, wasmBase, backend?, staticImageMode?}   -> {backend, threads, simd}
+//   init {modelBase, wasmBase, ortBase?, meshRuntime?, backend?, staticImageMode?}
+//        -> {backend, threads, simd, meshRuntime, meshRuntimeReason}
 //   detect {bitmap, t}   -> {result: LandmarkResult + {detected, presence, timings}, pixels: {data, width, height}}
 //       the bitmap is drawn once; its RGBA pixels come back (transferred) so that the tracker
 //       worker gets the frame without a second readback
@@ -43,20 +45,25 @@ serveRpc(self, {
     if (backend === 'wasm') setWasmPaths(m.wasmBase.endsWith('/') ? m.wasmBase : `${m.wasmBase}/`);
     if (!(await tf.setBackend(backend))) throw new Error(`TF.js backend ${backend} did not start`);
     await tf.ready();
-    landmarker = await createCpuFaceLandmarker({ tf, modelBase: m.modelBase, staticImageMode: Boolean(m.staticImageMode) });
+    landmarker = await createCpuFaceLandmarker({
+      tf, modelBase: m.modelBase, staticImageMode: Boolean(m.staticImageMode),
+      meshRuntime: m.meshRuntime ?? 'auto', ...(m.ortBase ? { ortBase: m.ortBase } : {}),
+    });
     const wasm = /** @type {any} */ (tf.backend());
     return {
       backend: tf.getBackend(),
       threads: typeof wasm?.getThreadsCount === 'function' ? wasm.getThreadsCount() : 1,
       simd: Boolean(await tf.env().getAsync('WASM_HAS_SIMD_SUPPORT').catch(() => false)),
+      meshRuntime: landmarker.meshRuntime,
+      meshRuntimeReason: landmarker.meshRuntimeReason,
     };
   },
-  detect(m) {
+  async detect(m) {
     const lm = need();
     const t0 = performance.now();
     const image = pixels(m.bitmap);
     const readMs = performance.now() - t0;
-    const r = lm.detect(image);
+    const r = await lm.detect(image);
     const result = {
       facePresent: r.facePresent, landmarksPx: r.landmarksPx, numFaces: r.numFaces, width: r.width, height: r.height,
       detected: r.detected, presence: r.presence, timings: { ...r.timings, readMs },

@@ -8,7 +8,7 @@ import argparse
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "build-assets",
-        help="extract MediaPipe's canonical face from node_modules and fetch the CPU landmark models into webeyetrack/assets/",
+        help="extract MediaPipe's canonical face from node_modules and fetch the CPU landmark models into webeyetrack/assets/ and convert the mesh to ONNX",
     )
     p.set_defaults(func=run)
 
@@ -23,13 +23,14 @@ def run(args: argparse.Namespace) -> int:
 
         raise CLIError(str(exc)) from exc
     print(f"wrote {out}")
-    from webeyetrack.landmark_models import LandmarkModelError, fetch_landmark_models
+    from webeyetrack.landmark_models import LandmarkModelError, ensure_mesh_onnx, fetch_landmark_models
 
     try:
         models = fetch_landmark_models()
+        onnx_mesh = ensure_mesh_onnx(models)
     except LandmarkModelError as exc:
         from webeyetrack.cli import CLIError
 
         raise CLIError(str(exc)) from exc
-    print(f"landmark models in {models}")
+    print(f"landmark models in {models} (the mesh also as {onnx_mesh.name})")
     return 0

@@ -1,10 +1,16 @@
 // The CPU landmark path: MediaPipe's face mesh pipeline (short-range detector -> region of
-// interest -> attention mesh with iris refinement -> region for the next frame) on TF.js, so that
-// it runs on the wasm backend (XNNPACK, SIMD) in a Web Worker without WebGL, with the same models
-// and the same pre- and post-processing as Python's mediapipe FaceMesh (webeyetrack/landmarks.py).
+// interest -> attention mesh with iris refinement -> region for the next frame) on wasm, so that
+// it runs in a Web Worker without WebGL, with the same models and the same pre- and
+// post-processing as Python's mediapipe FaceMesh (webeyetrack/landmarks.py).
+//
+// Runtimes: the detector (run only while no face is tracked) on TF.js's wasm backend; the mesh,
+// run on every frame, on onnxruntime-web (`facemesh-attention.onnx`, written by `webeyetrack
+// build-assets` from the same TF.js model, webeyetrack/landmark_onnx.py) or on TF.js
+// (`meshRuntime`). onnxruntime runs the mesh's ~890 small ops without TF.js's per-kernel
+// overhead: about 40 % less time per frame here (docs/tracker/landmarks_onnx.md).
 //
 //   const lm = await createCpuFaceLandmarker({ tf, modelBase: '/assets/landmarks/' });
-//   const r = lm.detect({ data, width, height });   // RGBA or RGB bytes; LandmarkResult + timings
+//   const r = await lm.detect({ data, width, height });   // RGBA or RGB bytes; LandmarkResult + timings
 //   lm.reset();                                     // forget the tracked face (next frame detects)
 //   lm.close();
 //
@@ -18,10 +24,14 @@ import { meshInput, MESH_INPUT, MESH_PRESENCE_THRESHOLD, projectLandmarks, refin
 import { installFastGather } from './fast_gather.js';
 import { loadFolded } from './graph_fold.js';
 import { DETECTION_ROTATION_KEYPOINTS, roiFromBox, roiFromLandmarks, rotationFromKeypoints } from './roi.js';
+import { DEFAULT_ORT_BASE, importOrt } from '../tracker/onnx_encoder.js';
 
 /** File names of the two models under `modelBase` (fetched by `webeyetrack build-assets`). */
 export const DETECTOR_MODEL_FILE = 'facemesh-detection-short.json';
 export const MESH_MODEL_FILE = 'facemesh-attention.json';
+/** The same mesh as ONNX (webeyetrack/landmark_onnx.py): inputs and outputs named `<TF.js node>:0`. */
+export const MESH_ONNX_FILE = 'facemesh-attention.onnx';
+export const MESH_RUNTIMES = Object.freeze(['auto', 'onnx', 'tfjs']);
 export const DEFAULT_LANDMARK_MODEL_BASE = '/assets/landmarks/';
 
 /**
@@ -54,7 +64,13 @@ export const MESH_OUTPUT_NODES = Object.freeze({
  * @typedef {Object} CpuLandmarkerOptions
  * @property {any} tf  the caller's TF.js module (its backend is used as set, e.g. 'wasm')
  * @property {string} [modelBase='/assets/landmarks/']  URL prefix of the two graph models
- * @property {{detector: any, mesh: any}} [ioHandlers]  tf.io handlers instead of URLs (tests, Node)
+ * @property {{detector: any, mesh?: any}} [ioHandlers]  tf.io handlers instead of URLs (tests, Node)
+ * @property {'auto' | 'onnx' | 'tfjs'} [meshRuntime='auto']  where the mesh runs: 'onnx' on
+ *   onnxruntime-web (an error if it cannot start), 'tfjs' on TF.js, 'auto' onnx and TF.js
+ *   when onnxruntime-web or the ONNX file cannot be loaded (the reason in `meshRuntimeReason`)
+ * @property {any} [ort]  the onnxruntime-web module (else imported from `ortBase`)
+ * @property {string} [ortBase]  URL folder of onnxruntime-web's ort.wasm.min.mjs and its wasm
+ * @property {string | Uint8Array} [onnxModel]  the ONNX mesh (URL or bytes) [modelBase + MESH_ONNX_FILE]
  * @property {boolean} [staticImageMode=false]  detect on every call instead of tracking
  * @property {number} [minDetectionConfidence=0.5]
  * @property {number} [minTrackingConfidence=0.5]  face-flag threshold while tracking
@@ -108,8 +124,10 @@ export async function createCpuFaceLandmarker(options) {
     staticImageMode: false,
     minDetectionConfidence: DETECTOR_SCORE_THRESHOLD,
     minTrackingConfidence: MESH_PRESENCE_THRESHOLD,
+    meshRuntime: 'auto',
     ...options,
   };
+  if (!MESH_RUNTIMES.includes(opts.meshRuntime)) throw new RangeError(`meshRuntime must be one of ${MESH_RUNTIMES.join(', ')}, got ${JSON.stringify(opts.meshRuntime)}`);
   const base = withSlash(opts.modelBase);
   installFastGather(tf); // the mesh's bilinear sampling: row copies instead of the wasm Gather
   // Both models take a fixed input (batch 1): int32 MatMuls go through float (castIntMatMuls) and
@@ -121,14 +139,94 @@ export async function createCpuFaceLandmarker(options) {
       castIntMatMuls(artifacts.modelTopology);
       return (await loadFolded(tf, artifacts, inputShape)).model;
     } catch (err) {
-      throw new Error(`could not load the ${which} model ${opts.ioHandlers ? '' : base + file}: ${err?.message ?? err} (run webeyetrack build-assets)`, { cause: err });
+      throw new Error(`could not load the ${which} model ${opts.ioHandlers?.[which] ? '' : base + file}: ${err?.message ?? err} (run webeyetrack build-assets)`, { cause: err });
     }
   };
-  const [detector, mesh] = await Promise.all([
-    load('detector', DETECTOR_MODEL_FILE, [1, DETECTOR_INPUT, DETECTOR_INPUT, 3]),
-    load('mesh', MESH_MODEL_FILE, [1, MESH_INPUT, MESH_INPUT, 3]),
-  ]);
-  return new CpuFaceLandmarker(tf, detector, mesh, opts);
+  const tfjsMesh = () => load('mesh', MESH_MODEL_FILE, [1, MESH_INPUT, MESH_INPUT, 3]);
+  const onnxMesh = async () => {
+    const ort = opts.ort ?? (await importOrt(opts.ortBase ?? DEFAULT_ORT_BASE));
+    const src = opts.onnxModel ?? base + MESH_ONNX_FILE;
+    let bytes = src;
+    if (typeof src === 'string') {
+      const res = await fetch(src);
+      if (!res.ok) throw new Error(`${src}: HTTP ${res.status} (run webeyetrack build-assets)`);
+      bytes = new Uint8Array(await res.arrayBuffer());
+    }
+    // one thread: a second would compete with the tracker worker and the page for 2 cores
+    if (!ort.env.wasm.numThreads) ort.env.wasm.numThreads = 1;
+    const session = await ort.InferenceSession.create(bytes, { executionProviders: ['wasm'], graphOptimizationLevel: 'all' });
+    return new OnnxMesh(ort, session);
+  };
+  const detectorP = load('detector', DETECTOR_MODEL_FILE, [1, DETECTOR_INPUT, DETECTOR_INPUT, 3]);
+  let mesh;
+  let reason;
+  if (opts.meshRuntime === 'tfjs') {
+    mesh = new TfjsMesh(tf, await tfjsMesh());
+    reason = 'requested';
+  } else {
+    try {
+      mesh = await onnxMesh();
+      reason = opts.meshRuntime === 'onnx' ? 'requested' : 'auto: onnxruntime-web started';
+    } catch (err) {
+      if (opts.meshRuntime === 'onnx') {
+        await detectorP.then((d) => d.dispose(), () => {});
+        throw new Error(`meshRuntime "onnx": the ONNX mesh did not start: ${err?.message ?? err}`, { cause: err });
+      }
+      mesh = new TfjsMesh(tf, await tfjsMesh());
+      reason = `auto: onnxruntime-web did not start (${err?.message ?? err}); TF.js mesh`;
+    }
+  }
+  let detector;
+  try {
+    detector = await detectorP;
+  } catch (err) {
+    mesh.dispose();
+    throw err;
+  }
+  return new CpuFaceLandmarker(tf, detector, mesh, { ...opts, meshRuntimeReason: reason });
+}
+
+/** The attention mesh on TF.js (a graph model with its shape subgraphs folded). */
+class TfjsMesh {
+  constructor(tf, model) {
+    this.tf = tf;
+    this.model = model;
+    this.runtime = 'tfjs';
+    this._nodes = Object.values(MESH_OUTPUT_NODES);
+  }
+
+  /** @param {Float32Array} input  [1, 192, 192, 3] @returns {Promise<ArrayLike<number>[]>} in MESH_OUTPUT_NODES order */
+  async run(input) {
+    const tf = this.tf;
+    return tf.tidy(() => this.model.execute(tf.tensor4d(input, [1, MESH_INPUT, MESH_INPUT, 3]), this._nodes).map((t) => t.dataSync()));
+  }
+
+  dispose() {
+    this.model.dispose();
+  }
+}
+
+/** The attention mesh on onnxruntime-web (facemesh-attention.onnx). */
+class OnnxMesh {
+  constructor(ort, session) {
+    this.ort = ort;
+    this.session = session;
+    this.runtime = 'onnx';
+    this._input = session.inputNames[0];
+    this._outputs = Object.values(MESH_OUTPUT_NODES).map((n) => `${n}:0`);
+    const missing = this._outputs.filter((n) => !session.outputNames.includes(n));
+    if (missing.length) throw new Error(`the ONNX mesh has no output ${missing.join(', ')} (outputs: ${session.outputNames.join(', ')})`);
+  }
+
+  /** @param {Float32Array} input  [1, 192, 192, 3] @returns {Promise<ArrayLike<number>[]>} in MESH_OUTPUT_NODES order */
+  async run(input) {
+    const out = await this.session.run({ [this._input]: new this.ort.Tensor('float32', input, [1, MESH_INPUT, MESH_INPUT, 3]) });
+    return this._outputs.map((n) => out[n].data);
+  }
+
+  dispose() {
+    this.session.release?.().catch?.(() => {});
+  }
 }
 
 export class CpuFaceLandmarker {
@@ -138,12 +236,16 @@ export class CpuFaceLandmarker {
     this.mesh = mesh;
     this.opts = opts;
     this.backend = 'cpu';
+    /** where the mesh runs ('onnx' | 'tfjs') and why */
+    this.meshRuntime = mesh.runtime;
+    this.meshRuntimeReason = opts.meshRuntimeReason;
+    /** @type {Promise<unknown>} calls run one after the other (the tracked region is state) */
+    this._queue = Promise.resolve();
     /** @type {Roi | null} region for the next frame, from this frame's landmarks */
     this.tracked = null;
     this.closed = false;
     this._detIn = new Float32Array(DETECTOR_INPUT * DETECTOR_INPUT * 3);
     this._meshIn = new Float32Array(MESH_INPUT * MESH_INPUT * 3);
-    this._meshNodes = Object.values(MESH_OUTPUT_NODES);
     this._meshKeys = Object.keys(MESH_OUTPUT_NODES);
   }
 
@@ -169,13 +271,8 @@ export class CpuFaceLandmarker {
    * @param {RGBImage} image
    * @param {Roi} roi
    */
-  runMesh(image, roi) {
-    const tf = this.tf;
-    const input = meshInput(image, roi, this._meshIn);
-    const values = tf.tidy(() => {
-      const outs = this.mesh.execute(tf.tensor4d(input, [1, MESH_INPUT, MESH_INPUT, 3]), this._meshNodes);
-      return outs.map((t) => t.dataSync());
-    });
+  async runMesh(image, roi) {
+    const values = await this.mesh.run(meshInput(image, roi, this._meshIn));
     /** @type {any} */
     const raw = {};
     this._meshKeys.forEach((k, i) => {
@@ -188,9 +285,16 @@ export class CpuFaceLandmarker {
   /**
    * Landmarks of the tracked (or newly detected) face.
    * @param {RGBImage} image  RGBA (ImageData) or RGB bytes
-   * @returns {CpuLandmarkResult}
+   * @returns {Promise<CpuLandmarkResult>}
    */
   detect(image) {
+    const run = this._queue.then(() => this._detect(image));
+    this._queue = run.catch(() => {});
+    return run;
+  }
+
+  /** @param {RGBImage} image @returns {Promise<CpuLandmarkResult>} */
+  async _detect(image) {
     if (this.closed) throw new Error('FaceLandmarker is closed');
     const { width, height } = image;
     if (!width || !height) throw new Error('image has no pixels');
@@ -214,7 +318,8 @@ export class CpuFaceLandmarker {
       roi = roiFromBox(d.box, rot, width, height);
     }
     const t1 = performance.now();
-    const { raw, presence } = this.runMesh(image, roi);
+    const { raw, presence } = await this.runMesh(image, roi);
+    if (this.closed) throw new Error('FaceLandmarker is closed');
     const meshMs = performance.now() - t1;
     if (presence < this.opts.minTrackingConfidence) {
       this.tracked = null;

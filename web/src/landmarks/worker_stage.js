@@ -12,6 +12,8 @@ import { createRpc } from '../rpc.js';
  * @property {string} landmarkWorkerUrl  the bundled landmark worker
  * @property {string} landmarkModelBase  URL prefix of the detector and mesh graph models
  * @property {string} tfjsWasmBase  TF.js wasm binaries
+ * @property {string} [ortBase]  onnxruntime-web's files (the mesh's runtime)
+ * @property {'auto' | 'onnx' | 'tfjs'} [meshRuntime='auto']
  */
 
 /**
@@ -24,7 +26,10 @@ export async function createWorkerLandmarkStage(opts) {
   const rpc = createRpc(worker, { name: 'landmark' });
   let info;
   try {
-    info = await rpc.call('init', { modelBase: opts.landmarkModelBase, wasmBase: opts.tfjsWasmBase, backend: 'wasm' });
+    info = await rpc.call('init', {
+      modelBase: opts.landmarkModelBase, wasmBase: opts.tfjsWasmBase, backend: 'wasm',
+      ortBase: opts.ortBase, meshRuntime: opts.meshRuntime ?? 'auto',
+    });
   } catch (err) {
     rpc.close();
     throw new Error(`CPU landmarks could not start: ${err?.message ?? err}`, { cause: err });

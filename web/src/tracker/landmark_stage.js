@@ -39,6 +39,8 @@ import { createWorkerLandmarkStage } from '../landmarks/worker_stage.js';
  * @property {string} [landmarkWorkerUrl]  the bundled landmark worker ('cpu')
  * @property {string} [landmarkModelBase]  URL prefix of the CPU path's graph models ('cpu')
  * @property {string} [tfjsWasmBase]  TF.js wasm binaries ('cpu')
+ * @property {string} [ortBase]  onnxruntime-web's files: the mesh's runtime ('cpu')
+ * @property {'auto' | 'onnx' | 'tfjs'} [meshRuntime='auto']  where the CPU path's mesh runs ('cpu')
  */
 
 /** Renderer strings of software WebGL implementations. */
@@ -96,6 +98,8 @@ export async function createLandmarkStage(opts) {
     landmarkWorkerUrl: opts.landmarkWorkerUrl ?? '/static/landmark_worker.js',
     landmarkModelBase: opts.landmarkModelBase ?? '/assets/landmarks/',
     tfjsWasmBase: opts.tfjsWasmBase ?? '/vendor/tfjs-backend-wasm/',
+    ortBase: new URL(opts.ortBase ?? '/vendor/onnxruntime-web/', globalThis.location?.href).href,
+    meshRuntime: opts.meshRuntime ?? 'auto',
   });
   if (choice === 'cpu') return cpu();
   // 'auto': a CPU path that cannot start (its models or worker not deployed) falls back to

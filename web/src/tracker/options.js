@@ -23,6 +23,9 @@ import { LANDMARK_CHOICES } from './landmark_stage.js';
  * @property {string} [landmarkModelBase='/assets/landmarks/']  the CPU path's detector and mesh models ('cpu')
  * @property {string} [faceGeometryUrl='/assets/face_geometry.json']  canonical face
  * @property {string} [tfjsWasmBase='/vendor/tfjs-backend-wasm/']  TF.js wasm binaries
+ * @property {string} [ortBase='/vendor/onnxruntime-web/']  onnxruntime-web's module and wasm: the CPU path's mesh ('cpu')
+ * @property {'auto' | 'onnx' | 'tfjs'} [meshRuntime='auto']  where the CPU path's mesh runs: onnxruntime-web
+ *   (about 40 % faster), TF.js, or onnxruntime-web with TF.js when it cannot start ('cpu')
  * @property {'wasm' | 'webgl' | 'cpu'} [backend='wasm']  TF.js backend in the worker (wasm is fastest headless)
  * @property {{widthCm?: number, heightCm?: number, widthPx?: number, heightPx?: number, cameraOffsetCm?: number}} [screen]
  *   [34 x 19 cm, window.screen.width x height px (CSS px), camera 1 cm above the top edge]
@@ -56,6 +59,8 @@ export const TRACKER_DEFAULTS = Object.freeze({
   landmarkModelBase: '/assets/landmarks/',
   faceGeometryUrl: DEFAULT_FACE_GEOMETRY_URL,
   tfjsWasmBase: '/vendor/tfjs-backend-wasm/',
+  ortBase: '/vendor/onnxruntime-web/',
+  meshRuntime: 'auto',
   backend: 'wasm',
   screen: {},
   camera: { width: 640, height: 480, facingMode: 'user' },
@@ -93,6 +98,7 @@ export function resolveOptions(options = {}, display = globalThis.screen) {
   }
   if (!['wasm', 'webgl', 'cpu'].includes(opts.backend)) throw new RangeError(`backend must be wasm, webgl or cpu, got ${opts.backend}`);
   if (!LANDMARK_CHOICES.includes(opts.landmarks)) throw new RangeError(`landmarks must be one of ${LANDMARK_CHOICES.join(', ')}, got ${opts.landmarks}`);
+  if (!['auto', 'onnx', 'tfjs'].includes(opts.meshRuntime)) throw new RangeError(`meshRuntime must be auto, onnx or tfjs, got ${opts.meshRuntime}`);
   if (![null, true, false, 'adaptive'].includes(opts.holdInput)) throw new RangeError(`holdInput must be true, false, 'adaptive' or null, got ${opts.holdInput}`);
   for (const k of ['historyMax', 'statsWindow']) if (!(Number.isInteger(opts[k]) && opts[k] >= 1)) throw new RangeError(`${k} must be an integer >= 1, got ${opts[k]}`);
   opts.screen = {

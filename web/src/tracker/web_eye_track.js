@@ -45,7 +45,11 @@ export class WebEyeTrack {
     this.client = client;
     this.landmarkStage = landmarkStage;
     /** TF.js backend and model of the worker; where the landmarks run */
-    this.info = { ...info, landmarks: { where: landmarkStage.where, backend: landmarkStage.backend, ...(landmarkStage.fallback ? { fallback: landmarkStage.fallback } : {}) } };
+    this.info = { ...info, landmarks: {
+      where: landmarkStage.where, backend: landmarkStage.backend,
+      ...(landmarkStage.info?.meshRuntime ? { meshRuntime: landmarkStage.info.meshRuntime, meshRuntimeReason: landmarkStage.info.meshRuntimeReason } : {}),
+      ...(landmarkStage.fallback ? { fallback: landmarkStage.fallback } : {}),
+    } };
     this.screen = new Screen(opts.screen);
     /** @type {'idle' | 'running' | 'paused' | 'stopped' | 'disposed'} */
     this.status = 'idle';

@@ -1,7 +1,8 @@
 // The CPU landmark path (web/src/landmarks/) against Python's MediaPipe FaceMesh on the golden
 // images: static mode (detector -> region -> mesh) against geometry_vectors.json's landmarks, and
 // tracking (region from the previous frame's landmarks) against landmark_vectors.json, both
-// written by `python -m webeyetrack.geometry.golden`. Runs on TF.js's wasm backend in Node.
+// written by `python -m webeyetrack.geometry.golden`. Runs in Node on TF.js's wasm backend, with the
+// mesh on onnxruntime-web (facemesh-attention.onnx, the default) and on TF.js.
 
 import assert from 'node:assert/strict';
 import { existsSync, readFileSync } from 'node:fs';
@@ -10,9 +11,10 @@ import test from 'node:test';
 
 import * as tf from '@tensorflow/tfjs';
 import '@tensorflow/tfjs-backend-wasm';
+import * as ort from 'onnxruntime-web/wasm';
 
 import { ssdAnchorCentres, SHORT_RANGE_ANCHORS } from '../../src/landmarks/anchors.js';
-import { castIntMatMuls, createCpuFaceLandmarker, DETECTOR_MODEL_FILE, MESH_MODEL_FILE } from '../../src/landmarks/cpu_landmarker.js';
+import { castIntMatMuls, createCpuFaceLandmarker, DETECTOR_MODEL_FILE, MESH_MODEL_FILE, MESH_ONNX_FILE } from '../../src/landmarks/cpu_landmarker.js';
 import { weightedNms } from '../../src/landmarks/detector.js';
 import { REFINEMENTS } from '../../src/landmarks/refinement.js';
 import { normalizeRadians, regionToImageAffine, roiFromBox } from '../../src/landmarks/roi.js';
@@ -29,9 +31,18 @@ function graphHandler(file) {
   return diskModelHandler(tf, MODEL_DIR, file);
 }
 
-async function landmarker(staticImageMode) {
+function onnxBytes() {
+  const file = path.join(MODEL_DIR, MESH_ONNX_FILE);
+  if (!existsSync(file)) throw new Error(`${file} is missing: run .venv/bin/webeyetrack build-assets`);
+  return new Uint8Array(readFileSync(file));
+}
+
+const RUNTIMES = ['onnx', 'tfjs'];
+
+async function landmarker(staticImageMode, meshRuntime = 'onnx') {
   return createCpuFaceLandmarker({
-    tf, staticImageMode,
+    tf, staticImageMode, meshRuntime, ort,
+    ...(meshRuntime === 'onnx' ? { onnxModel: onnxBytes() } : {}),
     ioHandlers: { detector: graphHandler(DETECTOR_MODEL_FILE), mesh: graphHandler(MESH_MODEL_FILE) },
   });
 }
@@ -118,12 +129,13 @@ test('int32 MatMuls are rewritten through float (wasm has no int32 MatMul)', () 
   assert.equal(byName.f.op, 'MatMul');
 });
 
-test('static mode: the same 478 landmarks as Python FaceMesh on every golden image', async () => {
-  const lm = await landmarker(true);
+for (const runtime of RUNTIMES) test(`static mode, mesh on ${runtime}: the same 478 landmarks as Python FaceMesh on every golden image`, async () => {
+  const lm = await landmarker(true, runtime);
+  assert.equal(lm.meshRuntime, runtime);
   const golden = loadGolden();
   for (const c of golden.cases) {
     const img = readRGB(c.image.file, c.image.width, c.image.height);
-    const r = lm.detect(img);
+    const r = await lm.detect(img);
     assert.ok(r.facePresent, `${c.name}: face found`);
     assert.ok(r.detected, `${c.name}: static mode runs the detector`);
     const d = distances(r.landmarksPx, c.landmarks_px);
@@ -136,17 +148,17 @@ test('static mode: the same 478 landmarks as Python FaceMesh on every golden ima
   lm.close();
 });
 
-test('tracking: the region follows the landmarks as in FaceMesh video mode, and a lost face re-detects', async () => {
+for (const runtime of RUNTIMES) test(`tracking, mesh on ${runtime}: the region follows the landmarks as in FaceMesh video mode, and a lost face re-detects`, async () => {
   const golden = loadGolden();
   const tracked = JSON.parse(readFileSync(path.join(GOLDEN_DIR, 'landmark_vectors.json'), 'utf8'));
-  const lm = await landmarker(false);
+  const lm = await landmarker(false, runtime);
   for (const t of tracked.cases) {
     const c = golden.cases.find((g) => g.name === t.name);
     const img = readRGB(c.image.file, c.image.width, c.image.height);
     lm.reset();
     let r;
     for (let k = 0; k < tracked.tracked_frames; k++) {
-      r = lm.detect(img);
+      r = await lm.detect(img);
       assert.equal(r.detected, k === 0, `${t.name}: the detector runs only on the first frame`);
     }
     const d = distances(r.landmarksPx, t.tracked_px);
@@ -156,13 +168,44 @@ test('tracking: the region follows the landmarks as in FaceMesh video mode, and 
   // a frame without a face: no landmarks, tracking dropped, the next frame detects again
   const c = golden.cases[0];
   const blank = { data: new Uint8Array(c.image.width * c.image.height * 3).fill(128), width: c.image.width, height: c.image.height, channels: 3 };
-  const none = lm.detect(blank);
+  const none = await lm.detect(blank);
   assert.equal(none.facePresent, false);
   assert.equal(none.landmarksPx, null);
   assert.equal(lm.tracked, null);
-  const again = lm.detect(readRGB(c.image.file, c.image.width, c.image.height));
+  const again = await lm.detect(readRGB(c.image.file, c.image.width, c.image.height));
   assert.ok(again.facePresent && again.detected);
   lm.close();
-  assert.throws(() => lm.detect(blank), /closed/);
+  await assert.rejects(lm.detect(blank), /closed/);
   assert.equal(tf.memory().numTensors >= 0, true);
+});
+
+test('the ONNX mesh answers what the TF.js mesh answers on the golden crops (every raw output)', async () => {
+  const onnx = await landmarker(true, 'onnx');
+  const tfjs = await landmarker(true, 'tfjs');
+  const golden = loadGolden();
+  for (const c of golden.cases) {
+    const img = readRGB(c.image.file, c.image.width, c.image.height);
+    const r = await tfjs.detect(img);
+    const [a, b] = await Promise.all([onnx.runMesh(img, r.roi), tfjs.runMesh(img, r.roi)]);
+    for (const k of Object.keys(b.raw)) {
+      assert.equal(a.raw[k].length, b.raw[k].length, `${c.name} ${k}: length`);
+      let m = 0;
+      for (let i = 0; i < b.raw[k].length; i++) m = Math.max(m, Math.abs(a.raw[k][i] - b.raw[k][i]));
+      // model-input pixels (192 x 192); float32 reassociation only
+      assert.ok(m < 2e-3, `${c.name} ${k}: max |onnx - tfjs| ${m}`);
+    }
+  }
+  onnx.close();
+  tfjs.close();
+});
+
+test('meshRuntime: auto falls back to TF.js with a reason, onnx fails clearly, a bad value is refused', async () => {
+  const broken = new Uint8Array([1, 2, 3, 4]);
+  const handlers = () => ({ detector: graphHandler(DETECTOR_MODEL_FILE), mesh: graphHandler(MESH_MODEL_FILE) });
+  const auto = await createCpuFaceLandmarker({ tf, ort, onnxModel: broken, ioHandlers: handlers() });
+  assert.equal(auto.meshRuntime, 'tfjs');
+  assert.match(auto.meshRuntimeReason, /onnxruntime-web did not start/);
+  auto.close();
+  await assert.rejects(createCpuFaceLandmarker({ tf, ort, meshRuntime: 'onnx', onnxModel: broken, ioHandlers: handlers() }), /meshRuntime "onnx": the ONNX mesh did not start/);
+  await assert.rejects(createCpuFaceLandmarker({ tf, ort, meshRuntime: 'webgpu', ioHandlers: handlers() }), /meshRuntime must be one of/);
 });
