@@ -29,6 +29,17 @@ import { build } from '../web/build.mjs';
 import { REPO_ROOT, launchBrowser, makeFakeWebcam, startServer, tempDir } from '../web/test/browser/harness.js';
 import { diffSummaries, heapWindowLines, heapWindows, watchWorkerHeaps } from './worker_heaps.mjs';
 
+/** Resident memory of Chromium's renderer processes (bytes), from ps. */
+function rendererRssBytes() {
+  const out = execFileSync('ps', ['-eo', 'rss=,args='], { encoding: 'utf8' });
+  let kb = 0;
+  for (const line of out.split('\n')) {
+    const m = line.trim().match(/^(\d+)\s+(.*)$/);
+    if (m && /chrom/i.test(m[2]) && m[2].includes('--type=renderer')) kb += Number(m[1]);
+  }
+  return kb * 1024;
+}
+
 const { values: args } = parseArgs({
   options: {
     seconds: { type: 'string', default: '60' },
@@ -62,6 +73,9 @@ try {
   await page.exposeFunction('__collectGarbage', () => cdp.send('HeapProfiler.collectGarbage'));
   const heaps = await watchWorkerHeaps(browser.context, page);
   await page.exposeFunction('__workerHeaps', () => heaps.sample());
+  // wasm memory (TF.js's and onnxruntime-web's heaps in the workers) is in no JS heap figure: the
+  // resident memory of Chromium's renderer processes covers it
+  await page.exposeFunction('__rendererRss', () => rendererRssBytes());
   /** @type {Record<string, Map<string, {count: number, bytes: number}>>[]} */
   const snaps = [];
   await page.exposeFunction('__snapshots', async () => {
@@ -112,7 +126,8 @@ try {
     const start = performance.now();
     const record = async (m) => {
       const w = await window.__workerHeaps();
-      return { s: (performance.now() - start) / 1000, numTensors: m.numTensors, numBytes: m.numBytes, jsHeapBytes: m.jsHeapBytes, frames: tracker.frames, landmarkTensors: m.landmarks?.numTensors ?? null, landmarkBytes: m.landmarks?.numBytes ?? null, trackerHeapBytes: w['webeyetrack-tracker'] ?? null, landmarkHeapBytes: w['webeyetrack-landmarks'] ?? null };
+      const rss = await window.__rendererRss();
+      return { s: (performance.now() - start) / 1000, rendererRssBytes: rss, numTensors: m.numTensors, numBytes: m.numBytes, jsHeapBytes: m.jsHeapBytes, frames: tracker.frames, landmarkTensors: m.landmarks?.numTensors ?? null, landmarkBytes: m.landmarks?.numBytes ?? null, trackerHeapBytes: w['webeyetrack-tracker'] ?? null, landmarkHeapBytes: w['webeyetrack-landmarks'] ?? null };
     };
     const f0 = tracker.frames;
     const d0 = tracker.dropped;
@@ -164,6 +179,12 @@ console.log(`end to end: ${report.fps.toFixed(2)} frames/s (${report.framesProce
 console.log(`9-point personalisation: ${report.adapt.samples} samples, ${report.adapt.steps} SGD steps, ${report.adapt.ms} ms in the worker (${report.calibrationMs.toFixed(0)} ms with collection and messaging)`);
 const m0 = report.memory[0], m1 = report.memory[report.memory.length - 1];
 console.log(`memory over ${m1.s.toFixed(0)} s: tensors ${m0.numTensors} -> ${m1.numTensors}, TF bytes ${m0.numBytes} -> ${m1.numBytes}, JS heap ${(m0.jsHeapBytes / 1e6).toFixed(1)} -> ${(m1.jsHeapBytes / 1e6).toFixed(1)} MB`);
+if (m0.rendererRssBytes) {
+  const rss = report.memory.map((p) => p.rendererRssBytes).filter(Number.isFinite);
+  const q = Math.max(1, Math.floor(rss.length / 4));
+  const minOf = (a) => Math.min(...a) / 1e6;
+  console.log(`renderer processes' resident memory (wasm heaps included): first quarter min ${minOf(rss.slice(0, q)).toFixed(1)} MB, last quarter min ${minOf(rss.slice(-q)).toFixed(1)} MB`);
+}
 if (m0.landmarkTensors !== null) {
   console.log(`landmark worker: tensors ${m0.landmarkTensors} -> ${m1.landmarkTensors}, TF bytes ${m0.landmarkBytes} -> ${m1.landmarkBytes}`);
 }
@@ -182,7 +203,8 @@ import json, sys
 import matplotlib; matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 r = json.load(open(sys.argv[1])); m = r["memory"]
-fig, ax = plt.subplots(1, 2, figsize=(10, 3.5))
+rss = [(p["s"], p["rendererRssBytes"] / 1e6) for p in m if p.get("rendererRssBytes")]
+fig, ax = plt.subplots(1, 3 if rss else 2, figsize=(15 if rss else 10, 3.5))
 ax[0].plot([p["s"] for p in m], [p["numTensors"] for p in m], marker="o", label="tracker worker")
 if m[0].get("landmarkTensors") is not None: ax[0].plot([p["s"] for p in m], [p["landmarkTensors"] for p in m], marker="s", label="landmark worker")
 ax[0].legend(); ax[0].set_xlabel("s"); ax[0].set_ylabel("TF.js tensors")
@@ -190,6 +212,9 @@ for key, label, mk in (("jsHeapBytes", "page", "o"), ("trackerHeapBytes", "track
     pts = [(p["s"], p[key] / 1e6) for p in m if p.get(key) is not None]
     if pts: ax[1].plot([a for a, _ in pts], [b for _, b in pts], marker=mk, markersize=3, label=label)
 ax[1].legend(); ax[1].set_xlabel("s"); ax[1].set_ylabel("JS heap after GC (MB)"); ax[1].set_ylim(bottom=0)
+if rss:
+    ax[2].plot([a for a, _ in rss], [b for _, b in rss], marker="o", markersize=3)
+    ax[2].set_xlabel("s"); ax[2].set_ylabel("renderer resident memory (MB, wasm included)"); ax[2].set_ylim(bottom=0)
 fig.suptitle(f"tracker memory, {r['model']['name']}, {r['fps']:.1f} fps"); fig.tight_layout(); fig.savefig(sys.argv[2], dpi=110)
 `;
 execFileSync(path.join(REPO_ROOT, '.venv', 'bin', 'python'), ['-c', py, args.out, png]);

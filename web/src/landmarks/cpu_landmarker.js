@@ -158,10 +158,12 @@ export async function createCpuFaceLandmarker(options) {
     return new OnnxMesh(ort, session);
   };
   const detectorP = load('detector', DETECTOR_MODEL_FILE, [1, DETECTOR_INPUT, DETECTOR_INPUT, 3]);
+  detectorP.catch(() => {}); // awaited below; a failure while the mesh loads is not unhandled
   let mesh;
   let reason;
+  const dropDetector = () => detectorP.then((d) => d.dispose(), () => {});
   if (opts.meshRuntime === 'tfjs') {
-    mesh = new TfjsMesh(tf, await tfjsMesh());
+    mesh = new TfjsMesh(tf, await tfjsMesh().catch(async (err) => { await dropDetector(); throw err; }));
     reason = 'requested';
   } else {
     try {
@@ -169,10 +171,10 @@ export async function createCpuFaceLandmarker(options) {
       reason = opts.meshRuntime === 'onnx' ? 'requested' : 'auto: onnxruntime-web started';
     } catch (err) {
       if (opts.meshRuntime === 'onnx') {
-        await detectorP.then((d) => d.dispose(), () => {});
+        await dropDetector();
         throw new Error(`meshRuntime "onnx": the ONNX mesh did not start: ${err?.message ?? err}`, { cause: err });
       }
-      mesh = new TfjsMesh(tf, await tfjsMesh());
+      mesh = new TfjsMesh(tf, await tfjsMesh().catch(async (e) => { await dropDetector(); throw e; }));
       reason = `auto: onnxruntime-web did not start (${err?.message ?? err}); TF.js mesh`;
     }
   }

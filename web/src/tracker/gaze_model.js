@@ -167,6 +167,8 @@ export class GazeModel {
     this.encoderGraph = plan.predict ? 'fused' : 'layers';
     /** @type {(x: any) => any} patch batch -> embedding tensor */
     this.encoderPredict = plan.predict ?? ((x) => encoder.predict(x));
+    /** @type {Float32Array | null} embed()'s input buffer (patch / 255), reused across frames */
+    this._embedIn = null;
     const probe = planHead ? headPlan(head) : { plan: null, reason: 'planHead: false' };
     /** @type {import('./head_plan.js').HeadPlan | null} the current head weights as a plain-JS plan (null: made again on next use) */
     this._headPlan = probe.plan;
@@ -279,10 +281,12 @@ export class GazeModel {
     const tf = this.tf;
     const [h, w, c] = this.patchShape;
     if (patch.length !== h * w * c) throw new RangeError(`eye patch has ${patch.length} values, expected ${h * w * c}`);
-    return tf.tidy(() => {
-      const x = tf.div(tf.tensor4d(Float32Array.from(patch), [1, h, w, c]), 255);
-      return /** @type {Float32Array} */ (this.encoderPredict(x).dataSync().slice());
-    });
+    // uint8 / 255 in one pass into a reused buffer (the tensor copies it): the same floats as
+    // tf.div on the wasm backend, without a typed-array copy and a full-size kernel per frame
+    if (!this._embedIn || this._embedIn.length !== patch.length) this._embedIn = new Float32Array(patch.length);
+    const f = this._embedIn;
+    for (let i = 0; i < f.length; i++) f[i] = patch[i] / 255;
+    return tf.tidy(() => /** @type {Float32Array} */ (this.encoderPredict(tf.tensor4d(f, [1, h, w, c])).dataSync().slice()));
   }
 
   /**

@@ -101,13 +101,13 @@ test('the tracker runs on both landmark paths; auto picks the CPU path on softwa
   const r = await page.evaluate(async () => {
     const { WebEyeTrack } = await import('/static/webeyetrack.js');
     const out = {};
-    for (const landmarks of ['auto', 'cpu', 'face_mesh']) {
-      const tracker = await WebEyeTrack.create({ modelUrl: '/__test_model__/', landmarks });
+    for (const [key, landmarks, meshRuntime] of [['auto', 'auto', undefined], ['cpu', 'cpu', undefined], ['cpuTfjs', 'cpu', 'tfjs'], ['face_mesh', 'face_mesh', undefined]]) {
+      const tracker = await WebEyeTrack.create({ modelUrl: '/__test_model__/', landmarks, meshRuntime });
       const seen = [];
       await tracker.start();
       await new Promise((resolve) => { const off = tracker.onGaze((s) => { seen.push(s); if (seen.length >= 8) { off(); resolve(); } }); });
       const mem = await tracker.memory();
-      out[landmarks] = {
+      out[key] = {
         info: tracker.info.landmarks, withPose: seen.filter((s) => s.headPose).length, states: seen.map((s) => s.state),
         timings: tracker.lastTimings, landmarkTensors: mem.landmarks?.numTensors ?? null,
       };
@@ -121,10 +121,13 @@ test('the tracker runs on both landmark paths; auto picks the CPU path on softwa
       .then((t) => t.dispose().then(() => 'created'), (err) => String(err?.message ?? err));
     return out;
   });
-  assert.deepEqual(r.auto.info, { where: 'worker', backend: 'cpu' }, 'headless --disable-gpu has software WebGL: auto = cpu');
-  assert.deepEqual(r.cpu.info, { where: 'worker', backend: 'cpu' });
+  // the mesh on onnxruntime-web by default (its wasm and the ONNX mesh served by our server), TF.js on request
+  const onnx = { where: 'worker', backend: 'cpu', meshRuntime: 'onnx', meshRuntimeReason: 'auto: onnxruntime-web started' };
+  assert.deepEqual(r.auto.info, onnx, 'headless --disable-gpu has software WebGL: auto = cpu');
+  assert.deepEqual(r.cpu.info, onnx);
+  assert.deepEqual(r.cpuTfjs.info, { where: 'worker', backend: 'cpu', meshRuntime: 'tfjs', meshRuntimeReason: 'requested' });
   assert.deepEqual(r.face_mesh.info, { where: 'main', backend: 'face_mesh' });
-  for (const k of ['cpu', 'face_mesh']) {
+  for (const k of ['cpu', 'cpuTfjs', 'face_mesh']) {
     assert.ok(r[k].withPose >= 6, `${k}: a face with head pose on most frames (${r[k].states})`);
     assert.ok(r[k].timings.latency.count > 0 && Number.isFinite(r[k].timings.latency.p50), `${k}: latency measured`);
   }

@@ -97,7 +97,8 @@ after(async () => {
 test('npm pack -> install -> esbuild -> a tracked session from another origin, assets from one assetBase', { timeout: 240000 }, async () => {
   // What the tarball holds: the library, both workers, the prebuilt canonical face, the models, the wasm.
   for (const f of ['webeyetrack.js', 'webeyetrack.d.ts', 'tracker_worker.js', 'landmark_worker.js', 'face_geometry.json',
-    'landmarks/facemesh-attention.json', 'models/blazegaze/model_card.json', 'tfjs-backend-wasm/tfjs-backend-wasm-simd.wasm',
+    'landmarks/facemesh-attention.json', 'landmarks/facemesh-attention.onnx', 'onnxruntime-web/ort.wasm.min.mjs',
+    'onnxruntime-web/ort-wasm-simd-threaded.wasm', 'models/blazegaze/model_card.json', 'tfjs-backend-wasm/tfjs-backend-wasm-simd.wasm',
     'webgazer.js', 'jspsych-webeyetrack.js']) {
     assert.ok(existsSync(path.join(kitDir, f)), `the installed package lacks web/dist/${f}`);
   }
@@ -117,6 +118,7 @@ test('npm pack -> install -> esbuild -> a tracked session from another origin, a
   assert.equal(r.options.workerUrl, `${base}tracker_worker.js`);
   assert.equal(r.options.modelUrl, `${base}models/blazegaze/`);
   assert.equal(r.info.landmarks.where, 'worker');
+  assert.equal(r.info.landmarks.meshRuntime, 'onnx', `mesh runtime: ${r.info.landmarks.meshRuntimeReason}`);
   assert.equal(r.info.model.name, 'BlazeGaze');
   assert.ok(r.withPose >= 20, `head pose on ${r.withPose} samples`);
   assert.ok(r.before.every((s) => s === 'uncalibrated'), `before calibration: ${[...new Set(r.before)]}`);
@@ -125,7 +127,8 @@ test('npm pack -> install -> esbuild -> a tracked session from another origin, a
 
   // Every asset came from the asset origin, none from the app's; and nothing left 127.0.0.1.
   for (const p of ['/webeyetrack/tracker_worker.js', '/webeyetrack/landmark_worker.js', '/webeyetrack/face_geometry.json',
-    '/webeyetrack/landmarks/facemesh-attention.bin', '/webeyetrack/models/blazegaze/head/model.json']) {
+    '/webeyetrack/landmarks/facemesh-detection-short.bin', '/webeyetrack/landmarks/facemesh-attention.onnx',
+    '/webeyetrack/onnxruntime-web/ort-wasm-simd-threaded.wasm', '/webeyetrack/models/blazegaze/head/model.json']) {
     assert.ok(assetServer.served.includes(p), `${p} was not loaded from the asset origin`);
   }
   assert.ok(assetServer.served.some((p) => p.startsWith('/webeyetrack/tfjs-backend-wasm/')), 'TF.js wasm not loaded from the asset origin');
