@@ -180,10 +180,12 @@ console.log(`9-point personalisation: ${report.adapt.samples} samples, ${report.
 const m0 = report.memory[0], m1 = report.memory[report.memory.length - 1];
 console.log(`memory over ${m1.s.toFixed(0)} s: tensors ${m0.numTensors} -> ${m1.numTensors}, TF bytes ${m0.numBytes} -> ${m1.numBytes}, JS heap ${(m0.jsHeapBytes / 1e6).toFixed(1)} -> ${(m1.jsHeapBytes / 1e6).toFixed(1)} MB`);
 if (m0.rendererRssBytes) {
-  const rss = report.memory.map((p) => p.rendererRssBytes).filter(Number.isFinite);
-  const q = Math.max(1, Math.floor(rss.length / 4));
-  const minOf = (a) => Math.min(...a) / 1e6;
-  console.log(`renderer processes' resident memory (wasm heaps included): first quarter min ${minOf(rss.slice(0, q)).toFixed(1)} MB, last quarter min ${minOf(rss.slice(-q)).toFixed(1)} MB`);
+  // per sixth of the run, the first sample (before the models' working memory is touched) left out
+  const rss = report.memory.slice(1).map((p) => p.rendererRssBytes).filter(Number.isFinite);
+  const k = Math.max(1, Math.ceil(rss.length / 6));
+  const mins = [];
+  for (let i = 0; i < rss.length; i += k) mins.push(Math.min(...rss.slice(i, i + k)) / 1e6);
+  console.log(`renderer processes' resident memory (wasm heaps included), minimum per sixth: ${mins.map((x) => x.toFixed(0)).join(', ')} MB; last - first ${(mins.at(-1) - mins[0]).toFixed(0)} MB (at 0 s: ${(m0.rendererRssBytes / 1e6).toFixed(0)} MB)`);
 }
 if (m0.landmarkTensors !== null) {
   console.log(`landmark worker: tensors ${m0.landmarkTensors} -> ${m1.landmarkTensors}, TF bytes ${m0.landmarkBytes} -> ${m1.landmarkBytes}`);
