@@ -125,3 +125,28 @@ def test_the_shipped_install_has_the_onnx_mesh():
     assert path.is_file(), f"{path} missing: run webeyetrack build-assets"
     record = json.loads((landmark_models.LANDMARK_MODELS_DIR / landmark_models.MESH_ONNX_RECORD).read_text())
     assert record["outputs"] == [o["name"] for o in json.loads((landmark_models.LANDMARK_MODELS_DIR / landmark_models.MODELS["mesh"][0]).read_text())["signature"]["outputs"].values()]
+
+
+def test_float16_storage_is_exact_and_halves_the_weights():
+    from onnx import TensorProto, helper, numpy_helper
+
+    rng = np.random.default_rng(5)
+    exact = rng.normal(size=(10, 10)).astype(np.float16).astype(np.float32)  # float16 holds it exactly
+    inexact = (rng.normal(size=(10, 10)) * 1e-3 + 1.0).astype(np.float32)  # it does not
+    graph = helper.make_graph(
+        [helper.make_node("MatMul", ["x", "a"], ["xa"]), helper.make_node("MatMul", ["xa", "b"], ["y"])],
+        "g", [helper.make_tensor_value_info("x", TensorProto.FLOAT, [1, 10])],
+        [helper.make_tensor_value_info("y", TensorProto.FLOAT, [1, 10])],
+        [numpy_helper.from_array(exact, "a"), numpy_helper.from_array(inexact, "b")],
+    )
+    model = helper.make_model(graph, opset_imports=[helper.make_opsetid("", 13)])
+    x = rng.normal(size=(1, 10)).astype(np.float32)
+    (before,) = ReferenceEvaluator(model).run(None, {"x": x})
+    saved = landmark_onnx.store_float16(model)
+    onnx.checker.check_model(model)
+    assert saved == exact.size * 2
+    kinds = {i.name: i.data_type for i in model.graph.initializer}
+    assert kinds == {"a/float16": TensorProto.FLOAT16, "b": TensorProto.FLOAT}
+    assert [n.op_type for n in model.graph.node] == ["Cast", "MatMul", "MatMul"]
+    (after,) = ReferenceEvaluator(model).run(None, {"x": x})
+    np.testing.assert_array_equal(after, before)

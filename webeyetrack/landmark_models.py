@@ -120,7 +120,7 @@ def fetch_landmark_models(out_dir: Path = LANDMARK_MODELS_DIR, force: bool = Fal
 
 def ensure_mesh_onnx(out_dir: Path = LANDMARK_MODELS_DIR, force: bool = False) -> Path:
     """Write ``out_dir/facemesh-attention.onnx`` from the TF.js mesh in ``out_dir`` unless the
-    record beside it names the same source bytes; returns the ONNX file's path."""
+    record beside it names the same source bytes and converter version; returns the ONNX file's path."""
     from webeyetrack import landmark_onnx
 
     src = out_dir / MODELS["mesh"][0]
@@ -134,7 +134,8 @@ def ensure_mesh_onnx(out_dir: Path = LANDMARK_MODELS_DIR, force: bool = False) -
             prev = {}
         model = json.loads(src.read_text())
         data = b"".join((out_dir / p).read_bytes() for g in model["weightsManifest"] for p in g["paths"])
-        if prev.get("source_sha256") == hashlib.sha256(src.read_bytes() + data).hexdigest():
+        same_source = prev.get("source_sha256") == hashlib.sha256(src.read_bytes() + data).hexdigest()
+        if same_source and prev.get("converter_version") == landmark_onnx.CONVERTER_VERSION:
             return onnx_path
     try:
         summary = landmark_onnx.convert_tfjs_graph(src, onnx_path)

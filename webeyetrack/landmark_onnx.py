@@ -18,7 +18,8 @@ take as they are, so they are written out in standard ops with the same function
   (+ that Prelu).
 
 ``tf2onnx`` (the ecosystem's converter) then writes ONNX opset 13, and one pass folds the written-out
-Prelu back into ONNX's ``PRelu`` (four full-size passes become one). Inputs and outputs keep the
+Prelu back into ONNX's ``PRelu`` (four full-size passes become one), and the weights are stored as
+float16 where that is exact (``store_float16``: half the file, the same values at run time). Inputs and outputs keep the
 TF.js names with ``:0`` (``input_1:0``, ``Identity_4:0``, ...), input NHWC [1, 192, 192, 3] in
 [0, 1] like the TF.js model. The result equals the TF.js model within float tolerance
 (``web/test/unit/landmarks_onnx.test.js``; the landmark parity bounds against Python's FaceMesh
@@ -36,6 +37,8 @@ from typing import Any
 import numpy as np
 
 OPSET = 13
+#: bumped whenever the conversion's output changes, so that build-assets converts again
+CONVERTER_VERSION = 2
 INPUT_NAME = "input_1"
 #: TF.js weight quantisations we can read (``weightsManifest[].weights[].quantization.dtype``)
 _QUANT = {"float16": np.float16, "uint8": np.uint8, "uint16": np.uint16}
@@ -179,6 +182,36 @@ def fold_prelu(onnx_model) -> int:
     return len(replaced)
 
 
+def store_float16(onnx_model, min_values: int = 64) -> int:
+    """Store each float32 initializer of at least ``min_values`` values as float16 followed by a
+    ``Cast`` back to float32, where float16 holds it exactly, in place; returns the bytes saved.
+
+    The TF.js mesh ships float16 weights, so nearly all of them round-trip exactly. The function is
+    unchanged: onnxruntime folds each Cast of a constant when it loads the model, so it runs on
+    the same float32 values as before, and the file is half as large."""
+    from onnx import TensorProto, helper, numpy_helper
+
+    g = onnx_model.graph
+    casts, saved = [], 0
+    for init in g.initializer:
+        if init.data_type != TensorProto.FLOAT:
+            continue
+        value = numpy_helper.to_array(init)
+        if value.size < min_values:
+            continue
+        half = value.astype(np.float16)
+        if not np.array_equal(half.astype(np.float32), value):
+            continue
+        name = init.name
+        init.CopyFrom(numpy_helper.from_array(half, f"{name}/float16"))
+        casts.append(helper.make_node("Cast", [init.name], [name], name=f"{name}/to_float32", to=TensorProto.FLOAT))
+        saved += value.nbytes - half.nbytes
+    nodes = casts + list(g.node)
+    del g.node[:]
+    g.node.extend(nodes)
+    return saved
+
+
 def convert_tfjs_graph(json_path: Path, out_path: Path) -> dict:
     """Convert the TF.js graph model at ``json_path`` (its weights beside it) to ONNX at
     ``out_path``; returns a summary (node counts, versions) for the provenance file."""
@@ -194,6 +227,7 @@ def convert_tfjs_graph(json_path: Path, out_path: Path) -> dict:
     inputs = [i["name"] for i in model["signature"]["inputs"].values()]
     proto, _ = tf2onnx.convert.from_graph_def(gd, input_names=inputs, output_names=outputs, opset=OPSET)
     folded = fold_prelu(proto)
+    saved = store_float16(proto)
     onnx.checker.check_model(proto)
     out_path = Path(out_path)
     out_path.parent.mkdir(parents=True, exist_ok=True)
@@ -204,10 +238,12 @@ def convert_tfjs_graph(json_path: Path, out_path: Path) -> dict:
         "file": out_path.name,
         "from": json_path.name,
         "source_sha256": hashlib.sha256(json_path.read_bytes() + data).hexdigest(),
+        "converter_version": CONVERTER_VERSION,
         "tf2onnx": tf2onnx.__version__,
         "opset": OPSET,
         "nodes": len(proto.graph.node),
         "prelu_folded": folded,
+        "float16_bytes_saved": saved,
         "inputs": inputs,
         "outputs": outputs,
     }
