@@ -132,9 +132,7 @@ def ensure_mesh_onnx(out_dir: Path = LANDMARK_MODELS_DIR, force: bool = False) -
             prev = json.loads(record.read_text())
         except (OSError, json.JSONDecodeError):
             prev = {}
-        model = json.loads(src.read_text())
-        data = b"".join((out_dir / p).read_bytes() for g in model["weightsManifest"] for p in g["paths"])
-        same_source = prev.get("source_sha256") == hashlib.sha256(src.read_bytes() + data).hexdigest()
+        same_source = prev.get("source_sha256") == landmark_onnx.source_sha256(src)
         if same_source and prev.get("converter_version") == landmark_onnx.CONVERTER_VERSION:
             return onnx_path
     try:

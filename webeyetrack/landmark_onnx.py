@@ -212,6 +212,19 @@ def store_float16(onnx_model, min_values: int = 64) -> int:
     return saved
 
 
+def _weight_bytes(json_path: Path, model: dict) -> bytes:
+    """The weight shards a TF.js ``model.json`` names, concatenated in manifest order."""
+    return b"".join((json_path.parent / p).read_bytes() for g in model["weightsManifest"] for p in g["paths"])
+
+
+def source_sha256(json_path: Path) -> str:
+    """SHA-256 of a TF.js model: its ``model.json`` followed by its weight shards (what the
+    conversion record names, so that a changed source is converted again)."""
+    json_path = Path(json_path)
+    raw = json_path.read_bytes()
+    return hashlib.sha256(raw + _weight_bytes(json_path, json.loads(raw))).hexdigest()
+
+
 def convert_tfjs_graph(json_path: Path, out_path: Path) -> dict:
     """Convert the TF.js graph model at ``json_path`` (its weights beside it) to ONNX at
     ``out_path``; returns a summary (node counts, versions) for the provenance file."""
@@ -220,7 +233,7 @@ def convert_tfjs_graph(json_path: Path, out_path: Path) -> dict:
 
     json_path = Path(json_path)
     model = json.loads(json_path.read_text())
-    data = b"".join((json_path.parent / p).read_bytes() for g in model["weightsManifest"] for p in g["paths"])
+    data = _weight_bytes(json_path, model)
     weights = read_tfjs_weights(model["weightsManifest"], data)
     gd = tfjs_to_graphdef(model, weights)
     outputs = [o["name"] for o in model["signature"]["outputs"].values()]
