@@ -133,14 +133,48 @@ function prepareSession(i) {
   return s;
 }
 
-/** Load average and the page cache's dirty megabytes (Linux; null elsewhere), before a session. */
+/** The aggregate CPU counters of /proc/stat (Linux; null elsewhere), in clock ticks. */
+function cpuTicks() {
+  try {
+    const f = readFileSync('/proc/stat', 'utf8').split('\n')[0].trim().split(/\s+/).slice(1).map(Number);
+    // user nice system idle iowait irq softirq steal
+    return { busy: f[0] + f[1] + f[2] + f[5] + f[6], idle: f[3] + f[4], steal: f[7] ?? 0 };
+  } catch { return null; }
+}
+
+/**
+ * The same fixed piece of single-threaded JavaScript, timed (median of 7 runs, ms): a speed index of
+ * the machine right before a session. The stages of a session that runs in the VM's slow regime
+ * (docs/tracker/realtime.md) are 1.5-1.7x slower; if the probe is too, the machine was, not the code.
+ */
+function speedProbeMs() {
+  const a = new Float64Array(4096);
+  const times = [];
+  for (let r = 0; r < 7; r++) {
+    const t0 = performance.now();
+    let acc = 0;
+    for (let k = 0; k < 1500; k++) for (let i = 0; i < a.length; i++) { a[i] = a[i] * 0.999 + Math.sqrt(i + k); acc += a[i]; }
+    times.push(performance.now() - t0 + (acc === -1 ? 1 : 0));
+  }
+  return times.sort((x, y) => x - y)[3];
+}
+
+/** Load average, the page cache's dirty megabytes (Linux; null elsewhere), CPU counters and the speed probe, before a session. */
 function machineState() {
   let dirtyMb = null;
   try {
     const m = /^Dirty:\s+(\d+) kB/m.exec(readFileSync('/proc/meminfo', 'utf8'));
     if (m) dirtyMb = Math.round(Number(m[1]) / 1024);
   } catch { /* not Linux */ }
-  return { load: os.loadavg(), dirtyMb };
+  return { load: os.loadavg(), dirtyMb, probeMs: speedProbeMs(), ticks: cpuTicks() };
+}
+
+/** Share of the CPU time between two cpuTicks() readings that was busy and that the hypervisor stole (null off Linux). */
+function cpuShare(a, b) {
+  if (!a || !b) return null;
+  const busy = b.busy - a.busy, idle = b.idle - a.idle, steal = b.steal - a.steal;
+  const all = busy + idle + steal;
+  return all > 0 ? { busy: busy / all, steal: steal / all } : null;
 }
 
 /** Frame windows of a session in frame indices. */
@@ -299,8 +333,9 @@ try {
     const before = machineState();
     const browser = await launchBrowser({ fakeVideo: s.coded });
     try {
-      console.log(`${s.name}: WebEyeTrack live ... (load ${before.load.map((x) => x.toFixed(2)).join(' ')}, ${before.dirtyMb} MB waiting to be written to disk)`);
+      console.log(`${s.name}: WebEyeTrack live ... (load ${before.load.map((x) => x.toFixed(2)).join(' ')}, ${before.dirtyMb} MB waiting to be written to disk, speed probe ${before.probeMs.toFixed(1)} ms)`);
       const ours = await runOurs(browser, server.url, s);
+      const cpuDuring = cpuShare(before.ticks, cpuTicks());
       let wg = null;
       if (!args['no-webgazer']) {
         console.log(`${s.name}: WebGazer live ...`);
@@ -316,7 +351,7 @@ try {
           personalise: ours.adapt,
           initial: scoreWindows(oursT, s.initial, s.script), final: scoreWindows(oursT, s.final, s.script),
         },
-        blocked: browser.blocked.length, machineBefore: before, holdInput: args['hold-input'],
+        blocked: browser.blocked.length, machineBefore: before, cpuDuring, holdInput: args['hold-input'],
       };
       if (wg) {
         const wgT = onTruthClock(wg.out, s);
@@ -345,6 +380,7 @@ for (const r of results) {
   const o = r.ours;
   console.log(`  WebEyeTrack: ${f(o.samplesPerSecond, 1)} samples/s; latency p50 ${f(o.latency.p50, 0)} ms, p95 ${f(o.latency.p95, 0)} ms; dropped ${o.dropped} (${JSON.stringify(o.drops)}), failed ${o.failed}`);
   console.log(`  stage medians (ms): ${Object.entries(o.stages).map(([k, v]) => `${k} ${f(v, 1)}`).join(', ')}`);
+  console.log(`  machine: speed probe ${f(r.machineBefore.probeMs, 1)} ms before; during our run CPU busy ${r.cpuDuring ? f(100 * r.cpuDuring.busy, 0) : '-'} %, stolen ${r.cpuDuring ? f(100 * r.cpuDuring.steal, 1) : '-'} %`);
   console.log(`  personalisation: ${o.personalise?.ms ?? '-'} ms in the worker, ${f(o.personalise?.wallMs, 0)} ms with collection and messaging (${o.personalise?.samples ?? '-'} samples)`);
   console.log(`  accuracy cm  head still / moved: WebEyeTrack ${f(acc(o.initial))} / ${f(acc(o.final))}` +
     (r.python ? `; webeyetrack track ${f(acc(r.python.initial))} / ${f(acc(r.python.final))}` : '') +

@@ -43,6 +43,23 @@ def test_fast_layout_keeps_the_interface_and_quarters_the_cost():
     assert fast.inference_param_count() - paper.inference_param_count() == 7 * 3 * 24
 
 
+def test_early_stage_strides_halve_the_fast_layout_again():
+    """Stage 0 at stride 2 (trained and measured in the fourteenth session, not shipped:
+    docs/training/fast_layout/stage0_stride2/): the 4x4 stem stays at full resolution, stages 0-2
+    each halve the grid and stages 3-4 run on the 4x16 grid; as many weights, about half of the
+    fast layout's multiply-adds."""
+    from webeyetrack.training.blazegaze.model import build_models
+
+    fast = build_models(ModelConfig(stem_stride=4, stem_kernel=4, stage_strides=[1, 2, 2, 2, 1]))
+    early = build_models(ModelConfig(stem_stride=4, stem_kernel=4, stage_strides=[2, 2, 2, 1, 1]))
+    assert early.embedding_dim == 512
+    assert tuple(early.train.outputs[1].shape[1:]) == (128, 512, 3)
+    assert early.encoder(np.zeros((1, 128, 512, 3), np.float32)).shape == (1, 512)
+    assert early.inference_param_count() == fast.inference_param_count()
+    ratio = _macs(early) / _macs(fast)
+    assert 0.4 < ratio < 0.55, ratio
+
+
 def test_inconsistent_strides_are_refused():
     from webeyetrack.training.blazegaze.model import build_models
 
