@@ -154,7 +154,7 @@ function speedProbeMs() {
     const t0 = performance.now();
     let acc = 0;
     for (let k = 0; k < 1500; k++) for (let i = 0; i < a.length; i++) { a[i] = a[i] * 0.999 + Math.sqrt(i + k); acc += a[i]; }
-    times.push(performance.now() - t0 + (acc === -1 ? 1 : 0));
+    times.push(performance.now() - t0 + (acc === -1 ? 1 : 0)); // reading acc keeps the loop from being optimised away
   }
   return times.sort((x, y) => x - y)[3];
 }
