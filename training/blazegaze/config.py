@@ -136,6 +136,19 @@ class Stage1Config:
     gamma: float = 0.0
     #: Probability of a 3x3 binomial blur (focus, webcam compression).
     blur_prob: float = 0.0
+    #: Warm start (issue #12: a cheaper encoder layout from a trained model): an .h5 of a model
+    #: whose layers are loaded by name into the training model before epoch 1 (a shipped
+    #: ``keras/blazegaze.h5`` gives encoder and head; layers it lacks, the decoder, stay fresh).
+    #: Strides do not change the weights' shapes, so another layout can start from them. "" = none.
+    init_weights: str = ""
+    #: Embedding distillation: a saved encoder (.h5, patch -> embedding, e.g. a shipped
+    #: ``keras/encoder.h5``) whose embedding of the same augmented patch the model's embedding is
+    #: pulled toward, by ``beta_distill`` times the squared error relative to the teacher
+    #: embedding's mean square over the batch (1 = as far as zero is). The head, the readout and
+    #: the card's variance floor all read the embedding, so a student that reproduces it behaves
+    #: like its teacher. "" = none.
+    distill_teacher: str = ""
+    beta_distill: float = 0.0
     #: Stop an epoch after this many steps (0 = whole epoch); for smoke runs.
     max_steps_per_epoch: int = 0
     #: Frames per validation pass (0 = all validation frames).

@@ -132,9 +132,52 @@ def _augment(tf, x, cfg):
     return noisy, x
 
 
-def make_step_fns(models: BlazeGazeModels, cfg: Config, optimizer):
+#: What each step reports, in order (the summary's and TensorBoard's names).
+LOSS_NAMES = ["loss", "recon", "gaze", "consistency", "pog_err_norm", "distill"]
+
+
+def load_teacher(cfg: Config):
+    """The frozen teacher encoder of ``stage1.distill_teacher`` (None when there is none).
+
+    Its embedding must have the model's size, since the student's embedding is compared with it.
+    """
+    s = cfg.stage1
+    if not s.distill_teacher:
+        return None
+    _, keras = keras_modules()
+    path = Path(s.distill_teacher)
+    if not path.is_file():
+        raise FileNotFoundError(f"stage1.distill_teacher: {path} is not a file (a saved encoder .h5)")
+    teacher = keras.models.load_model(str(path), compile=False)
+    teacher.trainable = False
+    return teacher
+
+
+def distillation_loss(tf, emb, teacher_emb):
+    """Mean squared difference relative to the teacher embedding's mean square (unitless)."""
+    scale = tf.reduce_mean(tf.square(teacher_emb)) + 1e-8
+    return tf.reduce_mean(tf.square(emb - teacher_emb)) / scale
+
+
+def warm_start(models: BlazeGazeModels, path: str) -> None:
+    """Load the layers of the .h5 at ``path`` by name into the training model (see ``init_weights``)."""
+    p = Path(path)
+    if not p.is_file():
+        raise FileNotFoundError(f"stage1.init_weights: {p} is not a file (an .h5 of a BlazeGaze model)")
+    before = [np.array(w) for w in models.encoder.get_weights()]
+    models.train.load_weights(str(p), by_name=True, skip_mismatch=False)
+    after = models.encoder.get_weights()
+    loaded = sum(not np.array_equal(a, b) for a, b in zip(before, after, strict=True))
+    if loaded == 0:
+        raise ValueError(f"stage1.init_weights: {p} has none of the encoder's layers")
+    print(f"stage 1: warm start from {p} ({loaded} of {len(after)} encoder weight tensors loaded)")
+
+
+def make_step_fns(models: BlazeGazeModels, cfg: Config, optimizer, teacher=None):
     tf, _ = keras_modules()
     s = cfg.stage1
+    if s.beta_distill > 0 and teacher is None:
+        raise ValueError("stage1.beta_distill > 0 needs stage1.distill_teacher")
 
     def losses(x_in, x_target, pose, g, w, training):
         pog, recon, emb = models.train([x_in, pose], training=training)
@@ -142,8 +185,12 @@ def make_step_fns(models: BlazeGazeModels, cfg: Config, optimizer):
         lg = weighted_gaze_loss(g, pog, w)
         lc = embedding_consistency_loss(emb, g, w)
         total = s.beta_reconstruction * lr_ + s.beta_gaze * lg + s.beta_consistency * lc
+        ld = tf.constant(0.0)
+        if teacher is not None:
+            ld = distillation_loss(tf, emb, tf.stop_gradient(teacher(x_in, training=False)))
+            total = total + s.beta_distill * ld
         err = tf.reduce_mean(tf.norm(pog - g, axis=-1))
-        return total, lr_, lg, lc, err
+        return total, lr_, lg, lc, err, ld
 
     @tf.function(reduce_retracing=True)
     def train_step(x, pose, g, w):
@@ -189,6 +236,7 @@ def train_stage1(cfg: Config, prep: Prepared | None = None, resume: bool = True)
     tf.random.set_seed(cfg.seed)
     models = build_models(cfg.model)
     s = cfg.stage1
+    teacher = load_teacher(cfg)
     n_train = len(prep.idx["train"])
     steps_per_epoch = max(1, n_train // s.batch_size)
     if s.max_steps_per_epoch:
@@ -204,7 +252,9 @@ def train_stage1(cfg: Config, prep: Prepared | None = None, resume: bool = True)
     if resume and manager.latest_checkpoint:
         ckpt.restore(manager.latest_checkpoint)
         print(f"stage 1: resumed from {manager.latest_checkpoint} at epoch {int(epoch_var.numpy())}")
-    train_step, eval_step = make_step_fns(models, cfg, optimizer)
+    elif s.init_weights:
+        warm_start(models, s.init_weights)
+    train_step, eval_step = make_step_fns(models, cfg, optimizer, teacher)
     writer = tf.summary.create_file_writer(str(cfg.out_path / "tb" / "stage1"))
     val_idx = prep.idx["val"] if len(prep.idx["val"]) else prep.idx["train"]
     if s.max_val_samples and len(val_idx) > s.max_val_samples:
@@ -226,7 +276,7 @@ def train_stage1(cfg: Config, prep: Prepared | None = None, resume: bool = True)
 
     for epoch in range(int(epoch_var.numpy()), s.epochs):
         rng = np.random.default_rng(cfg.seed * 1000 + epoch)
-        sums = np.zeros(5)
+        sums = np.zeros(len(LOSS_NAMES))
         count = 0
         bar = tqdm(
             _batches(prep, prep.idx["train"], s.batch_size, rng, steps_per_epoch),
@@ -240,15 +290,18 @@ def train_stage1(cfg: Config, prep: Prepared | None = None, resume: bool = True)
             sums += vals
             count += 1
             if count % 10 == 0:
-                bar.set_postfix(loss=f"{sums[0] / count:.4f}", err=f"{sums[4] / count:.3f}")
+                post = {"loss": f"{sums[0] / count:.4f}", "err": f"{sums[4] / count:.3f}"}
+                if teacher is not None:
+                    post["distill"] = f"{sums[5] / count:.3f}"
+                bar.set_postfix(post)
         train_m = sums / max(count, 1)
-        vs = np.zeros(5)
+        vs = np.zeros(len(LOSS_NAMES))
         vn = 0
         for x, p, g, w in _batches(prep, val_idx, max(s.batch_size, 32), None):
             vs += np.array([float(v) for v in eval_step(x, p, g, w)]) * len(x)
             vn += len(x)
         val_m = vs / max(vn, 1)
-        names = ["loss", "recon", "gaze", "consistency", "pog_err_norm"]
+        names = LOSS_NAMES
         rec = {"epoch": epoch + 1, "train": dict(zip(names, train_m.tolist(), strict=True)),
                "val": dict(zip(names, val_m.tolist(), strict=True))}
         history.append(rec)
