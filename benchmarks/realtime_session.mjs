@@ -21,7 +21,7 @@
 // `webeyetrack track` (every frame, offline; --no-python skips it), and WebGazer's samples per
 // second and accuracy on the same clip. AIMS of issue #12 are printed with PASS/FAIL.
 //
-// SESSION (`webeyetrack synth session`, cached in build/bench/realtime/<name>/): --fps (30), 640x480,
+// SESSION: benchmarks/lib/live_sessions.mjs (--fps, 30 by default, --free-ms, --subjects); in short, 640x480,
 // hfov 60 deg, a 34 x 19 cm screen of 1280 x 720 px with the camera 1 cm above it; phases:
 // 0 calibration, 3x3 grid, 1500 ms a dot; 1 validation, 5 dots, head at rest; 2 free looking
 // (12 s) while the head glides to an offset (3-5 cm sideways, 5-8 cm nearer or farther, 6-10 deg
@@ -43,16 +43,16 @@
 // calibration page takes 5 clicks a dot; it keeps its last 50), at the loop iteration that saw
 // the frame. Both are scored with validationMetrics on the same dots.
 
-import { execFileSync } from 'node:child_process';
 import { existsSync, mkdirSync, readFileSync, writeFileSync } from 'node:fs';
 import os from 'node:os';
 import path from 'node:path';
 import { parseArgs } from 'node:util';
 
 import { build } from '../web/build.mjs';
-import { FRAME_CODE as CODE, codeReaderSource, stampFrameCodes } from '../web/test/browser/frame_code.js';
+import { FRAME_CODE as CODE, codeReaderSource } from '../web/test/browser/frame_code.js';
 import { REPO_ROOT, launchBrowser, startServer } from '../web/test/browser/harness.js';
-import { dotWindows, readSession, renderSession, scoreWindows, trackPython } from '../web/test/browser/session_compare.js';
+import { scoreWindows, trackPython } from '../web/test/browser/session_compare.js';
+import { DEFAULT_SUBJECTS, SCREEN, VIEW, prepareSession as prepareLiveSession } from './lib/live_sessions.mjs';
 
 process.env.TQDM_DISABLE = '1'; // the renderer's and track's progress bars would flood the report
 
@@ -77,61 +77,11 @@ const FREE_MS = Number(args['free-ms']);
 if (!(nSessions >= 1 && FPS > 0 && FREE_MS > 0)) throw new Error('--sessions, --fps and --free-ms must be positive');
 if (!['default', 'on', 'off', 'adaptive'].includes(args['hold-input'])) throw new Error('--hold-input must be default, on, off or adaptive');
 if (!['auto', 'onnx', 'tfjs'].includes(args['mesh-runtime'])) throw new Error('--mesh-runtime must be auto, onnx or tfjs');
-const VIEW = { width: 1280, height: 720 };
-const SCREEN = { widthCm: 34, heightCm: 19, widthPx: VIEW.width, heightPx: VIEW.height, cameraOffsetCm: 1 };
-const SUBJECTS = args.subjects ? args.subjects.split(',').map((s) => s.trim()).filter(Boolean) : ['astronaut-v161', 'grace_hopper-v173', 'astronaut-v187', 'grace_hopper-v149'];
-const OFFSETS = [
-  { x_cm: 4, distance_cm: -7, yaw_deg: 8 },
-  { x_cm: -5, y_cm: 1, distance_cm: 6, yaw_deg: -9 },
-  { x_cm: 3, y_cm: -2, distance_cm: -5, yaw_deg: -6, pitch_deg: 5 },
-  { x_cm: -3, distance_cm: 8, yaw_deg: 10 },
-];
-const VALIDATION_TARGETS = [[0, 0], [-0.25, -0.25], [0.25, -0.25], [-0.25, 0.25], [0.25, 0.25]];
+const SUBJECTS = args.subjects ? args.subjects.split(',').map((x) => x.trim()).filter(Boolean) : DEFAULT_SUBJECTS;
 const CLICKS_PER_DOT = 5;
 const WG_DIR = path.join(REPO_ROOT, 'node_modules', 'webgazer');
 const modelDir = path.resolve(args.model);
-
-function sessionScript(i) {
-  const dots = (ph) => ({ dot_ms: 1500, margin: 0.1, ...ph });
-  const offset = OFFSETS[i % OFFSETS.length];
-  return {
-    seed: 301 + i, subject: SUBJECTS[i % SUBJECTS.length], fps: FPS, width: 640, height: 480, hfov_deg: 60,
-    screen: { width_cm: SCREEN.widthCm, height_cm: SCREEN.heightCm, camera_offset_cm: SCREEN.cameraOffsetCm },
-    phases: [
-      dots({ type: 'calibration', grid: 3 }),
-      dots({ type: 'validation', targets: VALIDATION_TARGETS }),
-      { type: 'free', duration_ms: FREE_MS, fixation_ms: [250, 900], drift_cm: 2, lean_cm: 6, yaw_deg: 10, pitch_deg: 6, head_offset: offset },
-      dots({ type: 'validation', targets: VALIDATION_TARGETS, head_offset: offset }),
-    ],
-  };
-}
-
-/** Render (cached) and stamp each frame's index into a copy of the Y4M for the fake camera. */
-function prepareSession(i) {
-  const script = sessionScript(i);
-  const name = `${i}-${script.subject}-${FPS}fps-free${FREE_MS}`;
-  const dir = path.join(REPO_ROOT, 'build', 'bench', 'realtime', name);
-  const want = JSON.stringify(script);
-  if (existsSync(path.join(dir, 'script.json')) && readFileSync(path.join(dir, 'script.json'), 'utf8') !== want) {
-    execFileSync('rm', ['-rf', dir]);
-  }
-  mkdirSync(dir, { recursive: true });
-  console.log(`session ${name}: rendering (cached after the first run) ...`);
-  renderSession(script, dir);
-  writeFileSync(path.join(dir, 'script.json'), want);
-  const coded = path.join(dir, 'coded.y4m');
-  if (!existsSync(coded)) console.log(`  stamped ${stampFrameCodes(path.join(dir, 'session.y4m'), coded, CODE)} frames`);
-  const s = readSession(dir);
-  s.name = name;
-  s.coded = coded;
-  s.calib = dotWindows(s.truth, 'calibration');
-  const val = dotWindows(s.truth, 'validation');
-  const phases = [...new Set(val.map((w) => w.phaseIndex))].sort((a, b) => a - b);
-  s.initial = val.filter((w) => w.phaseIndex === phases[0]);
-  s.final = val.filter((w) => w.phaseIndex === phases[1]);
-  if (s.calib.length !== 9 || s.initial.length !== 5 || s.final.length !== 5) throw new Error(`${name}: expected 9 + 5 + 5 dots`);
-  return s;
-}
+const prepareSession = (i) => prepareLiveSession(i, { fps: FPS, freeMs: FREE_MS, subjects: SUBJECTS });
 
 /** The aggregate CPU counters of /proc/stat (Linux; null elsewhere), in clock ticks. */
 function cpuTicks() {
