@@ -112,6 +112,7 @@ import { build } from '../web/build.mjs';
 import { validationMetrics } from '../web/src/tracker/metrics.js';
 import { REPO_ROOT, launchBrowser, startServer, tempDir } from '../web/test/browser/harness.js';
 import { installPageHelpers } from '../web/test/browser/session_compare.js';
+import { protocolScript } from './lib/live_sessions.mjs';
 
 const { values: args } = parseArgs({
   options: {
@@ -150,9 +151,6 @@ const trainSubjects = new Set(card.training?.data?.subjects?.train ?? []);
 const wgVersion = JSON.parse(readFileSync(path.join(WG_DIR, 'package.json'), 'utf8')).version;
 if (wgVersion !== '3.5.3') throw new Error(`node_modules/webgazer is ${wgVersion}, expected 3.5.3 (run npm ci)`);
 
-/** The same 5 validation dots before and after the head moves (none on the calibration grid). */
-const VALIDATION_TARGETS = [[0, 0], [-0.25, -0.25], [0.25, -0.25], [-0.25, 0.25], [0.25, 0.25]];
-
 /** Session i: subject, seed, head offset, script. */
 function sessionSpec(i) {
   const round = Math.floor(i / SUBJECTS.length);
@@ -162,17 +160,8 @@ function sessionSpec(i) {
   const sign = round % 2 === 0 ? 1 : -1;
   const offset = Object.fromEntries(Object.entries(OFFSETS[i % OFFSETS.length]).map(([k, v]) => [k, k === 'distance_cm' ? v : sign * v]));
   const seed = 101 + i;
-  const dots = (ph) => ({ dot_ms: dotMs, margin: 0.1, ...ph });
-  const script = {
-    seed, subject, fps: 15, width: 640, height: 480, hfov_deg: 60,
-    screen: { width_cm: SCREEN.widthCm, height_cm: SCREEN.heightCm, camera_offset_cm: SCREEN.cameraOffsetCm },
-    phases: [
-      dots({ type: 'calibration', grid: 3 }),
-      dots({ type: 'validation', targets: VALIDATION_TARGETS }),
-      { type: 'free', duration_ms: freeMs, fixation_ms: [250, 900], drift_cm: 3, lean_cm: 10, yaw_deg: 15, pitch_deg: 8, head_offset: offset },
-      dots({ type: 'validation', targets: VALIDATION_TARGETS, head_offset: offset }),
-    ],
-  };
+  const script = protocolScript({ seed, subject, fps: 15, offset, dotMs, freeMs,
+    free: { drift_cm: 3, lean_cm: 10, yaw_deg: 15, pitch_deg: 8 } });
   const short = freeMs !== 20000 || dotMs !== 1500 ? `-free${freeMs}-dot${dotMs}` : '';
   return { name: `${i}-${subject}${short}`, subject, seed, offset, script, seenInTraining: trainSubjects.has(subject) };
 }

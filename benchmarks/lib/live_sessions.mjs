@@ -25,22 +25,31 @@ const OFFSETS = [
   { x_cm: 3, y_cm: -2, distance_cm: -5, yaw_deg: -6, pitch_deg: 5 },
   { x_cm: -3, distance_cm: 8, yaw_deg: 10 },
 ];
-const VALIDATION_TARGETS = [[0, 0], [-0.25, -0.25], [0.25, -0.25], [-0.25, 0.25], [0.25, 0.25]];
+/** The same 5 validation dots before and after the head moves (none on the calibration grid). */
+export const VALIDATION_TARGETS = [[0, 0], [-0.25, -0.25], [0.25, -0.25], [-0.25, 0.25], [0.25, 0.25]];
 
-/** Session i's script: subject i mod subjects, head offset i mod 4, seed 301 + i. */
-export function sessionScript(i, { fps = 30, freeMs = 12000, subjects = DEFAULT_SUBJECTS } = {}) {
-  const dots = (ph) => ({ dot_ms: 1500, margin: 0.1, ...ph });
-  const offset = OFFSETS[i % OFFSETS.length];
+/**
+ * The protocol's script for one face: 3x3 calibration, 5 dots with the head at rest, free looking
+ * while the head glides to `offset`, the same 5 dots there. `free` is the free phase's head motion.
+ */
+export function protocolScript({ seed, subject, fps, offset, dotMs = 1500, freeMs = 12000,
+  free = { drift_cm: 2, lean_cm: 6, yaw_deg: 10, pitch_deg: 6 } }) {
+  const dots = (ph) => ({ dot_ms: dotMs, margin: 0.1, ...ph });
   return {
-    seed: 301 + i, subject: subjects[i % subjects.length], fps, width: 640, height: 480, hfov_deg: 60,
+    seed, subject, fps, width: 640, height: 480, hfov_deg: 60,
     screen: { width_cm: SCREEN.widthCm, height_cm: SCREEN.heightCm, camera_offset_cm: SCREEN.cameraOffsetCm },
     phases: [
       dots({ type: 'calibration', grid: 3 }),
       dots({ type: 'validation', targets: VALIDATION_TARGETS }),
-      { type: 'free', duration_ms: freeMs, fixation_ms: [250, 900], drift_cm: 2, lean_cm: 6, yaw_deg: 10, pitch_deg: 6, head_offset: offset },
+      { type: 'free', duration_ms: freeMs, fixation_ms: [250, 900], ...free, head_offset: offset },
       dots({ type: 'validation', targets: VALIDATION_TARGETS, head_offset: offset }),
     ],
   };
+}
+
+/** Session i's script: subject i mod subjects, head offset i mod 4, seed 301 + i. */
+export function sessionScript(i, { fps = 30, freeMs = 12000, subjects = DEFAULT_SUBJECTS } = {}) {
+  return protocolScript({ seed: 301 + i, subject: subjects[i % subjects.length], fps, freeMs, offset: OFFSETS[i % OFFSETS.length] });
 }
 
 /**
