@@ -21,12 +21,8 @@
 // `webeyetrack track` (every frame, offline; --no-python skips it), and WebGazer's samples per
 // second and accuracy on the same clip. AIMS of issue #12 are printed with PASS/FAIL.
 //
-// SESSION: benchmarks/lib/live_sessions.mjs (--fps, 30 by default, --free-ms, --subjects); in short, 640x480,
-// hfov 60 deg, a 34 x 19 cm screen of 1280 x 720 px with the camera 1 cm above it; phases:
-// 0 calibration, 3x3 grid, 1500 ms a dot; 1 validation, 5 dots, head at rest; 2 free looking
-// (12 s) while the head glides to an offset (3-5 cm sideways, 5-8 cm nearer or farther, 6-10 deg
-// turned) and stays there; 3 validation, the same 5 dots with the head moved. Faces whose
-// variations no training set renders (the synthetic set uses v000-v119 of each photo).
+// SESSION: benchmarks/lib/live_sessions.mjs describes it (--fps, 30 by default, --free-ms, --subjects):
+// 9 calibration dots, 5 dots with the head at rest, free looking while the head moves, the same 5.
 //
 // FRAME IDENTITY. In real time frames are dropped, so every frame carries its index: a 16-bit
 // code (8 x 8 px blocks, bottom-right corner, far from the face) stamped into the Y4M that the

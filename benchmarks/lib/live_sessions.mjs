@@ -58,9 +58,9 @@ export function sessionScript(i, { fps = 30, freeMs = 12000, subjects = DEFAULT_
  * `final` (5, head moved).
  */
 export function prepareSession(i, opts = {}) {
-  const { fps = 30, freeMs = 12000, stamp = true } = opts;
   const script = sessionScript(i, opts);
-  const name = `${i}-${script.subject}-${fps}fps-free${freeMs}`;
+  const free = script.phases.find((ph) => ph.type === 'free');
+  const name = `${i}-${script.subject}-${script.fps}fps-free${free.duration_ms}`;
   const dir = path.join(REPO_ROOT, 'build', 'bench', 'realtime', name);
   const want = JSON.stringify(script);
   if (existsSync(path.join(dir, 'script.json')) && readFileSync(path.join(dir, 'script.json'), 'utf8') !== want) {
@@ -71,7 +71,7 @@ export function prepareSession(i, opts = {}) {
   renderSession(script, dir);
   writeFileSync(path.join(dir, 'script.json'), want);
   const coded = path.join(dir, 'coded.y4m');
-  if (stamp && !existsSync(coded)) console.log(`  stamped ${stampFrameCodes(path.join(dir, 'session.y4m'), coded, CODE)} frames`);
+  if (opts.stamp !== false && !existsSync(coded)) console.log(`  stamped ${stampFrameCodes(path.join(dir, 'session.y4m'), coded, CODE)} frames`);
   const s = readSession(dir);
   s.name = name;
   s.coded = coded;

@@ -36,10 +36,20 @@ def teacher(tmp_path_factory):
     return {"base": base, "data": data, "models": models}
 
 
+STUDENT_STRIDES = [2, 2, 2, 2, 1]
+
+
+def _student_model_config():
+    """The tiny config's model with the student's strides (the layout the teacher did not have)."""
+    from webeyetrack.training.blazegaze.config import load_config
+
+    return load_config(TINY, {"model": {"stage_strides": STUDENT_STRIDES}}).model
+
+
 def _student(teacher, name, *extra):
     base = teacher["base"]
     sets = ["--set", f"data.dirs=[{teacher['data']}]", "--set", f"out_dir={base / name}",
-            "--set", "model.stage_strides=[2,2,2,2,1]", "--set", "stage1.epochs=1"]
+            "--set", f"model.stage_strides={STUDENT_STRIDES}", "--set", "stage1.epochs=1"]
     for e in extra:
         sets += ["--set", e]
     assert main(["train", "--config", str(TINY), *sets, "--stage", "1"]) == 0
@@ -47,12 +57,10 @@ def _student(teacher, name, *extra):
 
 
 def test_warm_start_loads_the_teachers_layers_into_another_layout(teacher, capsys):
-    from webeyetrack.training.blazegaze.config import ModelConfig
     from webeyetrack.training.blazegaze.model import build_models
     from webeyetrack.training.blazegaze.stage1 import warm_start
 
-    cfg = ModelConfig(stem_channels=4, stage_channels=[4, 4, 8, 8, 8], blocks_per_stage=0,
-                      decoder_channels=[8, 4, 4, 4, 4], stage_strides=[2, 2, 2, 2, 1])
+    cfg = _student_model_config()
     student = build_models(cfg)
     warm_start(student, str(teacher["base"] / "blazegaze.h5"))
     assert "warm start" in capsys.readouterr().out
@@ -73,11 +81,9 @@ def test_distillation_pulls_the_students_embedding_toward_the_teachers(teacher):
     d = taught["history"][0]["val"]["distill"]
     assert np.isfinite(d) and d > 0
     # against the teacher, the taught student's embedding is nearer than the untaught one's
-    from webeyetrack.training.blazegaze.config import ModelConfig
     from webeyetrack.training.blazegaze.model import build_models
 
-    cfg = ModelConfig(stem_channels=4, stage_channels=[4, 4, 8, 8, 8], blocks_per_stage=0,
-                      decoder_channels=[8, 4, 4, 4, 4], stage_strides=[2, 2, 2, 2, 1])
+    cfg = _student_model_config()
     x = np.random.default_rng(1).uniform(0, 1, (8, 128, 512, 3)).astype(np.float32)
     want = np.asarray(teacher["models"].encoder(x))
     gaps = {}

@@ -139,7 +139,8 @@ LOSS_NAMES = ["loss", "recon", "gaze", "consistency", "pog_err_norm", "distill"]
 def load_teacher(cfg: Config):
     """The frozen teacher encoder of ``stage1.distill_teacher`` (None when there is none).
 
-    Its embedding must have the model's size, since the student's embedding is compared with it.
+    Its embedding must have the model's size, since the student's embedding is compared with it
+    (a mismatch fails at the first step with TensorFlow's shape error).
     """
     s = cfg.stage1
     if not s.distill_teacher:
@@ -301,12 +302,11 @@ def train_stage1(cfg: Config, prep: Prepared | None = None, resume: bool = True)
             vs += np.array([float(v) for v in eval_step(x, p, g, w)]) * len(x)
             vn += len(x)
         val_m = vs / max(vn, 1)
-        names = LOSS_NAMES
-        rec = {"epoch": epoch + 1, "train": dict(zip(names, train_m.tolist(), strict=True)),
-               "val": dict(zip(names, val_m.tolist(), strict=True))}
+        rec = {"epoch": epoch + 1, "train": dict(zip(LOSS_NAMES, train_m.tolist(), strict=True)),
+               "val": dict(zip(LOSS_NAMES, val_m.tolist(), strict=True))}
         history.append(rec)
         with writer.as_default():
-            for i, nm in enumerate(names):
+            for i, nm in enumerate(LOSS_NAMES):
                 tf.summary.scalar(f"train/{nm}", train_m[i], step=epoch + 1)
                 tf.summary.scalar(f"val/{nm}", val_m[i], step=epoch + 1)
         score = val_m[2]  # weighted gaze loss on validation subjects
