@@ -54,6 +54,10 @@ GRID = [("none", None), ("offset only", (1e12, 0.0)), ("gain 1", (1.0, 0.0)), ("
 #: ridge, embedding ridge, weight mu, rank: the subspace's first rank directions, None: all)
 POSE_GRID = [(f"gain 0.003, embedding {e:g}, pose {mu:g} rank {k or 'all'}", (0.003, 0.0, e, mu, k))
              for k in (32, None) for e in (2.0, 4.0, 8.0) for mu in (4.0, 16.0, 64.0)]
+#: the readout fade (correction.py, "Readout fade"): the readout at ridge 8, its weight falling with the
+#: head's distance from the calibration pose (translation cm, rotation deg)
+FADE_GRID = [(f"gain 0.003, embedding 8, fade {cm:g} cm {deg:g} deg", (0.003, 0.0, 8.0)) for cm, deg in
+             ((2.0, 3.0), (3.0, 5.0), (4.0, 6.0), (6.0, 10.0))]
 RIDGE_KEYS = ("gain_ridge", "offset_ridge", "embedding_ridge")
 #: with --response-map: these GRID entries again, each answer first through the response map
 #: (correction.py, "Response map")
@@ -207,12 +211,15 @@ def main() -> int:
         doc = json.loads(Path(a.pose_subspace).read_text())
         sub = doc["subspace"] if "subspace" in doc else doc["adaptation"]["output_correction"]["embedding_pose_subspace"]
         pose_subspace = PoseSubspace.from_dict(sub)
-    grid = GRID + (POSE_GRID if pose_subspace is not None else [])
+    grid = GRID + FADE_GRID + (POSE_GRID if pose_subspace is not None else [])
     if response_map is not None:
         grid += [(name + RESPONSE_SUFFIX, r) for name, r in GRID if name in RESPONSE_OF]
 
     def options(name, ridges):
         o = correction_options(ridges, floor, pose_subspace)
+        if ", fade " in name:
+            cm, deg = name.split(", fade ")[1].replace(" cm", "").replace(" deg", "").split()
+            o["readout_fade"] = (float(cm), float(deg))
         if o is not None and name.endswith(RESPONSE_SUFFIX):
             o["response_map"] = response_map
         return o

@@ -81,3 +81,17 @@ def test_export_writes_the_embedding_readout_inside_the_correction():
         adaptation_procedure(0.01, 5, "random", 50.0, (0.003, 0.0), None, 8.0, floor, 16.0)
     with pytest.raises(ValueError, match="embedding readout"):
         adaptation_procedure(0.01, 5, "random", 50.0, (0.003, 0.0), None, None, None, 16.0, sub)
+
+
+def test_export_writes_the_readout_fade_inside_the_correction():
+    from webeyetrack.training.blazegaze.export import adaptation_procedure
+
+    from webeyetrack.tracker.correction import card_correction_options
+
+    floor = {"floor": 4e-5, "fraction": 0.5, "median_pose_group_variance": 8e-5, "pose_groups": 12}
+    a = adaptation_procedure(0.01, 5, "random", 50.0, (0.003, 0.0), None, 8.0, floor, readout_fade=(3.0, 5.0))
+    oc = a["output_correction"]
+    assert oc["embedding_readout_fade"] == {"translation_cm": 3.0, "rotation_deg": 5.0} and "embedding_readout_fade" in oc["method"]
+    assert card_correction_options({"adaptation": a})["readout_fade"] == (3.0, 5.0)
+    with pytest.raises(ValueError, match="readout fade"):
+        adaptation_procedure(0.01, 5, "random", 50.0, (0.003, 0.0), readout_fade=(3.0, 5.0))

@@ -40,6 +40,67 @@ def test_shared_vectors_are_up_to_date():
         np.testing.assert_allclose(g["corrected"], w["corrected"], rtol=1e-9, atol=1e-12)
 
 
+def test_fade_vectors_are_up_to_date():
+    got, want = build()["fade_cases"], json.loads(OUT.read_text())["fade_cases"]
+    assert len(got) == len(want) >= 2
+    for g, w in zip(got, want, strict=True):
+        np.testing.assert_allclose(g["correction"]["fade"]["anchor"], w["correction"]["fade"]["anchor"], rtol=1e-12)
+        np.testing.assert_allclose(g["weights"], w["weights"], rtol=1e-12, atol=1e-300)
+        np.testing.assert_allclose(g["corrected"], w["corrected"], rtol=1e-9, atol=1e-12)
+
+
+def test_readout_fade_keeps_the_readout_near_the_calibration_pose_only():
+    """At the calibration pose the faded readout is the plain one; far from it the answer is the
+    gain and offset alone; in between the readout's share is the Gaussian weight."""
+    rng = np.random.default_rng(3)
+    t = np.repeat(rng.uniform(-0.4, 0.4, (9, 2)), 8, axis=0)
+    e = t @ rng.normal(0, 1, (2, 12)) + rng.normal(0, 0.3, (len(t), 12))
+    p = 0.7 * t + 0.05
+    heads = np.array([0.0, 3.0, 58.0, 4.0, -2.0, 0.0]) + rng.normal(0, 0.2, (len(t), 6))
+    plain = fit_output_correction(p, t, 0.003, 0.0, 8.0, e)
+    faded = fit_output_correction(p, t, 0.003, 0.0, 8.0, e, readout_fade=(3.0, 5.0), head_poses=heads)
+    np.testing.assert_allclose(faded.fade.anchor, heads.mean(axis=0))
+    assert faded.readout == plain.readout  # the fade changes how the readout is used, not its fit
+    q, qe = p[:3], e[:3]
+    at = np.tile(faded.fade.anchor, (3, 1))
+    np.testing.assert_allclose(faded.apply(q, qe, at), plain.apply(q, qe))
+    far = at + np.array([0, 0, 30.0, 40.0, 0, 0])
+    gain_offset = OutputCorrection(plain.mean_p, plain.gain, plain.offset).apply(q)
+    np.testing.assert_allclose(faded.apply(q, qe, far), gain_offset, atol=1e-12)
+    mid = at + np.array([3.0, 0, 0, 0, 0, 0])  # one translation scale away: weight exp(-1/2)
+    np.testing.assert_allclose(faded.apply(q, qe, mid) - gain_offset, np.exp(-0.5) * (plain.apply(q, qe) - gain_offset))
+    # it needs the head pose, and survives a round trip through its dict
+    with pytest.raises(ValueError, match="head pose"):
+        faded.apply(q, qe)
+    with pytest.raises(ValueError, match="head poses"):
+        fit_output_correction(p, t, 0.003, 0.0, 8.0, e, readout_fade=(3.0, 5.0))
+    again = OutputCorrection.from_dict(faded.to_dict())
+    np.testing.assert_allclose(again.apply(q, qe, mid), faded.apply(q, qe, mid))
+
+
+def test_card_readout_fade_is_checked():
+    base = {"gain_ridge": 0.003, "offset_ridge": 0, "embedding_ridge": 8}
+    opts = card_correction_options({"adaptation": {"output_correction": {
+        **base, "embedding_readout_fade": {"translation_cm": 3, "rotation_deg": 5}}}})
+    assert opts["readout_fade"] == (3.0, 5.0)
+    for bad in ({**base, "embedding_readout_fade": {"translation_cm": 0, "rotation_deg": 5}},
+                {**base, "embedding_readout_fade": {"translation_cm": 3}},
+                {**base, "embedding_readout_fade": 3},
+                {"gain_ridge": 0.003, "offset_ridge": 0, "embedding_readout_fade": {"translation_cm": 3, "rotation_deg": 5}}):
+        with pytest.raises(ValueError, match="embedding_readout_fade|translation_cm"):
+            card_correction_options({"adaptation": {"output_correction": bad}})
+
+
+def test_head_pose_of_input_reads_the_pose_vector():
+    from webeyetrack.geometry.head_pose import euler_angles_deg, rotation_from_euler_deg
+    from webeyetrack.tracker.gaze_model import head_pose_of_input, pose_vector
+
+    R = rotation_from_euler_deg(12.0, -7.0, 3.0)
+    h = head_pose_of_input(pose_vector(R, (2.0, -1.0, 55.0), 50.0), 50.0)
+    np.testing.assert_allclose(h[:3], (2.0, -1.0, 55.0), atol=1e-5)
+    np.testing.assert_allclose(h[3:], euler_angles_deg(R), atol=1e-4)
+
+
 def test_response_vectors_are_up_to_date():
     got, want = build()["response_cases"], json.loads(OUT.read_text())["response_cases"]
     assert len(got) == len(want) >= 3
@@ -321,3 +382,30 @@ def test_adapt_fits_the_cards_correction_on_the_adapted_head():
 
         check_card({**model.card, "adaptation": {**model.card["adaptation"], "output_correction": {"gain_ridge": -1,
                                                                                                   "offset_ridge": 0}}})
+
+
+def test_adapt_anchors_a_readout_fade_at_the_calibration_head_pose():
+    """With a fade in the card, adapt() anchors it at the samples' mean head pose (read out of the
+    head input) and predict() reads each frame's pose: far from calibration only gain and offset act."""
+    from webeyetrack.tracker.gaze_model import head_pose_of_input
+
+    fx = json.loads(PARITY.read_text())["adaptation"]
+    model = GazeModel(TEST_MODEL)
+    model.correction_options = {"gain_ridge": 0.003, "offset_ridge": 0.0, "embedding_ridge": 8.0,
+                                "embedding_variance_floor": 0.0, "readout_fade": (3.0, 5.0)}
+    emb, pose = np.array(fx["embedding"]), np.array(fx["head_pose"])
+    r = model.adapt(emb, pose, np.array(fx["target"]))
+    np.testing.assert_allclose(r.correction.fade.anchor, head_pose_of_input(pose, model.pose_scale_cm).mean(axis=0))
+    far = pose[0].copy()
+    far[11] += 30.0 / model.pose_scale_cm
+    corr, model.correction = model.correction, None
+    raw = model.predict(emb[0], far)
+    model.correction = corr
+    np.testing.assert_allclose(model.predict(emb[0], far), OutputCorrection(corr.mean_p, corr.gain, corr.offset).apply(raw), atol=1e-9)
+    # with scales too wide to fade anything the same readout does act (the check above is not vacuous;
+    # the fixture's head inputs are random, so even its own samples lie far from their mean pose)
+    import dataclasses
+
+    model.correction = dataclasses.replace(corr, fade=dataclasses.replace(corr.fade, translation_cm=1e6, rotation_deg=1e6))
+    plain = OutputCorrection(corr.mean_p, corr.gain, corr.offset).apply(raw)
+    assert np.hypot(*(np.array(model.predict(emb[0], far)) - plain)) > 1e-4

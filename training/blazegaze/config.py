@@ -201,6 +201,12 @@ class MAMLConfig:
     #: subjects' pose groups (maml.py's embedding_pose_subspace) and written in the card.
     correction_embedding_pose_weight: float | None = None
     correction_embedding_pose_rank: int = 32
+    #: The readout fade (correction.py): the readout's weight falls as a Gaussian of the head's
+    #: distance from the calibration pose, these scales in cm (face origin) and degrees (yaw, pitch,
+    #: roll); null = no fade. Chosen on synthetic sessions (benchmarks/calibration_correction.py,
+    #: benchmarks/track_sessions.mjs); needs the readout.
+    correction_readout_fade_cm: float | None = None
+    correction_readout_fade_deg: float = 5.0
     #: The response map (correction.py): the meta-learned head's mean answer per target bin on the
     #: validation subjects (stage 2's embeddings, each subject's offset removed), measured at export
     #: and written in the card; false: none. ``webeyetrack response-map`` measures it on freshly
@@ -317,6 +323,12 @@ def validate(cfg: Config) -> None:
         raise ValueError(f"model.embedding_dropout must be in [0, 1), got {m.embedding_dropout}")
     if cfg.maml.support_mode not in ("pose_group", "random", "best"):
         raise ValueError("maml.support_mode must be 'pose_group', 'random' or 'best'")
+    fade_cm = cfg.maml.correction_readout_fade_cm
+    if fade_cm is not None:
+        if not (fade_cm > 0 and cfg.maml.correction_readout_fade_deg > 0):
+            raise ValueError("maml.correction_readout_fade_cm and _deg must be > 0")
+        if cfg.maml.correction_embedding_ridge is None:
+            raise ValueError("maml.correction_readout_fade_cm acts on the embedding readout: set maml.correction_embedding_ridge")
     if cfg.eval.calibration_mode not in ("pose_group", "random"):
         raise ValueError("eval.calibration_mode must be 'pose_group' or 'random'")
     if not 0 <= cfg.data.val_fraction < 1 or not 0 <= cfg.data.test_fraction < 1:

@@ -66,7 +66,7 @@ def adaptation_procedure(lr: float, steps: int, support_mode: str, face_origin_s
                          correction: tuple[float, float] | None = None, eye_norm: dict | None = None,
                          embedding_ridge: float | None = None, embedding_floor: dict | None = None,
                          pose_weight: float | None = None, pose_subspace: dict | None = None,
-                         response_map: dict | None = None) -> dict:
+                         response_map: dict | None = None, readout_fade: tuple[float, float] | None = None) -> dict:
     """The on-device personalisation exactly as meta-training assumed it (model card section);
     ``correction`` = (gain ridge, offset ridge) of the output correction after the head steps;
     ``embedding_ridge``: the correction's embedding readout (None: none; needs ``correction``) and
@@ -141,8 +141,16 @@ def adaptation_procedure(lr: float, steps: int, support_mode: str, face_origin_s
                 oc["method"] += (
                     "; the readout minimises |Xc W - R|^2 / N + embedding_ridge s |W|^2 + embedding_pose_weight "
                     "tr(W^T P W), P = basis^T diag(variances) basis, the embedding's covariance under head movement")
+            if readout_fade is not None:
+                oc["embedding_readout_fade"] = {"translation_cm": float(readout_fade[0]), "rotation_deg": float(readout_fade[1])}
+                oc["method"] += (
+                    "; the readout's answer is weighted by exp(-(|o - o_cal|^2 / translation_cm^2 + |a - a_cal|^2 / "
+                    "rotation_deg^2) / 2), o the frame's face origin (cm) and a its (yaw, pitch, roll) (deg), o_cal "
+                    "and a_cal their means over the calibration samples (embedding_readout_fade)")
         elif pose_weight is not None:
             raise ValueError("the head-movement penalty acts on the embedding readout: set its ridge too")
+        elif readout_fade is not None:
+            raise ValueError("the readout fade acts on the embedding readout: set its ridge too")
         if response_map is not None:
             from .response_map import write_into_card
 
@@ -226,7 +234,9 @@ def export_run(cfg: Config, models: BlazeGazeModels | None = None, out_dir: str 
         "adaptation": adaptation_procedure(
             float(chosen["inner_lr"]), int(chosen["inner_steps"]), chosen["support_mode"], cfg.data.face_origin_scale_cm,
             cfg.maml.correction_ridges(), (s1.get("data") or {}).get("eye_features"), cfg.maml.correction_embedding_ridge,
-            floor, cfg.maml.correction_embedding_pose_weight, pose, rmap),
+            floor, cfg.maml.correction_embedding_pose_weight, pose, rmap,
+            None if cfg.maml.correction_readout_fade_cm is None
+            else (cfg.maml.correction_readout_fade_cm, cfg.maml.correction_readout_fade_deg)),
         "training": {
             "data": s1.get("data"),
             "stage1": {"epochs_run": len(s1.get("history", [])), "best_val_gaze_loss": s1.get("best_val_gaze_loss"),

@@ -82,6 +82,21 @@ stretch). Gain, offset and readout are then fitted and applied on ``h(p)``. Hand
 monotone piecewise-linear lookup of a dozen knots, which both languages must compute identically.
 The shipped card carries none: measured, the map helped one benchmark's sessions and not others
 (docs/tracker/response_map.md).
+
+**Readout fade** (card ``output_correction.embedding_readout_fade``, optional). The readout is fitted
+where the head was during calibration, and nothing bounds what it answers once the head has moved:
+there the embedding moves for reasons that are not gaze, and on some faces the readout then turns a
+head movement into a correction of several cm (measured on the live protocol's sessions: one face
+went from 3.3 cm with the gain and offset alone to 5.9 cm with the readout after a 5 cm / 9 deg
+move). So the readout's answer is weighted by how near the frame's head is to where calibration saw it:
+
+    weight = exp(-(|o - o_cal|^2 / s_cm^2 + |a - a_cal|^2 / s_deg^2) / 2)
+
+with ``o`` the face origin (cm, camera frame) and ``a`` the head's (yaw, pitch, roll) in degrees
+(:func:`webeyetrack.geometry.head_pose.euler_angles_deg`), ``o_cal`` and ``a_cal`` their means over
+the calibration samples, ``s_cm`` and ``s_deg`` the card's ``translation_cm`` and ``rotation_deg``.
+Near the calibration pose the readout is unchanged; far from it the correction is the gain and
+offset alone. Hand-written for the same reason as the rest: one Gaussian weight.
 """
 
 from __future__ import annotations
@@ -125,6 +140,48 @@ class EmbeddingReadout:
         if not d:
             return None
         return cls(tuple(float(v) for v in d["mean"]), tuple(float(v) for v in d["weights"]), tuple(float(v) for v in d["offset"]))
+
+
+#: A frame's head pose as the readout fade reads it: face origin x, y, z (cm, camera frame), then
+#: yaw, pitch, roll (deg).
+HEAD_POSE_DIM = 6
+
+
+@dataclass(frozen=True)
+class ReadoutFade:
+    """The readout's weight falls with the head's distance from the calibration pose (module docs,
+    "Readout fade"): ``anchor`` is the calibration samples' mean head pose (HEAD_POSE_DIM values)."""
+
+    anchor: tuple[float, ...]
+    translation_cm: float
+    rotation_deg: float
+
+    def __post_init__(self):
+        if len(self.anchor) != HEAD_POSE_DIM or not all(np.isfinite(self.anchor)):
+            raise ValueError(f"readout fade: the anchor needs {HEAD_POSE_DIM} finite numbers, got {self.anchor!r}")
+        if not (self.translation_cm > 0 and self.rotation_deg > 0):
+            raise ValueError(f"readout fade: translation_cm and rotation_deg must be > 0, got {self.translation_cm}, {self.rotation_deg}")
+
+    def weight(self, head) -> np.ndarray:
+        """Weight(s) in (0, 1] of head pose(s) ``head`` (..., HEAD_POSE_DIM)."""
+        h = np.asarray(head, dtype=np.float64)
+        if h.shape[-1] != HEAD_POSE_DIM:
+            raise ValueError(f"readout fade: a head pose has {HEAD_POSE_DIM} values, got {h.shape[-1]}")
+        d = h - np.asarray(self.anchor)
+        q = (d[..., :3] ** 2).sum(axis=-1) / self.translation_cm ** 2 + (d[..., 3:] ** 2).sum(axis=-1) / self.rotation_deg ** 2
+        return np.exp(-0.5 * q)
+
+    def to_dict(self) -> dict:
+        return {"anchor": list(self.anchor), "translation_cm": self.translation_cm, "rotation_deg": self.rotation_deg}
+
+    @classmethod
+    def from_dict(cls, d: dict | None) -> ReadoutFade | None:
+        if not d:
+            return None
+        try:
+            return cls(tuple(float(v) for v in d["anchor"]), float(d["translation_cm"]), float(d["rotation_deg"]))
+        except (KeyError, TypeError) as exc:
+            raise ValueError(f"readout fade: needs anchor, translation_cm and rotation_deg, got {d!r}") from exc
 
 
 @dataclass(frozen=True)
@@ -221,9 +278,11 @@ class OutputCorrection:
     offset: tuple[float, float] = (0.0, 0.0)
     readout: EmbeddingReadout | None = None
     response: ResponseMap | None = None  # applied to the head's answer first
+    fade: ReadoutFade | None = None  # the readout's weight by head pose
 
-    def apply(self, p, embedding=None) -> np.ndarray:
-        """Corrected answer(s) ``p`` (..., 2); with a readout also the frame's ``embedding`` (..., D)."""
+    def apply(self, p, embedding=None, head=None) -> np.ndarray:
+        """Corrected answer(s) ``p`` (..., 2); with a readout also the frame's ``embedding`` (..., D);
+        with a readout fade also its ``head`` pose (..., HEAD_POSE_DIM)."""
         p = np.asarray(p, dtype=np.float64)
         if self.response is not None:
             p = self.response.apply(p)
@@ -231,7 +290,12 @@ class OutputCorrection:
         if self.readout is not None:
             if embedding is None:
                 raise ValueError("this correction reads the embedding: pass the frame's embedding")
-            out = out + self.readout.apply(embedding)
+            r = self.readout.apply(embedding)
+            if self.fade is not None:
+                if head is None:
+                    raise ValueError("this correction fades its readout with the head pose: pass the frame's head pose")
+                r = r * self.fade.weight(head)[..., None]
+            out = out + r
         return out
 
     def to_dict(self) -> dict:
@@ -240,6 +304,8 @@ class OutputCorrection:
             d["readout"] = self.readout.to_dict()
         if self.response is not None:
             d["response"] = self.response.to_dict()
+        if self.fade is not None:
+            d["fade"] = self.fade.to_dict()
         return d
 
     @classmethod
@@ -247,7 +313,8 @@ class OutputCorrection:
         if not d:
             return None
         return cls(*(tuple(float(v) for v in d[k]) for k in ("mean_p", "gain", "offset")),
-                   readout=EmbeddingReadout.from_dict(d.get("readout")), response=ResponseMap.from_dict(d.get("response")))
+                   readout=EmbeddingReadout.from_dict(d.get("readout")), response=ResponseMap.from_dict(d.get("response")),
+                   fade=ReadoutFade.from_dict(d.get("fade")))
 
 
 def _card_number(oc: dict, key: str, default: float | None, positive: bool = False) -> float | None:
@@ -289,6 +356,16 @@ def card_correction_options(card: dict) -> dict | None:
         opts["embedding_pose_subspace"] = PoseSubspace.from_dict(oc["embedding_pose_subspace"])
     if oc.get("response_map") is not None:
         opts["response_map"] = ResponseMap.from_dict(oc["response_map"])
+    fade = oc.get("embedding_readout_fade")
+    if fade is not None:
+        if e is None:
+            raise ValueError("model card: output_correction.embedding_readout_fade needs embedding_ridge (it acts on the readout)")
+        if not isinstance(fade, dict):
+            raise ValueError(f"model card: output_correction.embedding_readout_fade must be an object, got {fade!r}")
+        opts["readout_fade"] = (_card_number(fade, "translation_cm", None, positive=True),
+                                _card_number(fade, "rotation_deg", None, positive=True))
+        if None in opts["readout_fade"]:
+            raise ValueError(f"model card: output_correction.embedding_readout_fade needs translation_cm and rotation_deg, got {fade!r}")
     return opts
 
 
@@ -350,11 +427,14 @@ def fit_embedding_readout(embeddings, residuals, ridge: float, variance_floor: f
 def fit_output_correction(pred, target, gain_ridge: float, offset_ridge: float, embedding_ridge: float | None = None,
                           embeddings=None, embedding_variance_floor: float = 0.0,
                           embedding_pose_subspace: PoseSubspace | None = None, embedding_pose_weight: float = 0.0,
-                          response_map: ResponseMap | None = None) -> OutputCorrection:
+                          response_map: ResponseMap | None = None, readout_fade: tuple[float, float] | None = None,
+                          head_poses=None) -> OutputCorrection:
     """Fit on calibration answers ``pred`` (N, 2) and their ``target`` (N, 2), same space; samples
     of one dot share the exact same target. With ``embedding_ridge`` also the embedding readout on
     the samples' ``embeddings`` (N, D), its ridge relative to at least ``embedding_variance_floor``.
-    With ``response_map`` every answer goes through it first (the fit and the correction alike)."""
+    With ``response_map`` every answer goes through it first (the fit and the correction alike).
+    With ``readout_fade`` = (translation_cm, rotation_deg) the readout fades with the head's distance
+    from the samples' mean ``head_poses`` (N, HEAD_POSE_DIM)."""
     p = np.asarray(pred, dtype=np.float64).reshape(-1, 2)
     t = np.asarray(target, dtype=np.float64).reshape(-1, 2)
     if len(p) == 0 or len(p) != len(t):
@@ -384,4 +464,11 @@ def fit_output_correction(pred, target, gain_ridge: float, offset_ridge: float, 
         raise ValueError("fit_output_correction: embedding_ridge needs the samples' embeddings")
     readout = fit_embedding_readout(embeddings, t - c.apply(p), embedding_ridge, embedding_variance_floor,
                                     embedding_pose_subspace, embedding_pose_weight)
-    return OutputCorrection(c.mean_p, c.gain, c.offset, readout, response_map)
+    fade = None
+    if readout_fade is not None:
+        h = None if head_poses is None else np.asarray(head_poses, dtype=np.float64)
+        if h is None or h.shape != (n, HEAD_POSE_DIM):
+            raise ValueError(f"fit_output_correction: readout_fade needs the samples' head poses ({n}, {HEAD_POSE_DIM}), "
+                             f"got {None if h is None else h.shape}")
+        fade = ReadoutFade(tuple(h.mean(axis=0).tolist()), float(readout_fade[0]), float(readout_fade[1]))
+    return OutputCorrection(c.mean_p, c.gain, c.offset, readout, response_map, fade)

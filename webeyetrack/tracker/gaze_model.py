@@ -111,6 +111,19 @@ def pose_vector(R, face_origin_cm, scale_cm: float, eye_features=None,
     return np.concatenate(parts).astype(np.float32)
 
 
+def head_pose_of_input(pose, scale_cm: float) -> np.ndarray:
+    """The head pose the readout fade reads (correction.HEAD_POSE_DIM values: face origin cm, then
+    yaw, pitch, roll in degrees as :func:`webeyetrack.geometry.head_pose.euler_angles_deg`) of head
+    input(s) ``pose`` (..., >= 12: :func:`pose_vector`'s R row-major and face origin / scale_cm)."""
+    x = np.asarray(pose, dtype=np.float64)
+    R = x[..., :9]
+    origin = x[..., 9:12] * scale_cm
+    yaw = np.degrees(np.arctan2(R[..., 2], R[..., 8]))
+    pitch = np.degrees(np.arcsin(np.clip(-R[..., 5], -1.0, 1.0)))
+    roll = np.degrees(np.arctan2(R[..., 3], R[..., 4]))
+    return np.concatenate([origin, np.stack([yaw, pitch, roll], axis=-1)], axis=-1)
+
+
 @dataclass
 class AdaptResult:
     samples: int
@@ -196,7 +209,8 @@ class GazeModel:
     def predict(self, embedding: np.ndarray, pose: np.ndarray) -> tuple[float, float]:
         out = self._head(np.asarray(embedding, np.float32)[None], np.asarray(pose, np.float32)[None]).numpy()[0]
         if self.correction is not None:
-            out = self.correction.apply(out, embedding)
+            head = head_pose_of_input(pose, self.pose_scale_cm) if self.correction.fade is not None else None
+            out = self.correction.apply(out, embedding, head)
         return float(out[0]), float(out[1])
 
     def reset_head(self) -> None:
@@ -235,7 +249,8 @@ class GazeModel:
         final = float(loss_fn())
         if self.correction_options is not None:
             pred = self.head([e, p], training=False).numpy()
-            self.correction = fit_output_correction(pred, targets, **self.correction_options, embeddings=embeddings)
+            self.correction = fit_output_correction(pred, targets, **self.correction_options, embeddings=embeddings,
+                                                    head_poses=head_pose_of_input(poses, self.pose_scale_cm))
         self.personalised = True
         return AdaptResult(len(embeddings), int(a["steps"]), lr, start, final, 1000 * (time.perf_counter() - t0),
                            self.correction)

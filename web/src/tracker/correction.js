@@ -16,16 +16,48 @@
 // With the card's response_map, every answer first goes through the inverse of the head's measured
 // mean response (piecewise linear per axis between the knots, slope 1 beyond the end knots); the
 // fit and the correction both act on the mapped answers (correction.py, "Response map").
+// With the card's embedding_readout_fade {translation_cm, rotation_deg}, the readout's answer is
+// weighted by exp(-(|o - oCal|^2 / s_cm^2 + |a - aCal|^2 / s_deg^2) / 2): o the frame's face origin
+// (cm), a its (yaw, pitch, roll) in degrees, oCal and aCal their means over the calibration samples
+// (correction.py, "Readout fade"): near the calibration pose the readout is unchanged, far from it
+// the correction is the gain and offset alone.
 
 /**
  * @typedef {{mean: Float64Array | number[], weights: Float64Array | number[], offset: [number, number]}} EmbeddingReadout
  *   weights: D x 2, row-major
  * @typedef {{pred: [number[], number[]], target: [number[], number[]]}} ResponseMap  knots per axis (x, y), increasing
+ * @typedef {{anchor: number[], translationCm: number, rotationDeg: number}} ReadoutFade
+ *   anchor: the calibration samples' mean head pose (HEAD_POSE_DIM values: face origin cm, yaw, pitch, roll deg)
  * @typedef {{meanP: [number, number], gain: [number, number], offset: [number, number], readout?: EmbeddingReadout | null,
- *   response?: ResponseMap | null}} OutputCorrection
+ *   response?: ResponseMap | null, fade?: ReadoutFade | null}} OutputCorrection
  * @typedef {{basis: Float64Array, variances: Float64Array, rank: number, dim: number}} PoseSubspace
  *   basis: rank x dim orthonormal rows, row-major
  */
+
+/** A frame's head pose as the readout fade reads it: face origin x, y, z (cm), yaw, pitch, roll (deg). */
+export const HEAD_POSE_DIM = 6;
+
+/**
+ * A readout fade, checked (correction.py's ReadoutFade).
+ * @param {any} f {anchor, translationCm, rotationDeg}
+ * @returns {ReadoutFade}
+ */
+export function checkReadoutFade(f) {
+  const anchor = Array.from(f?.anchor ?? [], Number);
+  if (anchor.length !== HEAD_POSE_DIM || !anchor.every(Number.isFinite)) throw new Error(`readout fade: the anchor needs ${HEAD_POSE_DIM} finite numbers, got ${JSON.stringify(f?.anchor)}`);
+  const t = Number(f.translationCm), r = Number(f.rotationDeg);
+  if (!(t > 0 && r > 0)) throw new Error(`readout fade: translationCm and rotationDeg must be > 0, got ${f.translationCm}, ${f.rotationDeg}`);
+  return { anchor, translationCm: t, rotationDeg: r };
+}
+
+/** @param {ReadoutFade} f @param {ArrayLike<number>} head @returns {number} the readout's weight in (0, 1] */
+export function readoutFadeWeight(f, head) {
+  if (!head || head.length !== HEAD_POSE_DIM) throw new RangeError(`readout fade: a head pose has ${HEAD_POSE_DIM} values, got ${head?.length}`);
+  let dt = 0, dr = 0;
+  for (let k = 0; k < 3; k++) dt += (head[k] - f.anchor[k]) ** 2;
+  for (let k = 3; k < 6; k++) dr += (head[k] - f.anchor[k]) ** 2;
+  return Math.exp(-0.5 * (dt / f.translationCm ** 2 + dr / f.rotationDeg ** 2));
+}
 
 /**
  * The card's embedding_pose_subspace, checked (correction.py's PoseSubspace.from_dict).
@@ -101,7 +133,7 @@ export function applyResponseMap(m, p) {
  * The card's adaptation.output_correction, checked; null when the card has none.
  * @param {any} card
  * @returns {{gainRidge: number, offsetRidge: number, embeddingRidge: number | null, embeddingVarianceFloor: number,
- *   embeddingPoseWeight?: number, embeddingPoseSubspace?: PoseSubspace, responseMap?: ResponseMap} | null}
+ *   embeddingPoseWeight?: number, embeddingPoseSubspace?: PoseSubspace, responseMap?: ResponseMap, readoutFade?: [number, number]} | null}
  */
 export function cardCorrectionOptions(card) {
   const oc = card?.adaptation?.output_correction;
@@ -117,7 +149,7 @@ export function cardCorrectionOptions(card) {
   }
   const floor = Number(oc.embedding_variance_floor ?? 0);
   if (!(Number.isFinite(floor) && floor >= 0)) throw new Error(`model card: output_correction.embedding_variance_floor must be a number >= 0, got ${JSON.stringify(oc.embedding_variance_floor)}`);
-  /** @type {{gainRidge: number, offsetRidge: number, embeddingRidge: number | null, embeddingVarianceFloor: number, embeddingPoseWeight?: number, embeddingPoseSubspace?: PoseSubspace, responseMap?: ResponseMap}} */
+  /** @type {{gainRidge: number, offsetRidge: number, embeddingRidge: number | null, embeddingVarianceFloor: number, embeddingPoseWeight?: number, embeddingPoseSubspace?: PoseSubspace, responseMap?: ResponseMap, readoutFade?: [number, number]}} */
   const opts = { gainRidge: g, offsetRidge: o, embeddingRidge: e, embeddingVarianceFloor: floor };
   if (oc.embedding_pose_weight !== undefined && oc.embedding_pose_weight !== null) {
     const mu = Number(oc.embedding_pose_weight);
@@ -128,6 +160,15 @@ export function cardCorrectionOptions(card) {
     opts.embeddingPoseSubspace = parsePoseSubspace(oc.embedding_pose_subspace);
   }
   if (oc.response_map !== undefined && oc.response_map !== null) opts.responseMap = parseResponseMap(oc.response_map);
+  const fade = oc.embedding_readout_fade;
+  if (fade !== undefined && fade !== null) {
+    if (e === null) throw new Error('model card: output_correction.embedding_readout_fade needs embedding_ridge (it acts on the readout)');
+    const t = Number(fade?.translation_cm), r = Number(fade?.rotation_deg);
+    if (typeof fade !== 'object' || !(Number.isFinite(t) && t > 0 && Number.isFinite(r) && r > 0)) {
+      throw new Error(`model card: output_correction.embedding_readout_fade needs translation_cm and rotation_deg > 0, got ${JSON.stringify(fade)}`);
+    }
+    opts.readoutFade = [t, r];
+  }
   return opts;
 }
 
@@ -299,11 +340,13 @@ export function applyEmbeddingReadout(r, embedding) {
  * @param {ArrayLike<number>[]} pred  N answers [x, y]
  * @param {ArrayLike<number>[]} target  N targets [x, y]
  * @param {{gainRidge: number, offsetRidge: number, embeddingRidge?: number | null, embeddingVarianceFloor?: number,
- *   embeddingPoseWeight?: number, embeddingPoseSubspace?: PoseSubspace | null}} o
+ *   embeddingPoseWeight?: number, embeddingPoseSubspace?: PoseSubspace | null, responseMap?: ResponseMap | null,
+ *   readoutFade?: [number, number] | null}} o  readoutFade: (translation cm, rotation deg)
  * @param {ArrayLike<number>[] | null} [embeddings]  N embeddings (needed with embeddingRidge)
+ * @param {ArrayLike<number>[] | null} [headPoses]  N head poses (HEAD_POSE_DIM each; needed with readoutFade)
  * @returns {OutputCorrection}
  */
-export function fitOutputCorrection(pred, target, { gainRidge, offsetRidge, embeddingRidge = null, embeddingVarianceFloor = 0, embeddingPoseWeight = 0, embeddingPoseSubspace = null, responseMap = null }, embeddings = null) {
+export function fitOutputCorrection(pred, target, { gainRidge, offsetRidge, embeddingRidge = null, embeddingVarianceFloor = 0, embeddingPoseWeight = 0, embeddingPoseSubspace = null, responseMap = null, readoutFade = null }, embeddings = null, headPoses = null) {
   const n = pred.length;
   if (!n || n !== target.length) throw new Error(`fitOutputCorrection: need matching non-empty arrays, got ${n} and ${target.length}`);
   if (responseMap) pred = pred.map((p) => applyResponseMap(responseMap, [p[0], p[1]]));
@@ -341,6 +384,14 @@ export function fitOutputCorrection(pred, target, { gainRidge, offsetRidge, embe
       return [target[i][0] - q[0], target[i][1] - q[1]];
     });
     c.readout = fitEmbeddingReadout(embeddings, residuals, embeddingRidge, embeddingVarianceFloor, embeddingPoseSubspace, embeddingPoseWeight);
+    if (readoutFade) {
+      if (!headPoses || headPoses.length !== n || headPoses.some((h) => !h || h.length !== HEAD_POSE_DIM)) {
+        throw new Error(`fitOutputCorrection: readoutFade needs the samples' head poses (${n} x ${HEAD_POSE_DIM})`);
+      }
+      const anchor = new Array(HEAD_POSE_DIM).fill(0);
+      for (const h of headPoses) for (let k = 0; k < HEAD_POSE_DIM; k++) anchor[k] += h[k];
+      c.fade = checkReadoutFade({ anchor: anchor.map((v) => v / n), translationCm: readoutFade[0], rotationDeg: readoutFade[1] });
+    }
   }
   if (responseMap) c.response = responseMap;
   return c;
@@ -349,14 +400,20 @@ export function fitOutputCorrection(pred, target, { gainRidge, offsetRidge, embe
 /**
  * @param {OutputCorrection} c @param {[number, number]} p
  * @param {ArrayLike<number> | null} [embedding]  the frame's embedding (needed when c has a readout)
+ * @param {ArrayLike<number> | null} [head]  the frame's head pose (HEAD_POSE_DIM; needed when c has a readout fade)
  * @returns {[number, number]}
  */
-export function applyOutputCorrection(c, p, embedding = null) {
+export function applyOutputCorrection(c, p, embedding = null, head = null) {
   if (c.response) p = applyResponseMap(c.response, p);
   const q = [p[0] + c.gain[0] * (p[0] - c.meanP[0]) + c.offset[0], p[1] + c.gain[1] * (p[1] - c.meanP[1]) + c.offset[1]];
   if (!c.readout) return /** @type {[number, number]} */ (q);
   if (!embedding) throw new Error('this correction reads the embedding: pass the frame\'s embedding');
   const r = applyEmbeddingReadout(c.readout, embedding);
+  if (c.fade) {
+    if (!head) throw new Error('this correction fades its readout with the head pose: pass the frame\'s head pose');
+    const w = readoutFadeWeight(c.fade, head);
+    return [q[0] + w * r[0], q[1] + w * r[1]];
+  }
   return [q[0] + r[0], q[1] + r[1]];
 }
 
@@ -374,6 +431,7 @@ export function checkCorrection(c) {
       throw new Error('bad output correction: its embedding readout needs mean (D), weights (2 D) and offset (2)');
     }
     out.readout = { mean: Float64Array.from(r.mean), weights: Float64Array.from(r.weights), offset: [r.offset[0], r.offset[1]] };
+    if (c.fade) out.fade = checkReadoutFade(c.fade);
   }
   if (c.response) out.response = parseResponseMap({ x: { pred: c.response.pred[0], target: c.response.target[0] }, y: { pred: c.response.pred[1], target: c.response.target[1] } });
   return out;

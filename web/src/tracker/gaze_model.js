@@ -129,6 +129,18 @@ export function checkCard(card) {
 }
 
 /**
+ * The head pose the readout fade reads (correction.js HEAD_POSE_DIM: face origin cm, then yaw, pitch,
+ * roll in degrees as geometry's eulerAnglesDeg) of one head input (poseVector's R row-major and
+ * face origin / scaleCm). Twin of gaze_model.py's head_pose_of_input.
+ * @param {ArrayLike<number>} pose @param {number} scaleCm @returns {number[]}
+ */
+export function headPoseOfInput(pose, scaleCm) {
+  const deg = 180 / Math.PI;
+  return [pose[9] * scaleCm, pose[10] * scaleCm, pose[11] * scaleCm, Math.atan2(pose[2], pose[8]) * deg,
+    Math.asin(Math.max(-1, Math.min(1, -pose[5]))) * deg, Math.atan2(pose[3], pose[4]) * deg];
+}
+
+/**
  * The gaze head's second input: [R row-major (9), faceOriginCm / scaleCm (3)], then, for a model
  * whose card has eye-feature normalisation (eyeFeatureNorm), the frame's eye features as
  * (value - mean) / std (18 in all). Twin of pose_vector() in gaze_model.py.
@@ -311,7 +323,8 @@ export class GazeModel {
       const out = tf.tidy(() => this.head.predict([tf.tensor2d(embedding, [1, embedding.length]), tf.tensor2d(pose, [1, pose.length])]).dataSync());
       p = [out[0], out[1]];
     }
-    return this.correction ? applyOutputCorrection(this.correction, p, embedding) : p;
+    if (!this.correction) return p;
+    return applyOutputCorrection(this.correction, p, embedding, this.correction.fade ? headPoseOfInput(pose, this.poseScaleCm) : null);
   }
 
   /** @returns {NamedWeight[]} copies of the head weights, in layer order */
@@ -384,7 +397,8 @@ export class GazeModel {
       if (this.correctionOptions) {
         const out = tf.tidy(() => this.head.predict([emb, pose]).dataSync());
         const pred = samples.map((_, i) => [out[2 * i], out[2 * i + 1]]);
-        this.correction = fitOutputCorrection(pred, samples.map((s) => s.target), this.correctionOptions, samples.map((s) => s.embedding));
+        this.correction = fitOutputCorrection(pred, samples.map((s) => s.target), this.correctionOptions, samples.map((s) => s.embedding),
+          samples.map((s) => headPoseOfInput(s.pose, this.poseScaleCm)));
       }
     } finally {
       opt.dispose();

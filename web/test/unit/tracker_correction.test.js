@@ -7,8 +7,8 @@ import fs from 'node:fs';
 import path from 'node:path';
 import { fileURLToPath } from 'node:url';
 import * as tf from '@tensorflow/tfjs';
-import { applyOutputCorrection, applyResponseMap, cardCorrectionOptions, checkCorrection, fitOutputCorrection, parseResponseMap, READOUT_MAX_SAMPLES, readoutSampleIndices } from '../../src/tracker/correction.js';
-import { GazeModel, checkCard } from '../../src/tracker/gaze_model.js';
+import { applyOutputCorrection, applyResponseMap, cardCorrectionOptions, checkCorrection, fitOutputCorrection, parseResponseMap, READOUT_MAX_SAMPLES, readoutFadeWeight, readoutSampleIndices } from '../../src/tracker/correction.js';
+import { GazeModel, checkCard, headPoseOfInput, poseVector } from '../../src/tracker/gaze_model.js';
 import { diskModelHandler } from './golden.js';
 
 const here = path.dirname(fileURLToPath(import.meta.url));
@@ -69,6 +69,39 @@ test('the readout\'s head-movement penalty matches Python on every shared case',
     { ...base, embedding_pose_subspace: { basis: [[1, 0], [1, 0]], variances: [1, 1] } }, { ...base, embedding_pose_subspace: { basis: [[1, 0]], variances: [1, 1] } }]) {
     assert.throws(() => cardCorrectionOptions({ adaptation: { output_correction: bad } }), /output_correction|pose subspace/);
   }
+});
+
+test('the readout fade matches Python on every shared case', () => {
+  assert.ok(golden.fade_cases.length >= 2);
+  for (const c of golden.fade_cases) {
+    const opts = cardCorrectionOptions({ adaptation: { output_correction: {
+      gain_ridge: c.gain_ridge, offset_ridge: c.offset_ridge, embedding_ridge: c.embedding_ridge, embedding_readout_fade: c.embedding_readout_fade } } });
+    assert.deepEqual(opts.readoutFade, [c.embedding_readout_fade.translation_cm, c.embedding_readout_fade.rotation_deg]);
+    const got = fitOutputCorrection(c.pred, c.target, opts, c.embeddings, c.head_poses);
+    close(got.fade.anchor, c.correction.fade.anchor, 1e-12, 'anchor');
+    c.query_heads.forEach((h, i) => assert.ok(Math.abs(readoutFadeWeight(got.fade, h) - c.weights[i]) <= 1e-12, `weight ${i}`));
+    c.query.forEach((q, i) => close(applyOutputCorrection(got, q, c.query_embeddings[i], c.query_heads[i]), c.corrected[i], 1e-9, 'corrected'));
+    assert.throws(() => applyOutputCorrection(got, c.query[0], c.query_embeddings[0]), /head pose/);
+    assert.throws(() => fitOutputCorrection(c.pred, c.target, opts, c.embeddings), /head poses/);
+    // a stored correction keeps its fade
+    const back = checkCorrection(structuredClone(got));
+    close(applyOutputCorrection(back, c.query[1], c.query_embeddings[1], c.query_heads[1]), c.corrected[1], 1e-9, 'restored');
+  }
+  const base = { gain_ridge: 0.003, offset_ridge: 0, embedding_ridge: 8 };
+  for (const bad of [{ ...base, embedding_readout_fade: { translation_cm: 0, rotation_deg: 5 } }, { ...base, embedding_readout_fade: { translation_cm: 3 } },
+    { ...base, embedding_readout_fade: 3 }, { gain_ridge: 0.003, offset_ridge: 0, embedding_readout_fade: { translation_cm: 3, rotation_deg: 5 } }]) {
+    assert.throws(() => cardCorrectionOptions({ adaptation: { output_correction: bad } }), /embedding_readout_fade/);
+  }
+});
+
+test('headPoseOfInput reads the face origin and the Euler angles out of the head input', () => {
+  const [y, p, r] = [12, -7, 3].map((d) => (d * Math.PI) / 180);
+  const Ry = [[Math.cos(y), 0, Math.sin(y)], [0, 1, 0], [-Math.sin(y), 0, Math.cos(y)]];
+  const Rx = [[1, 0, 0], [0, Math.cos(p), -Math.sin(p)], [0, Math.sin(p), Math.cos(p)]];
+  const Rz = [[Math.cos(r), -Math.sin(r), 0], [Math.sin(r), Math.cos(r), 0], [0, 0, 1]];
+  const mul = (A, B) => A.map((row) => B[0].map((_, j) => row.reduce((s, v, k) => s + v * B[k][j], 0)));
+  const h = headPoseOfInput(poseVector(mul(mul(Ry, Rx), Rz), [2, -1, 55], 50), 50);
+  close(h, [2, -1, 55, 12, -7, 3], 1e-4, 'head pose'); // poseVector is float32
 });
 
 test('the response map matches Python on every shared case', () => {
@@ -143,5 +176,36 @@ test('adapt() with the card correction ends at the Python correction; save/resto
   assert.ok(Math.hypot(p1[0] - p0[0], p1[1] - p0[1]) > 1e-3, 'the shipped head answers differently');
   m.setHeadWeights(saved.weights, true, saved.correction);
   close(m.predict(samples[0].embedding, samples[0].pose), p0, 1e-6, 'restored');
+  m.dispose();
+});
+
+test('adapt() with a readout fade anchors it at the calibration head pose; predict() reads the frame\'s pose', async () => {
+  await tf.setBackend('cpu');
+  const a = fixture.adaptation;
+  const card = {
+    name: 'parity fixture', format: 'webeyetrack-model-card/1', test_fixture: true,
+    files: { encoder: 'encoder/model.json', head: 'head/model.json' },
+    inputs: { patch: [128, 512, 3], head_pose: [12] }, embedding_dim: a.embedding[0].length,
+    adaptation: { ...a, output_correction: { gain_ridge: 0.003, offset_ridge: 0, embedding_ridge: 8, embedding_readout_fade: { translation_cm: 3, rotation_deg: 5 } } },
+  };
+  const m = await GazeModel.load(tf, { card, encoder: diskHandler(path.join(parity, 'model', 'encoder')), head: diskHandler(path.join(parity, 'model', 'head')) });
+  const samples = a.embedding.map((e, i) => ({ embedding: Float32Array.from(e), pose: Float32Array.from(a.head_pose[i]), target: a.target[i] }));
+  m.adapt(samples);
+  const heads = samples.map((s) => headPoseOfInput(s.pose, m.poseScaleCm));
+  close(m.correction.fade.anchor, heads[0].map((_, k) => heads.reduce((s, h) => s + h[k], 0) / heads.length), 1e-9, 'anchor');
+  // 30 cm farther than calibration: the readout has faded away, only the gain and offset act
+  const far = Float32Array.from(samples[0].pose);
+  far[11] += 30 / m.poseScaleCm;
+  const corr = m.correction;
+  m.correction = null;
+  const raw = m.predict(samples[0].embedding, far);
+  m.correction = corr;
+  close(m.predict(samples[0].embedding, far), applyOutputCorrection({ meanP: corr.meanP, gain: corr.gain, offset: corr.offset }, raw), 1e-9, 'far');
+  // with scales too wide to fade anything the same readout does act (the check above is not vacuous;
+  // the fixture's head inputs are random, so even its own samples lie far from their mean pose)
+  m.correction = { ...corr, fade: { ...corr.fade, translationCm: 1e6, rotationDeg: 1e6 } };
+  const plain = applyOutputCorrection({ meanP: corr.meanP, gain: corr.gain, offset: corr.offset }, raw);
+  const wide = m.predict(samples[0].embedding, far);
+  assert.ok(Math.hypot(wide[0] - plain[0], wide[1] - plain[1]) > 1e-4, 'the readout acts when nothing fades it');
   m.dispose();
 });
