@@ -352,7 +352,14 @@ test('recording task -> upload with a network cut -> export -> convert -> eval; 
     if (byTime) byCapture += 1;
     const got = row.target_x === '' ? null : [Number(row.target_x), Number(row.target_y)];
     const same = (want === null && got === null) || (want && got && Math.abs(want[0] - got[0]) < 1e-6 && Math.abs(want[1] - got[1]) < 1e-6);
-    if (!same) mism.push({ j, k, want, got });
+    if (!same) {
+      // what the reference rested on, for the message: the lookup, the capture time against the
+      // callback, and the nearest dot change by either clock
+      const near = (x, key) => Math.min(...truth.dots.map((d) => Math.abs(d[key] - x)));
+      const hasCt = Number.isFinite(f.ct);
+      mism.push({ j, k, want, got, byTime, ctMinusNowMs: hasCt ? Math.round((f.ct - f.now) * 10) / 10 : null,
+        changeFromCaptureMs: hasCt ? Math.round(near(f.ct, 't') * 10) / 10 : null, seqFromChange: near(f.seq, 'seq') });
+    }
     checked += 1;
     if (want) withTarget += 1;
   }
