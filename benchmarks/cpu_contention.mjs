@@ -21,6 +21,8 @@ import path from 'node:path';
 import { parseArgs } from 'node:util';
 import { fileURLToPath } from 'node:url';
 
+import { speedProbeMs } from './lib/speed_probe.mjs';
+
 const here = path.dirname(fileURLToPath(import.meta.url));
 const { values: args } = parseArgs({
   options: {
@@ -50,18 +52,7 @@ function neighbour(kind) {
 
 if (args.worker) neighbour(args.worker);
 
-/** realtime_session.mjs's speed probe, 9 runs. @returns {number} median ms */
-function probeMs() {
-  const a = new Float64Array(4096);
-  const times = [];
-  for (let r = 0; r < 9; r++) {
-    const t0 = performance.now();
-    let acc = 0;
-    for (let k = 0; k < 1500; k++) for (let i = 0; i < a.length; i++) { a[i] = a[i] * 0.999 + Math.sqrt(i + k); acc += a[i]; }
-    times.push(performance.now() - t0 + (acc === -1 ? 1 : 0));
-  }
-  return times.sort((x, y) => x - y)[4];
-}
+const probeMs = () => speedProbeMs(9);
 
 const sleep = (ms) => new Promise((r) => setTimeout(r, ms));
 

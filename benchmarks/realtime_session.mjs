@@ -49,6 +49,7 @@ import { FRAME_CODE as CODE, codeReaderSource } from '../web/test/browser/frame_
 import { REPO_ROOT, launchBrowser, startServer } from '../web/test/browser/harness.js';
 import { scoreWindows, trackPython } from '../web/test/browser/session_compare.js';
 import { DEFAULT_SUBJECTS, SCREEN, VIEW, prepareSession as prepareLiveSession } from './lib/live_sessions.mjs';
+import { speedProbeMs } from './lib/speed_probe.mjs';
 
 process.env.TQDM_DISABLE = '1'; // the renderer's and track's progress bars would flood the report
 
@@ -88,22 +89,8 @@ function cpuTicks() {
   } catch { return null; }
 }
 
-/**
- * The same fixed piece of single-threaded JavaScript, timed (median of 7 runs, ms): a speed index of
- * the machine right before a session. The stages of a session that runs in the VM's slow regime
- * (docs/tracker/realtime.md) are 1.5-1.7x slower; if the probe is too, the machine was, not the code.
- */
-function speedProbeMs() {
-  const a = new Float64Array(4096);
-  const times = [];
-  for (let r = 0; r < 7; r++) {
-    const t0 = performance.now();
-    let acc = 0;
-    for (let k = 0; k < 1500; k++) for (let i = 0; i < a.length; i++) { a[i] = a[i] * 0.999 + Math.sqrt(i + k); acc += a[i]; }
-    times.push(performance.now() - t0 + (acc === -1 ? 1 : 0)); // reading acc keeps the loop from being optimised away
-  }
-  return times.sort((x, y) => x - y)[3];
-}
+// speedProbeMs (lib/speed_probe.mjs): the stages of a session that runs in the VM's slow regime
+// (docs/tracker/realtime.md) are 1.5-1.7x slower; if the probe is too, the machine was, not the code.
 
 /** Load average, the page cache's dirty megabytes (Linux; null elsewhere), CPU counters and the speed probe, before a session. */
 function machineState() {
