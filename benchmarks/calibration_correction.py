@@ -56,8 +56,9 @@ POSE_GRID = [(f"gain 0.003, embedding {e:g}, pose {mu:g} rank {k or 'all'}", (0.
              for k in (32, None) for e in (2.0, 4.0, 8.0) for mu in (4.0, 16.0, 64.0)]
 #: the readout fade (correction.py, "Readout fade"): the readout at ridge 8, its weight falling with the
 #: head's distance from the calibration pose (translation cm, rotation deg)
-FADE_GRID = [(f"gain 0.003, embedding 8, fade {cm:g} cm {deg:g} deg", (0.003, 0.0, 8.0)) for cm, deg in
-             ((2.0, 3.0), (3.0, 5.0), (4.0, 6.0), (6.0, 10.0))]
+FADE_SCALES = {f"gain 0.003, embedding 8, fade {cm:g} cm {deg:g} deg": (cm, deg) for cm, deg in
+               ((2.0, 3.0), (3.0, 5.0), (4.0, 6.0), (6.0, 10.0))}
+FADE_GRID = [(name, (0.003, 0.0, 8.0)) for name in FADE_SCALES]
 RIDGE_KEYS = ("gain_ridge", "offset_ridge", "embedding_ridge")
 #: with --response-map: these GRID entries again, each answer first through the response map
 #: (correction.py, "Response map")
@@ -217,9 +218,8 @@ def main() -> int:
 
     def options(name, ridges):
         o = correction_options(ridges, floor, pose_subspace)
-        if ", fade " in name:
-            cm, deg = name.split(", fade ")[1].replace(" cm", "").replace(" deg", "").split()
-            o["readout_fade"] = (float(cm), float(deg))
+        if name in FADE_SCALES:
+            o["readout_fade"] = FADE_SCALES[name]
         if o is not None and name.endswith(RESPONSE_SUFFIX):
             o["response_map"] = response_map
         return o

@@ -89,10 +89,11 @@ function cpuTicks() {
   } catch { return null; }
 }
 
-// speedProbeMs (lib/speed_probe.mjs): the stages of a session that runs in the VM's slow regime
-// (docs/tracker/realtime.md) are 1.5-1.7x slower; if the probe is too, the machine was, not the code.
-
-/** Load average, the page cache's dirty megabytes (Linux; null elsewhere), CPU counters and the speed probe, before a session. */
+/**
+ * Load average, the page cache's dirty megabytes (Linux; null elsewhere), CPU counters and the speed
+ * probe (lib/speed_probe.mjs), before a session. The stages of a session in the VM's slow regime
+ * (docs/tracker/realtime.md) are 1.5-1.7x slower; if the probe is too, the machine was, not the code.
+ */
 function machineState() {
   let dirtyMb = null;
   try {

@@ -19,6 +19,7 @@ import numpy as np
 
 from webeyetrack import constants
 from webeyetrack.geometry.frame import EYE_FEATURE_NAMES
+from webeyetrack.geometry.head_pose import euler_angles_deg
 from webeyetrack.geometry.screen import Screen
 
 from .correction import OutputCorrection, card_correction_options, fit_output_correction
@@ -113,15 +114,12 @@ def pose_vector(R, face_origin_cm, scale_cm: float, eye_features=None,
 
 def head_pose_of_input(pose, scale_cm: float) -> np.ndarray:
     """The head pose the readout fade reads (correction.HEAD_POSE_DIM values: face origin cm, then
-    yaw, pitch, roll in degrees as :func:`webeyetrack.geometry.head_pose.euler_angles_deg`) of head
-    input(s) ``pose`` (..., >= 12: :func:`pose_vector`'s R row-major and face origin / scale_cm)."""
+    :func:`webeyetrack.geometry.head_pose.euler_angles_deg`) of head input(s) ``pose`` (..., >= 12:
+    :func:`pose_vector`'s R row-major and face origin / scale_cm)."""
     x = np.asarray(pose, dtype=np.float64)
-    R = x[..., :9]
-    origin = x[..., 9:12] * scale_cm
-    yaw = np.degrees(np.arctan2(R[..., 2], R[..., 8]))
-    pitch = np.degrees(np.arcsin(np.clip(-R[..., 5], -1.0, 1.0)))
-    roll = np.degrees(np.arctan2(R[..., 3], R[..., 4]))
-    return np.concatenate([origin, np.stack([yaw, pitch, roll], axis=-1)], axis=-1)
+    flat = x.reshape(-1, x.shape[-1])
+    angles = np.array([euler_angles_deg(row[:9].reshape(3, 3)) for row in flat]).reshape(*x.shape[:-1], 3)
+    return np.concatenate([x[..., 9:12] * scale_cm, angles], axis=-1)
 
 
 @dataclass

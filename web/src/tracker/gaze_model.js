@@ -12,6 +12,7 @@
 
 import { DEFAULT_CAMERA_OFFSET_CM, DEFAULT_SCREEN_HEIGHT_CM, DEFAULT_SCREEN_WIDTH_CM, HEAD_POSE_METHODS } from '../constants.js';
 import { EYE_FEATURE_NAMES } from '../geometry/frame.js';
+import { eulerAnglesDeg } from '../geometry/head_pose.js';
 import { Screen } from '../geometry/screen.js';
 import { applyOutputCorrection, cardCorrectionOptions, checkCorrection, fitOutputCorrection } from './correction.js';
 import { fusedEncoder } from './fused_encoder.js';
@@ -129,15 +130,14 @@ export function checkCard(card) {
 }
 
 /**
- * The head pose the readout fade reads (correction.js HEAD_POSE_DIM: face origin cm, then yaw, pitch,
- * roll in degrees as geometry's eulerAnglesDeg) of one head input (poseVector's R row-major and
- * face origin / scaleCm). Twin of gaze_model.py's head_pose_of_input.
+ * The head pose the readout fade reads (correction.js HEAD_POSE_DIM: face origin cm, then
+ * eulerAnglesDeg) of one head input (poseVector's R row-major and face origin / scaleCm). Twin of
+ * gaze_model.py's head_pose_of_input.
  * @param {ArrayLike<number>} pose @param {number} scaleCm @returns {number[]}
  */
 export function headPoseOfInput(pose, scaleCm) {
-  const deg = 180 / Math.PI;
-  return [pose[9] * scaleCm, pose[10] * scaleCm, pose[11] * scaleCm, Math.atan2(pose[2], pose[8]) * deg,
-    Math.asin(Math.max(-1, Math.min(1, -pose[5]))) * deg, Math.atan2(pose[3], pose[4]) * deg];
+  const R = [[pose[0], pose[1], pose[2]], [pose[3], pose[4], pose[5]], [pose[6], pose[7], pose[8]]];
+  return [pose[9] * scaleCm, pose[10] * scaleCm, pose[11] * scaleCm, ...eulerAnglesDeg(R)];
 }
 
 /**
