@@ -49,7 +49,7 @@ import { FRAME_CODE as CODE, codeReaderSource } from '../web/test/browser/frame_
 import { REPO_ROOT, launchBrowser, startServer } from '../web/test/browser/harness.js';
 import { scoreWindows, trackPython } from '../web/test/browser/session_compare.js';
 import { DEFAULT_SUBJECTS, SCREEN, VIEW, prepareSession as prepareLiveSession } from './lib/live_sessions.mjs';
-import { speedProbeMs } from './lib/speed_probe.mjs';
+import { speedProbeMs, startSpeedProbeSampler } from './lib/speed_probe.mjs';
 
 process.env.TQDM_DISABLE = '1'; // the renderer's and track's progress bars would flood the report
 
@@ -268,7 +268,9 @@ try {
     const browser = await launchBrowser({ fakeVideo: s.coded });
     try {
       console.log(`${s.name}: WebEyeTrack live ... (load ${before.load.map((x) => x.toFixed(2)).join(' ')}, ${before.dirtyMb} MB waiting to be written to disk, speed probe ${before.probeMs.toFixed(1)} ms)`);
-      const ours = await runOurs(browser, server.url, s);
+      const sampler = startSpeedProbeSampler();
+      let ours, probeDuring;
+      try { ours = await runOurs(browser, server.url, s); } finally { probeDuring = sampler.stop(); }
       const cpuDuring = cpuShare(before.ticks, cpuTicks());
       let wg = null;
       if (!args['no-webgazer']) {
@@ -285,7 +287,7 @@ try {
           personalise: ours.adapt,
           initial: scoreWindows(oursT, s.initial, s.script), final: scoreWindows(oursT, s.final, s.script),
         },
-        blocked: browser.blocked.length, machineBefore: before, cpuDuring, holdInput: args['hold-input'],
+        blocked: browser.blocked.length, machineBefore: before, cpuDuring, probeDuring, holdInput: args['hold-input'],
       };
       if (wg) {
         const wgT = onTruthClock(wg.out, s);
@@ -314,7 +316,7 @@ for (const r of results) {
   const o = r.ours;
   console.log(`  WebEyeTrack: ${f(o.samplesPerSecond, 1)} samples/s; latency p50 ${f(o.latency.p50, 0)} ms, p95 ${f(o.latency.p95, 0)} ms; dropped ${o.dropped} (${JSON.stringify(o.drops)}), failed ${o.failed}`);
   console.log(`  stage medians (ms): ${Object.entries(o.stages).map(([k, v]) => `${k} ${f(v, 1)}`).join(', ')}`);
-  console.log(`  machine: speed probe ${f(r.machineBefore.probeMs, 1)} ms before; during our run CPU busy ${r.cpuDuring ? f(100 * r.cpuDuring.busy, 0) : '-'} %, stolen ${r.cpuDuring ? f(100 * r.cpuDuring.steal, 1) : '-'} %`);
+  console.log(`  machine: speed probe ${f(r.machineBefore.probeMs, 1)} ms before, during our run median ${f(r.probeDuring.median, 1)} / p90 ${f(r.probeDuring.p90, 1)} / max ${f(r.probeDuring.max, 1)} ms (${r.probeDuring.readings.length} readings); CPU busy ${r.cpuDuring ? f(100 * r.cpuDuring.busy, 0) : '-'} %, stolen ${r.cpuDuring ? f(100 * r.cpuDuring.steal, 1) : '-'} %`);
   console.log(`  personalisation: ${o.personalise?.ms ?? '-'} ms in the worker, ${f(o.personalise?.wallMs, 0)} ms with collection and messaging (${o.personalise?.samples ?? '-'} samples)`);
   console.log(`  accuracy cm  head still / moved: WebEyeTrack ${f(acc(o.initial))} / ${f(acc(o.final))}` +
     (r.python ? `; webeyetrack track ${f(acc(r.python.initial))} / ${f(acc(r.python.final))}` : '') +

@@ -15,3 +15,25 @@ export function speedProbeMs(runs = 7) {
   }
   return times.sort((x, y) => x - y)[Math.floor(runs / 2)];
 }
+
+/**
+ * The probe sampled while something else runs: one probe run every `intervalMs` from this process's
+ * event loop (about 20 ms of one core each time, so about 1 % at the default interval). The slow
+ * regime of the shared VM can start under a running session, where a probe before it cannot see
+ * it (docs/tracker/realtime.md); this one does. `stop()` ends the sampling and returns every
+ * reading (`t` in ms since the start) and their median, p90 and max.
+ * @param {number} [intervalMs]
+ */
+export function startSpeedProbeSampler(intervalMs = 2000) {
+  const t0 = performance.now();
+  const readings = [];
+  const timer = setInterval(() => { readings.push({ t: Math.round(performance.now() - t0), ms: speedProbeMs(1) }); }, intervalMs);
+  return {
+    stop() {
+      clearInterval(timer);
+      const v = readings.map((r) => r.ms).sort((a, b) => a - b);
+      const q = (p) => (v.length ? v[Math.min(v.length - 1, Math.floor(p * v.length))] : null);
+      return { intervalMs, readings, median: q(0.5), p90: q(0.9), max: v.length ? v[v.length - 1] : null };
+    },
+  };
+}
