@@ -206,3 +206,25 @@ def test_stage2_subset_keeps_whole_pose_groups():
         assert len(np.unique(g)) == 2 and all((g == x).sum() == 10 for x in np.unique(g))  # whole groups
     frames = subject_frames(prep, "train", sub)
     assert sorted(frames) == ["a", "b"] and all(len(v[0]) == 20 for v in frames.values())
+
+
+def test_stage2_choice_breaks_ties_toward_the_smaller_inner_rate():
+    from webeyetrack.training.blazegaze.maml import choose_run
+
+    def run(mode, lr, pg, rnd):
+        return {"support_mode": mode, "inner_lr": lr, "val_pose_group": {"after": pg}, "val_random": {"after": rnd}}
+
+    # the painted run's sweep (docs/training/identity_split/painted_full/): 0.01 lowest by 0.02 %
+    painted = [run("pose_group", 1e-5, 0.16020, 0.15939), run("pose_group", 0.001, 0.158525, 0.15730),
+               run("pose_group", 0.01, 0.158497, 0.15128), run("random", 0.01, 0.15965, 0.15193)]
+    assert choose_run(painted, "best", 0.0)["inner_lr"] == 0.01
+    assert choose_run(painted, "best", 0.005)["inner_lr"] == 0.001
+    # the shipped model's sweep: 1e-5 is 0.9 % worse, not tied, so 0.001 stays
+    shipped = [run("pose_group", 1e-5, 0.12700, 0.130), run("pose_group", 0.001, 0.12591, 0.128),
+               run("random", 0.001, 0.12837, 0.1284)]
+    best = choose_run(shipped, "best", 0.005)
+    assert (best["support_mode"], best["inner_lr"]) == ("pose_group", 0.001)
+    # "random" judges by the random-split error and only among random runs
+    assert choose_run(painted, "random", 0.005)["support_mode"] == "random"
+    with pytest.raises(ValueError, match="no run"):
+        choose_run(shipped[:2], "random")

@@ -174,6 +174,9 @@ class MAMLConfig:
     support_mode: str = "pose_group"
     #: Inner rates compared on validation subjects before meta-training ([] = use inner_lr only).
     inner_lr_sweep: list[float] = field(default_factory=list)
+    #: Rates whose validation error is within this fraction of the sweep's lowest are tied, and the
+    #: smallest of them is kept (maml.choose_run).
+    inner_lr_tie_tolerance: float = 0.005
     #: Validation tasks per subject when measuring.
     val_tasks_per_subject: int = 4
     #: Meta-train on at most this many pose groups per training subject (0 = all). Stage 2 must

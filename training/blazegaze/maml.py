@@ -338,6 +338,23 @@ def stage2_train_indices(prep, max_groups: int, seed: int) -> np.ndarray:
     return np.sort(np.concatenate(keep))
 
 
+def choose_run(runs: list[dict], support_mode: str, tie_tolerance: float = 0.0) -> dict:
+    """The stage-2 run to keep: the lowest validation error under ``support_mode``'s protocol
+    ("random": the random-split error; otherwise the pose-group one), among the runs of that mode
+    (all runs for "best"). Runs within ``tie_tolerance`` (relative) of the lowest count as tied, and
+    the tie goes to the smallest inner rate, then to the lower error: a smaller rate moves the head
+    less in a session, and a difference that small on the validation subjects is not evidence
+    (docs/training/identity_split/painted_full/README.md: rates 0.001 and 0.01 at 0.15853 and
+    0.15850, and 0.001 the better one in sessions)."""
+    cands = [r for r in runs if support_mode == "best" or r["support_mode"] == support_mode]
+    if not cands:
+        raise ValueError(f"stage 2: no run with support_mode {support_mode!r}")
+    score = (lambda r: r["val_random"]["after"]) if support_mode == "random" else (lambda r: r["val_pose_group"]["after"])
+    lowest = min(score(r) for r in cands)
+    tied = [r for r in cands if score(r) <= lowest * (1.0 + tie_tolerance)]
+    return min(tied, key=lambda r: (r["inner_lr"], score(r)))
+
+
 def train_stage2(cfg: Config, prep, models: BlazeGazeModels) -> dict:
     """Meta-train the head; sweep inner rates and both support modes on validation subjects.
 
@@ -383,9 +400,7 @@ def train_stage2(cfg: Config, prep, models: BlazeGazeModels) -> dict:
                 f"{res['val_pose_group']['before']:.4f} -> {res['val_pose_group']['after']:.4f}; "
                 f"random protocol -> {res['val_random']['after']:.4f}"
             )
-    chosen_runs = [r for r in runs if m.support_mode == "best" or r["support_mode"] == m.support_mode]
-    best = min(chosen_runs, key=lambda r: r["val_random"]["after"] if m.support_mode == "random"
-               else r["val_pose_group"]["after"])
+    best = choose_run(runs, m.support_mode, m.inner_lr_tie_tolerance)
     maml.set(best["weights"])
     models.head.save_weights(str(out / "head.h5"))
     summary = {
