@@ -409,7 +409,8 @@ def train_stage2(cfg: Config, prep, models: BlazeGazeModels) -> dict:
                    "inner_steps": m.inner_steps, "support_size": m.support_size},
         "runs": [{k: v for k, v in r.items() if k != "weights"} for r in runs],
         "config": {k: getattr(m, k) for k in ("steps", "tasks_per_step", "support_size", "query_size",
-                                              "inner_steps", "outer_lr", "support_mode")},
+                                              "inner_steps", "outer_lr", "support_mode",
+                                              "inner_lr_tie_tolerance")},
     }
     (out / "summary.json").write_text(json.dumps(summary, indent=2))
     return summary
