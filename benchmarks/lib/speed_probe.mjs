@@ -1,7 +1,8 @@
 // The speed probe of the live benchmarks: the same fixed piece of single-threaded JavaScript (a loop
 // over a 32 KB array, L1-resident), timed; the median of `runs` runs in ms. A speed index of the
-// machine at that moment: benchmarks/realtime_session.mjs reads it before each session,
-// benchmarks/cpu_contention.mjs beside load on the other core.
+// machine at that moment: benchmarks/realtime_session.mjs reads it before each session and samples
+// it during the session (startSpeedProbeSampler), benchmarks/cpu_contention.mjs beside load on the
+// other core.
 
 /** @param {number} [runs] @returns {number} median ms */
 export function speedProbeMs(runs = 7) {
