@@ -149,6 +149,21 @@ class Stage1Config:
     #: like its teacher. "" = none.
     distill_teacher: str = ""
     beta_distill: float = 0.0
+    #: How training batches are drawn: "frames" (shuffled frames, ``batch_size`` a step) or
+    #: "tasks" (issue #13: ``task_batch`` calibration tasks a step, each one training subject's
+    #: ``task_support`` frames of ONE head-pose group followed by ``task_query`` frames of its
+    #: other pose groups, from ``task_window_shards`` shards read together).
+    batching: str = "frames"
+    task_support: int = 9
+    task_query: int = 9
+    task_batch: int = 1
+    task_window_shards: int = 3
+    #: Calibrated-task loss (needs ``batching: tasks``): per task, the deployed output correction
+    #: (per-axis gain and offset, ``maml.correction_gain_ridge`` / ``_offset_ridge``) is fitted in
+    #: closed form on the support frames' answers and applied to the query frames' answers; the
+    #: loss is their mean squared error after it. What calibration at one pose can fix (a person's
+    #: offset, kappa) is not penalised; what changes with the head after it is.
+    beta_task: float = 0.0
     #: Stop an epoch after this many steps (0 = whole epoch); for smoke runs.
     max_steps_per_epoch: int = 0
     #: Frames per validation pass (0 = all validation frames).
@@ -326,6 +341,17 @@ def validate(cfg: Config) -> None:
         raise ValueError(f"model.embedding_dropout must be in [0, 1), got {m.embedding_dropout}")
     if cfg.maml.support_mode not in ("pose_group", "random", "best"):
         raise ValueError("maml.support_mode must be 'pose_group', 'random' or 'best'")
+    s1 = cfg.stage1
+    if s1.batching not in ("frames", "tasks"):
+        raise ValueError(f"stage1.batching must be 'frames' or 'tasks', got {s1.batching!r}")
+    if s1.beta_task < 0 or (s1.beta_task > 0 and s1.batching != "tasks"):
+        raise ValueError("stage1.beta_task must be >= 0 and needs stage1.batching: tasks")
+    if s1.batching == "tasks" and (s1.task_support < 2 or s1.task_query < 1 or s1.task_batch < 1
+                                   or s1.task_window_shards < 2):
+        raise ValueError("stage1 task batches need task_support >= 2, task_query >= 1, task_batch >= 1 "
+                         "and task_window_shards >= 2")
+    if s1.beta_task > 0 and cfg.maml.correction_ridges() is None:
+        raise ValueError("stage1.beta_task fits the output correction: set maml.correction_gain_ridge")
     fade_cm = cfg.maml.correction_readout_fade_cm
     if fade_cm is not None:
         if not (fade_cm > 0 and cfg.maml.correction_readout_fade_deg > 0):

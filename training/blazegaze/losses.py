@@ -69,3 +69,28 @@ def embedding_consistency_loss(z, g, w, eps: float = 1e-6):
 def adaptation_loss_np(pred: np.ndarray, target: np.ndarray) -> float:
     """The on-device adaptation loss: mean over samples of the squared PoG error (unit weights)."""
     return float(np.mean(np.sum((pred - target) ** 2, axis=1)))
+
+
+def calibrated_task_loss(pog, g, tasks: int, support: int, gain_ridge: float, offset_ridge: float):
+    """Mean squared query error after the deployed output correction fitted on each task's support.
+
+    ``pog`` and ``g`` (tasks * (support + query), 2) hold ``tasks`` consecutive tasks, each its
+    ``support`` frames first. Per task and axis, the correction of
+    ``webeyetrack/tracker/correction.py`` (``fit_output_correction`` with one sample per dot) is
+    fitted in closed form on the support answers p and targets t: offset = mean(t - p) /
+    (1 + offset_ridge), gain = sum((t - p)(p - mean_p)) / (sum((p - mean_p)^2) + gain_ridge * support);
+    each query answer q becomes q + gain (q - mean_p) + offset. Gradients flow through the fit, so
+    the loss charges the network only for what one calibration cannot take away (TensorFlow).
+    """
+    tf, _ = keras_modules()
+    p = tf.reshape(pog, [tasks, -1, 2])
+    t = tf.reshape(g, [tasks, -1, 2])
+    ps, ts, pq, tq = p[:, :support], t[:, :support], p[:, support:], t[:, support:]
+    mean_p = tf.reduce_mean(ps, axis=1, keepdims=True)
+    d = ps - mean_p
+    r = ts - ps
+    offset = tf.reduce_mean(r, axis=1, keepdims=True) / (1.0 + offset_ridge)
+    gain = tf.reduce_sum(r * d, axis=1, keepdims=True) / (
+        tf.reduce_sum(d * d, axis=1, keepdims=True) + gain_ridge * support)
+    corrected = pq + gain * (pq - mean_p) + offset
+    return tf.reduce_mean(tf.reduce_sum(tf.square(corrected - tq), axis=-1))

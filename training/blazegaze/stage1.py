@@ -25,6 +25,7 @@ from . import keras_modules
 from .config import Config
 from .data import ShardDataset, make_split
 from .losses import (
+    calibrated_task_loss,
     embedding_consistency_loss,
     grid_weights,
     lookup_weights,
@@ -133,7 +134,7 @@ def _augment(tf, x, cfg):
 
 
 #: What each step reports, in order (the summary's and TensorBoard's names).
-LOSS_NAMES = ["loss", "recon", "gaze", "consistency", "pog_err_norm", "distill"]
+LOSS_NAMES = ["loss", "recon", "gaze", "consistency", "pog_err_norm", "distill", "task"]
 
 
 def load_teacher(cfg: Config):
@@ -180,7 +181,10 @@ def make_step_fns(models: BlazeGazeModels, cfg: Config, optimizer, teacher=None)
     if s.beta_distill > 0 and teacher is None:
         raise ValueError("stage1.beta_distill > 0 needs stage1.distill_teacher")
 
-    def losses(x_in, x_target, pose, g, w, training):
+    tasks = s.batching == "tasks"
+    ridges = cfg.maml.correction_ridges() or (0.0, 0.0)
+
+    def losses(x_in, x_target, pose, g, w, training, task_batch):
         pog, recon, emb = models.train([x_in, pose], training=training)
         lr_ = reconstruction_loss(x_target, recon)
         lg = weighted_gaze_loss(g, pog, w)
@@ -190,8 +194,13 @@ def make_step_fns(models: BlazeGazeModels, cfg: Config, optimizer, teacher=None)
         if teacher is not None:
             ld = distillation_loss(tf, emb, tf.stop_gradient(teacher(x_in, training=False)))
             total = total + s.beta_distill * ld
+        lt = tf.constant(0.0)
+        if task_batch:  # a batch of calibration tasks: the loss after calibration (logged even at beta 0)
+            lt = calibrated_task_loss(pog, g, s.task_batch, s.task_support, *ridges)
+            if s.beta_task > 0:
+                total = total + s.beta_task * lt
         err = tf.reduce_mean(tf.norm(pog - g, axis=-1))
-        return total, lr_, lg, lc, err, ld
+        return total, lr_, lg, lc, err, ld, lt
 
     @tf.function(reduce_retracing=True)
     def train_step(x, pose, g, w):
@@ -201,7 +210,7 @@ def make_step_fns(models: BlazeGazeModels, cfg: Config, optimizer, teacher=None)
         else:
             x_in, x_target = x, x
         with tf.GradientTape() as tape:
-            out = losses(x_in, x_target, pose, g, w, True)
+            out = losses(x_in, x_target, pose, g, w, True, tasks)
         grads = tape.gradient(out[0], models.train.trainable_variables)
         optimizer.apply_gradients(zip(grads, models.train.trainable_variables, strict=True))
         return out
@@ -209,9 +218,14 @@ def make_step_fns(models: BlazeGazeModels, cfg: Config, optimizer, teacher=None)
     @tf.function(reduce_retracing=True)
     def eval_step(x, pose, g, w):
         x = tf.cast(x, tf.float32) / 255.0
-        return losses(x, x, pose, g, w, False)
+        return losses(x, x, pose, g, w, False, False)
 
-    return train_step, eval_step
+    @tf.function(reduce_retracing=True)
+    def eval_task_step(x, pose, g, w):
+        x = tf.cast(x, tf.float32) / 255.0
+        return losses(x, x, pose, g, w, False, True)
+
+    return train_step, eval_step, eval_task_step
 
 
 def _batches(prep: Prepared, indices: np.ndarray, batch: int, rng, limit: int = 0):
@@ -228,6 +242,55 @@ def _batches(prep: Prepared, indices: np.ndarray, batch: int, rng, limit: int = 
                 return
 
 
+def task_plan(prep: Prepared, indices: np.ndarray, s, rng: np.random.Generator) -> list[tuple[np.ndarray, list]]:
+    """The calibration tasks of one pass over ``indices`` (``stage1.batching: tasks``).
+
+    Shards are taken ``s.task_window_shards`` at a time (shuffled by ``rng``); the synthetic engine
+    writes each subject's pose groups (still-head windows) into different shards. In a window, every
+    pose group of at least 2 frames of a subject with another such group there is the support of one
+    task: ``s.task_support`` of its frames, then ``s.task_query`` frames of the subject's other
+    groups in the window (drawn with replacement only where there are too few). Returns
+    ``[(window frame ids, [task frame ids (support + query,), ...]), ...]``, tasks shuffled.
+    """
+    idx = np.asarray(indices, dtype=np.int64)
+    f = prep.ds.frames
+    files = f.shard_file[idx]
+    order = rng.permutation(np.unique(files))
+    subj, group = f["subject"], f["pose_group"]
+    plan = []
+    for w in range(0, len(order), s.task_window_shards):
+        ids = idx[np.isin(files, order[w : w + s.task_window_shards])]
+        tasks = []
+        for sub in np.unique(subj[ids]):
+            mine = ids[subj[ids] == sub]
+            groups = [mine[group[mine] == g] for g in np.unique(group[mine])]
+            groups = [g for g in groups if len(g) >= 2]
+            if len(groups) < 2:
+                continue
+            for i, sup in enumerate(groups):
+                rest = np.concatenate([g for j, g in enumerate(groups) if j != i])
+                tasks.append(np.concatenate([
+                    rng.choice(sup, s.task_support, replace=len(sup) < s.task_support),
+                    rng.choice(rest, s.task_query, replace=len(rest) < s.task_query)]))
+        if tasks:
+            plan.append((ids, [tasks[k] for k in rng.permutation(len(tasks))]))
+    return plan
+
+
+def _task_batches(prep: Prepared, plan, tasks_per_batch: int, limit: int = 0):
+    """Batches of ``tasks_per_batch`` tasks from ``task_plan``, a window's patches read at once."""
+    n = 0
+    for ids, tasks in plan:
+        rows = {int(i): r for r, i in enumerate(ids)}
+        patches = prep.ds.patches(ids)
+        for start in range(0, len(tasks) - tasks_per_batch + 1, tasks_per_batch):
+            sel = np.concatenate(tasks[start : start + tasks_per_batch])
+            yield (patches[[rows[int(i)] for i in sel]], prep.pose[sel], prep.target[sel], prep.weight[sel])
+            n += 1
+            if limit and n >= limit:
+                return
+
+
 def train_stage1(cfg: Config, prep: Prepared | None = None, resume: bool = True) -> dict:
     """Run stage 1; returns a summary dict (also written to ``OUT/stage1/summary.json``)."""
     tf, keras = keras_modules()
@@ -239,7 +302,15 @@ def train_stage1(cfg: Config, prep: Prepared | None = None, resume: bool = True)
     s = cfg.stage1
     teacher = load_teacher(cfg)
     n_train = len(prep.idx["train"])
-    steps_per_epoch = max(1, n_train // s.batch_size)
+    tasks = s.batching == "tasks"
+    if tasks:  # one pass's tasks (the number barely depends on the shuffle)
+        n_tasks = sum(len(t) for _, t in task_plan(prep, prep.idx["train"], s, np.random.default_rng(cfg.seed)))
+        if n_tasks < s.task_batch:
+            raise ValueError(f"stage1.batching tasks: only {n_tasks} calibration tasks in the training frames "
+                             "(a task needs two pose groups of one subject in the same shard window)")
+        steps_per_epoch = max(1, n_tasks // s.task_batch)
+    else:
+        steps_per_epoch = max(1, n_train // s.batch_size)
     if s.max_steps_per_epoch:
         steps_per_epoch = min(steps_per_epoch, s.max_steps_per_epoch)
     schedule = keras.optimizers.schedules.ExponentialDecay(
@@ -255,7 +326,7 @@ def train_stage1(cfg: Config, prep: Prepared | None = None, resume: bool = True)
         print(f"stage 1: resumed from {manager.latest_checkpoint} at epoch {int(epoch_var.numpy())}")
     elif s.init_weights:
         warm_start(models, s.init_weights)
-    train_step, eval_step = make_step_fns(models, cfg, optimizer, teacher)
+    train_step, eval_step, eval_task_step = make_step_fns(models, cfg, optimizer, teacher)
     writer = tf.summary.create_file_writer(str(cfg.out_path / "tb" / "stage1"))
     val_idx = prep.idx["val"] if len(prep.idx["val"]) else prep.idx["train"]
     if s.max_val_samples and len(val_idx) > s.max_val_samples:
@@ -279,8 +350,10 @@ def train_stage1(cfg: Config, prep: Prepared | None = None, resume: bool = True)
         rng = np.random.default_rng(cfg.seed * 1000 + epoch)
         sums = np.zeros(len(LOSS_NAMES))
         count = 0
+        batches = (_task_batches(prep, task_plan(prep, prep.idx["train"], s, rng), s.task_batch, steps_per_epoch)
+                   if tasks else _batches(prep, prep.idx["train"], s.batch_size, rng, steps_per_epoch))
         bar = tqdm(
-            _batches(prep, prep.idx["train"], s.batch_size, rng, steps_per_epoch),
+            batches,
             total=steps_per_epoch,
             desc=f"stage1 epoch {epoch + 1}/{s.epochs}",
             unit="batch",
@@ -294,6 +367,8 @@ def train_stage1(cfg: Config, prep: Prepared | None = None, resume: bool = True)
                 post = {"loss": f"{sums[0] / count:.4f}", "err": f"{sums[4] / count:.3f}"}
                 if teacher is not None:
                     post["distill"] = f"{sums[5] / count:.3f}"
+                if tasks:
+                    post["task"] = f"{sums[6] / count:.4f}"
                 bar.set_postfix(post)
         train_m = sums / max(count, 1)
         vs = np.zeros(len(LOSS_NAMES))
@@ -302,6 +377,15 @@ def train_stage1(cfg: Config, prep: Prepared | None = None, resume: bool = True)
             vs += np.array([float(v) for v in eval_step(x, p, g, w)]) * len(x)
             vn += len(x)
         val_m = vs / max(vn, 1)
+        if tasks:  # the loss after calibration on validation subjects' tasks (same tasks every epoch)
+            vt, vtn = 0.0, 0
+            limit = max(1, (s.max_val_samples or 10**9) // (s.task_batch * (s.task_support + s.task_query)))
+            vplan = task_plan(prep, prep.idx["val"] if len(prep.idx["val"]) else prep.idx["train"], s,
+                              np.random.default_rng(cfg.seed + 7))
+            for x, p, g, w in _task_batches(prep, vplan, s.task_batch, limit):
+                vt += float(eval_task_step(x, p, g, w)[6])
+                vtn += 1
+            val_m[6] = vt / vtn if vtn else float("nan")
         rec = {"epoch": epoch + 1, "train": dict(zip(LOSS_NAMES, train_m.tolist(), strict=True)),
                "val": dict(zip(LOSS_NAMES, val_m.tolist(), strict=True))}
         history.append(rec)
@@ -319,7 +403,8 @@ def train_stage1(cfg: Config, prep: Prepared | None = None, resume: bool = True)
         write_summary()
         print(
             f"stage1 epoch {epoch + 1}/{s.epochs}: train loss {train_m[0]:.4f} err {train_m[4]:.4f} | "
-            f"val loss {val_m[0]:.4f} gaze {val_m[2]:.4f} err {val_m[4]:.4f}{' *' if improved else ''}"
+            f"val loss {val_m[0]:.4f} gaze {val_m[2]:.4f} err {val_m[4]:.4f}"
+            f"{f' task {val_m[6]:.4f}' if tasks else ''}{' *' if improved else ''}"
         )
     if not (out / "best.h5").exists():
         models.train.save_weights(str(out / "best.h5"))
