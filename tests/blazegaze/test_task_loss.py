@@ -38,6 +38,22 @@ def test_the_task_loss_is_the_deployed_correction_fitted_on_the_support(ridges):
     assert got == pytest.approx(float(np.mean(want)), rel=1e-4)
 
 
+def test_with_the_readout_the_task_loss_is_the_deployed_correction_and_readout():
+    from webeyetrack.training.blazegaze.losses import calibrated_task_loss
+
+    pog, g = _tasks(3)
+    emb = np.random.default_rng(4).normal(0, 0.01, (*pog.shape[:2], 24))
+    want = []
+    for p, t, e in zip(pog, g, emb, strict=True):
+        c = fit_output_correction(p[:9], t[:9], 0.003, 0.0, embedding_ridge=8.0, embeddings=e[:9])
+        want.append(np.sum((c.apply(p[9:], embedding=e[9:]) - t[9:]) ** 2, axis=1))
+    flat = [a.reshape(len(pog) * pog.shape[1], -1).astype(np.float32) for a in (pog, g, emb)]
+    got = float(calibrated_task_loss(flat[0], flat[1], 3, 9, 0.003, 0.0, flat[2], 8.0))
+    assert got == pytest.approx(float(np.mean(want)), rel=1e-3)
+    # the readout changes the answer (it is not a no-op on these embeddings)
+    assert abs(got - float(calibrated_task_loss(flat[0], flat[1], 3, 9, 0.003, 0.0))) > 1e-4
+
+
 def test_the_task_loss_forgives_what_calibration_fixes_and_not_what_it_cannot():
     from webeyetrack.training.blazegaze.losses import calibrated_task_loss
 
@@ -100,6 +116,12 @@ def test_training_on_tasks_logs_the_calibrated_loss_and_its_weight_acts(toy):
     for h in hist.values():
         assert np.isfinite(h["train"]["task"]) and h["train"]["task"] > 0
         assert np.isfinite(h["val"]["task"]) and h["val"]["task"] > 0
+    sets = ["--set", f"data.dirs=[{toy['data']}]", "--set", f"out_dir={base / 'readout'}",
+            "--set", "stage1.batching=tasks", "--set", "stage1.epochs=1", "--set", "stage1.beta_task=1",
+            "--set", "stage1.task_readout=true", "--set", "maml.correction_embedding_ridge=8"]
+    assert main(["train", "--config", str(TINY), *sets, "--stage", "1"]) == 0
+    h = json.loads((base / "readout" / "stage1" / "summary.json").read_text())["history"][0]
+    assert np.isfinite(h["train"]["task"]) and np.isfinite(h["val"]["task"])
     # same batches and start: the total differs by the weighted task term only at the first step,
     # so the weighted run's logged total is the larger one
     assert hist["task"]["train"]["loss"] > hist["control"]["train"]["loss"]
@@ -115,3 +137,6 @@ def test_the_task_loss_needs_task_batches_and_a_correction(toy, capsys):
     assert main(["train", "--config", str(TINY), *common, "--set", "stage1.batching=tasks",
                  "--set", "stage1.beta_task=1", "--set", "maml.correction_gain_ridge=null"]) != 0
     assert "correction_gain_ridge" in capsys.readouterr().err
+    assert main(["train", "--config", str(TINY), *common, "--set", "stage1.batching=tasks",
+                 "--set", "stage1.beta_task=1", "--set", "stage1.task_readout=true"]) != 0
+    assert "correction_embedding_ridge" in capsys.readouterr().err

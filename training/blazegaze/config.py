@@ -164,6 +164,9 @@ class Stage1Config:
     #: loss is their mean squared error after it. What calibration at one pose can fix (a person's
     #: offset, kappa) is not penalised; what changes with the head after it is.
     beta_task: float = 0.0
+    #: ... and the embedding readout after the gain and offset, ridge ``maml.correction_embedding_ridge``
+    #: (relative to the support's own embedding variance; the card's floor is measured at export).
+    task_readout: bool = False
     #: Stop an epoch after this many steps (0 = whole epoch); for smoke runs.
     max_steps_per_epoch: int = 0
     #: Frames per validation pass (0 = all validation frames).
@@ -352,6 +355,8 @@ def validate(cfg: Config) -> None:
                          "and task_window_shards >= 2")
     if s1.beta_task > 0 and cfg.maml.correction_ridges() is None:
         raise ValueError("stage1.beta_task fits the output correction: set maml.correction_gain_ridge")
+    if s1.task_readout and not (cfg.maml.correction_embedding_ridge or 0) > 0:
+        raise ValueError("stage1.task_readout fits the embedding readout: set maml.correction_embedding_ridge > 0")
     fade_cm = cfg.maml.correction_readout_fade_cm
     if fade_cm is not None:
         if not (fade_cm > 0 and cfg.maml.correction_readout_fade_deg > 0):

@@ -71,7 +71,8 @@ def adaptation_loss_np(pred: np.ndarray, target: np.ndarray) -> float:
     return float(np.mean(np.sum((pred - target) ** 2, axis=1)))
 
 
-def calibrated_task_loss(pog, g, tasks: int, support: int, gain_ridge: float, offset_ridge: float):
+def calibrated_task_loss(pog, g, tasks: int, support: int, gain_ridge: float, offset_ridge: float,
+                         emb=None, embedding_ridge: float | None = None):
     """Mean squared query error after the deployed output correction fitted on each task's support.
 
     ``pog`` and ``g`` (tasks * (support + query), 2) hold ``tasks`` consecutive tasks, each its
@@ -79,8 +80,12 @@ def calibrated_task_loss(pog, g, tasks: int, support: int, gain_ridge: float, of
     ``webeyetrack/tracker/correction.py`` (``fit_output_correction`` with one sample per dot) is
     fitted in closed form on the support answers p and targets t: offset = mean(t - p) /
     (1 + offset_ridge), gain = sum((t - p)(p - mean_p)) / (sum((p - mean_p)^2) + gain_ridge * support);
-    each query answer q becomes q + gain (q - mean_p) + offset. Gradients flow through the fit, so
-    the loss charges the network only for what one calibration cannot take away (TensorFlow).
+    each query answer q becomes q + gain (q - mean_p) + offset. With ``embedding_ridge`` and the
+    frames' embeddings ``emb`` (same rows, D values) the embedding readout follows, as
+    ``fit_embedding_readout`` fits it (dual form, ridge relative to the support's mean variance per
+    dimension, no floor): the support residuals regressed on the support embeddings, added to each
+    query answer. Gradients flow through the fits, so the loss charges the network only for what one
+    calibration cannot take away (TensorFlow).
     """
     tf, _ = keras_modules()
     p = tf.reshape(pog, [tasks, -1, 2])
@@ -93,4 +98,17 @@ def calibrated_task_loss(pog, g, tasks: int, support: int, gain_ridge: float, of
     gain = tf.reduce_sum(r * d, axis=1, keepdims=True) / (
         tf.reduce_sum(d * d, axis=1, keepdims=True) + gain_ridge * support)
     corrected = pq + gain * (pq - mean_p) + offset
+    if embedding_ridge is not None:
+        e = tf.reshape(emb, [tasks, tf.shape(p)[1], -1])
+        es, eq = e[:, :support], e[:, support:]
+        mean_e = tf.reduce_mean(es, axis=1, keepdims=True)
+        xc = es - mean_e
+        k = tf.matmul(xc, xc, transpose_b=True)  # (tasks, support, support)
+        dim = tf.cast(tf.shape(e)[2], k.dtype)
+        scale = tf.linalg.trace(k) / (support * dim)  # mean variance per dimension
+        res = ts - (ps + gain * d + offset)
+        mean_r = tf.reduce_mean(res, axis=1, keepdims=True)
+        eye = tf.eye(support, dtype=k.dtype)[None]
+        alpha = tf.linalg.solve(k + embedding_ridge * support * scale[:, None, None] * eye, res - mean_r)
+        corrected = corrected + mean_r + tf.matmul(tf.matmul(eq - mean_e, xc, transpose_b=True), alpha)
     return tf.reduce_mean(tf.reduce_sum(tf.square(corrected - tq), axis=-1))

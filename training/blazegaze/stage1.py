@@ -183,6 +183,7 @@ def make_step_fns(models: BlazeGazeModels, cfg: Config, optimizer, teacher=None)
 
     tasks = s.batching == "tasks"
     ridges = cfg.maml.correction_ridges() or (0.0, 0.0)
+    readout_ridge = cfg.maml.correction_embedding_ridge if s.task_readout else None
 
     def losses(x_in, x_target, pose, g, w, training, task_batch):
         pog, recon, emb = models.train([x_in, pose], training=training)
@@ -196,7 +197,7 @@ def make_step_fns(models: BlazeGazeModels, cfg: Config, optimizer, teacher=None)
             total = total + s.beta_distill * ld
         lt = tf.constant(0.0)
         if task_batch:  # a batch of calibration tasks: the loss after calibration (logged even at beta 0)
-            lt = calibrated_task_loss(pog, g, s.task_batch, s.task_support, *ridges)
+            lt = calibrated_task_loss(pog, g, s.task_batch, s.task_support, *ridges, emb, readout_ridge)
             if s.beta_task > 0:
                 total = total + s.beta_task * lt
         err = tf.reduce_mean(tf.norm(pog - g, axis=-1))
