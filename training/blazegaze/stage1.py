@@ -6,7 +6,10 @@ consistency (paper eq. 1-5); Adam with exponential learning-rate decay; patch au
 gamma and blur, ``stage1.colour_gain`` etc.). Each epoch writes a checkpoint
 (``OUT/stage1/ckpt``, resumable: model, optimiser, epoch, best score), TensorBoard scalars
 (``OUT/tb/stage1``) and, when validation improves, ``OUT/stage1/best.h5`` (all weights of the
-training model, decoder included).
+training model, decoder included). ``stage1.batching: tasks`` draws calibration tasks instead of
+shuffled frames, and ``stage1.beta_task`` adds the loss left after fitting the deployed output
+correction on each task's support (``task_plan``, ``losses.calibrated_task_loss``; off in the
+shipped recipe, docs/training/task_loss/).
 """
 
 from __future__ import annotations
