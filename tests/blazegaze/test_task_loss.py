@@ -118,7 +118,8 @@ def test_training_on_tasks_logs_the_calibrated_loss_and_its_weight_acts(toy):
         assert np.isfinite(h["val"]["task"]) and h["val"]["task"] > 0
     sets = ["--set", f"data.dirs=[{toy['data']}]", "--set", f"out_dir={base / 'readout'}",
             "--set", "stage1.batching=tasks", "--set", "stage1.epochs=1", "--set", "stage1.beta_task=1",
-            "--set", "stage1.task_readout=true", "--set", "maml.correction_embedding_ridge=8"]
+            "--set", "stage1.task_readout=true", "--set", "maml.correction_embedding_ridge=8",
+            "--set", "stage1.task_batch=2"]  # two tasks a step: the loss's per-task reshape
     assert main(["train", "--config", str(TINY), *sets, "--stage", "1"]) == 0
     h = json.loads((base / "readout" / "stage1" / "summary.json").read_text())["history"][0]
     assert np.isfinite(h["train"]["task"]) and np.isfinite(h["val"]["task"])
