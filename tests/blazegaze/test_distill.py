@@ -49,7 +49,10 @@ def _student_model_config():
 def _student(teacher, name, *extra):
     base = teacher["base"]
     sets = ["--set", f"data.dirs=[{teacher['data']}]", "--set", f"out_dir={base / name}",
-            "--set", f"model.stage_strides={STUDENT_STRIDES}", "--set", "stage1.epochs=1"]
+            "--set", f"model.stage_strides={STUDENT_STRIDES}", "--set", "stage1.epochs=1",
+            # 6 steps (the tiny config's) left the two students within TensorFlow's run-to-run noise
+            # of each other in one CI run; 30 give distillation room to act
+            "--set", "stage1.max_steps_per_epoch=30"]
     for e in extra:
         sets += ["--set", e]
     assert main(["train", "--config", str(TINY), *sets, "--stage", "1"]) == 0
