@@ -17,7 +17,11 @@ in cm of each dot's mean answer, averaged over dots and sessions. "none" is the 
 and with the best one, the same for k = 0, 1, 3, 5, 9 calibration dots (error vs k).
 
     .venv/bin/python benchmarks/calibration_correction.py [--model models_tfjs/blazegaze] [--sessions 6]
-        [--start 0] [--identity astronaut|grace_hopper] [--out build/bench/calibration_correction.json]
+        [--start 0] [--identity astronaut|grace_hopper] [--painted] [--out build/bench/calibration_correction.json]
+
+--painted: the faces are painted identities (painted100, painted101, ...: built from neither photo and
+used by no training set), the closest thing here to a participant's new face; the rest of each
+session (screen, head path, dots) is as without it.
 
 Sessions are rendered once into build/bench/correction/ (about a minute each).
 """
@@ -112,8 +116,13 @@ def session_screen(i: int, screens: str = "cycle") -> tuple:
     return SCREENS[(i if screens == "cycle" else i // 2) % len(SCREENS)]
 
 
-def session_script(i: int, screens: str = "cycle") -> tuple[str, dict]:
-    identity = IDENTITIES[i % 2]
+#: --painted: session i's face is painted identity PAINTED_FIRST + i (training/synth/painted.py), a face
+#: built from neither photo; training sets use painted0-29 (docs/training/identity_split/painted_full/)
+PAINTED_FIRST = 100
+
+
+def session_script(i: int, screens: str = "cycle", painted: bool = False) -> tuple[str, dict]:
+    identity = f"painted{PAINTED_FIRST + i}" if painted else IDENTITIES[i % 2]
     subject = f"{identity}-v{201 + i:03d}"
     label, w, h, off = session_screen(i, screens)
     dots = {"dot_ms": 1500, "margin": 0.1}
@@ -189,6 +198,8 @@ def main() -> int:
     ap.add_argument("--identity", choices=IDENTITIES,
                     help="only sessions of this source identity (e.g. the one a model was trained without, "
                          "data.holdout_identities): --sessions of them, from the --start-th on")
+    ap.add_argument("--painted", action="store_true",
+                    help=f"faces built from neither photo: painted identity {PAINTED_FIRST} + i (no training set uses them)")
     ap.add_argument("--screens", choices=["cycle", "paired"], default="cycle",
                     help="screen per session: 'cycle' (i mod 6; with --identity one identity only ever gets the laptops, "
                          "the other the monitors) or 'paired' ((i // 2) mod 6: each identity sees every screen)")
@@ -232,8 +243,10 @@ def main() -> int:
 
     floor = card_floor(a.model)
     results = []
+    if a.painted and a.identity:
+        ap.error("--painted and --identity are exclusive")
     for i in session_indices(a.start, a.sessions, a.identity):
-        label, script = session_script(i, a.screens)
+        label, script = session_script(i, a.screens, a.painted)
         tag = "" if a.screens == "cycle" else f"-{a.screens}"
         d = render(script, ROOT / "build" / "bench" / "correction" / f"{i}-{script['subject']}{tag}")
         truth = list(csv.DictReader(open(d / "truth.csv")))
@@ -313,7 +326,7 @@ def main() -> int:
             cells.append(f"{st:5.2f}/{mv:5.2f}")
         print(f"{name:40s} " + " ".join(f"{c:>11s}" for c in cells))
     Path(a.out).parent.mkdir(parents=True, exist_ok=True)
-    Path(a.out).write_text(json.dumps({"model": a.model, "identity": a.identity, "screens": a.screens, "grid": [[n, r] for n, r in grid], "pose_subspace": a.pose_subspace, "response_map": a.response_map, "best": best, "sessions": results}, indent=2))
+    Path(a.out).write_text(json.dumps({"model": a.model, "identity": a.identity, "painted": a.painted, "screens": a.screens, "grid": [[n, r] for n, r in grid], "pose_subspace": a.pose_subspace, "response_map": a.response_map, "best": best, "sessions": results}, indent=2))
     return 0
 
 

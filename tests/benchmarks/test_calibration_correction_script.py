@@ -1,0 +1,41 @@
+"""benchmarks/calibration_correction.py's session scripts: photo faces alternate the two identities;
+--painted gives faces painted from identities that no training set uses, on the same screens and
+head paths. No rendering here."""
+
+from __future__ import annotations
+
+import importlib.util
+from pathlib import Path
+
+import pytest
+
+from webeyetrack.training.synth.identity import parse_identities
+
+SCRIPT = Path(__file__).resolve().parents[2] / "benchmarks" / "calibration_correction.py"
+
+
+@pytest.fixture(scope="module")
+def cc():
+    spec = importlib.util.spec_from_file_location("calibration_correction_under_test", SCRIPT)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_photo_sessions_alternate_the_identities(cc):
+    subjects = [cc.session_script(i)[1]["subject"] for i in range(4)]
+    assert subjects == ["astronaut-v201", "grace_hopper-v202", "astronaut-v203", "grace_hopper-v204"]
+
+
+def test_painted_sessions_use_identities_outside_every_training_set(cc):
+    for i in range(12):
+        photo_label, photo = cc.session_script(i)
+        label, painted = cc.session_script(i, painted=True)
+        identity, variation = painted["subject"].rsplit("-v", 1)
+        assert identity == f"painted{cc.PAINTED_FIRST + i}" and variation == f"{201 + i:03d}"
+        assert parse_identities(identity) == (identity,)  # a name the engine renders
+        # training sets use painted0-89 (training/configs/synth_cpu_painted_ft.yaml)
+        assert int(identity.removeprefix("painted")) >= 90
+        # everything but the face is the photo session's
+        assert label == photo_label
+        assert {k: v for k, v in painted.items() if k != "subject"} == {k: v for k, v in photo.items() if k != "subject"}
