@@ -8,7 +8,6 @@ import importlib.util
 from pathlib import Path
 
 import pytest
-
 from webeyetrack.training.synth.identity import parse_identities
 
 SCRIPT = Path(__file__).resolve().parents[2] / "benchmarks" / "calibration_correction.py"
@@ -38,4 +37,6 @@ def test_painted_sessions_use_identities_outside_every_training_set(cc):
         assert int(identity.removeprefix("painted")) >= 90
         # everything but the face is the photo session's
         assert label == photo_label
-        assert {k: v for k, v in painted.items() if k != "subject"} == {k: v for k, v in photo.items() if k != "subject"}
+        assert {k: v for k, v in painted.items() if k != "subject"} == {
+            k: v for k, v in photo.items() if k != "subject"
+        }
