@@ -42,51 +42,26 @@ from webeyetrack.tracker.correction import PoseSubspace
 
 ROOT = Path(__file__).resolve().parents[1]
 # (label, width cm, height cm, camera above the top edge cm)
-SCREENS = [
-    ("15.6 in laptop", 34.0, 19.0, 1.0),
-    ("24 in monitor", 53.1, 29.9, 2.0),
-    ("13.3 in laptop", 28.6, 17.9, 0.7),
-    ("27 in monitor", 59.8, 33.6, 2.5),
-    ("14 in laptop", 31.0, 17.4, 0.8),
-    ("21.5 in monitor", 47.6, 26.8, 2.0),
-]
-OFFSETS = [
-    {"x_cm": 4, "y_cm": -1, "distance_cm": -6, "yaw_deg": 8},
-    {"x_cm": -5, "y_cm": 2, "distance_cm": 7, "yaw_deg": -10},
-    {"x_cm": 3, "y_cm": -2, "distance_cm": -5, "yaw_deg": -6, "pitch_deg": 6},
-]
+SCREENS = [("15.6 in laptop", 34.0, 19.0, 1.0), ("24 in monitor", 53.1, 29.9, 2.0), ("13.3 in laptop", 28.6, 17.9, 0.7),
+           ("27 in monitor", 59.8, 33.6, 2.5), ("14 in laptop", 31.0, 17.4, 0.8), ("21.5 in monitor", 47.6, 26.8, 2.0)]
+OFFSETS = [{"x_cm": 4, "y_cm": -1, "distance_cm": -6, "yaw_deg": 8}, {"x_cm": -5, "y_cm": 2, "distance_cm": 7, "yaw_deg": -10},
+           {"x_cm": 3, "y_cm": -2, "distance_cm": -5, "yaw_deg": -6, "pitch_deg": 6}]
 VALIDATION = [[0, 0], [-0.25, -0.25], [0.25, -0.25], [-0.25, 0.25], [0.25, 0.25]]
 KS = (0, 1, 3, 5, 9)
-GRID = [
-    ("none", None),
-    ("offset only", (1e12, 0.0)),
-    ("gain 1", (1.0, 0.0)),
-    ("gain 0.1", (0.1, 0.0)),
-    ("gain 0.03", (0.03, 0.0)),
-    ("gain 0.01", (0.01, 0.0)),
-    ("gain 0.003", (0.003, 0.0)),
-    ("gain 0", (0.0, 0.0)),
-    ("gain 0.01, offset 0.25", (0.01, 0.25)),
-    ("gain 0.01, offset 1", (0.01, 1.0)),
-    # then the embedding readout (correction.py) at three ridges
-    ("gain 0.003, embedding 4", (0.003, 0.0, 4.0)),
-    ("gain 0.003, embedding 8", (0.003, 0.0, 8.0)),
-    ("gain 0.003, embedding 16", (0.003, 0.0, 16.0)),
-]
+GRID = [("none", None), ("offset only", (1e12, 0.0)), ("gain 1", (1.0, 0.0)), ("gain 0.1", (0.1, 0.0)),
+        ("gain 0.03", (0.03, 0.0)), ("gain 0.01", (0.01, 0.0)), ("gain 0.003", (0.003, 0.0)), ("gain 0", (0.0, 0.0)),
+        ("gain 0.01, offset 0.25", (0.01, 0.25)), ("gain 0.01, offset 1", (0.01, 1.0)),
+        # then the embedding readout (correction.py) at three ridges
+        ("gain 0.003, embedding 4", (0.003, 0.0, 4.0)), ("gain 0.003, embedding 8", (0.003, 0.0, 8.0)),
+        ("gain 0.003, embedding 16", (0.003, 0.0, 16.0))]
 #: with --pose-subspace: the readout's head-movement penalty (correction.py): (gain ridge, offset
 #: ridge, embedding ridge, weight mu, rank: the subspace's first rank directions, None: all)
-POSE_GRID = [
-    (f"gain 0.003, embedding {e:g}, pose {mu:g} rank {k or 'all'}", (0.003, 0.0, e, mu, k))
-    for k in (32, None)
-    for e in (2.0, 4.0, 8.0)
-    for mu in (4.0, 16.0, 64.0)
-]
+POSE_GRID = [(f"gain 0.003, embedding {e:g}, pose {mu:g} rank {k or 'all'}", (0.003, 0.0, e, mu, k))
+             for k in (32, None) for e in (2.0, 4.0, 8.0) for mu in (4.0, 16.0, 64.0)]
 #: the readout fade (correction.py, "Readout fade"): the readout at ridge 8, its weight falling with the
 #: head's distance from the calibration pose (translation cm, rotation deg)
-FADE_SCALES = {
-    f"gain 0.003, embedding 8, fade {cm:g} cm {deg:g} deg": (cm, deg)
-    for cm, deg in ((2.0, 3.0), (3.0, 5.0), (4.0, 6.0), (6.0, 10.0))
-}
+FADE_SCALES = {f"gain 0.003, embedding 8, fade {cm:g} cm {deg:g} deg": (cm, deg) for cm, deg in
+               ((2.0, 3.0), (3.0, 5.0), (4.0, 6.0), (6.0, 10.0))}
 FADE_GRID = [(name, (0.003, 0.0, 8.0)) for name in FADE_SCALES]
 RIDGE_KEYS = ("gain_ridge", "offset_ridge", "embedding_ridge")
 #: with --response-map: these GRID entries again, each answer first through the response map
@@ -115,9 +90,7 @@ def correction_options(ridges, floor: float = 0.0, pose_subspace=None) -> dict |
 
 def card_floor(model_dir) -> float:
     """The readout's variance floor in a model's card (0 when its card has no readout)."""
-    oc = (json.loads((Path(model_dir) / "model_card.json").read_text()).get("adaptation") or {}).get(
-        "output_correction"
-    ) or {}
+    oc = (json.loads((Path(model_dir) / "model_card.json").read_text()).get("adaptation") or {}).get("output_correction") or {}
     return float(oc.get("embedding_variance_floor") or 0.0)
 
 
@@ -155,26 +128,12 @@ def session_script(i: int, screens: str = "cycle", painted: bool = False) -> tup
     dots = {"dot_ms": 1500, "margin": 0.1}
     moved = OFFSETS[i % len(OFFSETS)]
     return label, {
-        "seed": 301 + i,
-        "subject": subject,
-        "fps": 15,
-        "width": 640,
-        "height": 480,
-        "hfov_deg": 60,
+        "seed": 301 + i, "subject": subject, "fps": 15, "width": 640, "height": 480, "hfov_deg": 60,
         "screen": {"width_cm": w, "height_cm": h, "camera_offset_cm": off},
         "head": {"x_cm": 0, "y_cm": 4, "distance_cm": 60},
-        "phases": [
-            {"type": "calibration", "grid": 3, **dots},
-            {"type": "validation", "targets": VALIDATION, **dots},
-            {
-                "type": "free",
-                "duration_ms": 4000,
-                "fixation_ms": [250, 900],
-                "drift_cm": 1,
-                "head_offset": moved,
-            },
-            {"type": "validation", "targets": VALIDATION, "head_offset": moved, **dots},
-        ],
+        "phases": [{"type": "calibration", "grid": 3, **dots}, {"type": "validation", "targets": VALIDATION, **dots},
+                   {"type": "free", "duration_ms": 4000, "fixation_ms": [250, 900], "drift_cm": 1, "head_offset": moved},
+                   {"type": "validation", "targets": VALIDATION, "head_offset": moved, **dots}],
     }
 
 
@@ -184,19 +143,8 @@ def render(script: dict, out: Path) -> Path:
     out.parent.mkdir(parents=True, exist_ok=True)
     spec = out.parent / f"{out.name}.json"
     spec.write_text(json.dumps(script))
-    subprocess.run(
-        [
-            str(ROOT / ".venv" / "bin" / "webeyetrack"),
-            "synth",
-            "session",
-            "--script",
-            str(spec),
-            "--out",
-            str(out),
-        ],
-        check=True,
-        stdout=subprocess.DEVNULL,
-    )
+    subprocess.run([str(ROOT / ".venv" / "bin" / "webeyetrack"), "synth", "session", "--script", str(spec), "--out", str(out)],
+                   check=True, stdout=subprocess.DEVNULL)
     return out
 
 
@@ -208,15 +156,8 @@ def windows(truth: list[dict], phase: str) -> list[dict]:
             continue
         k = f"{r['phase_index']}/{r['dot_index']}"
         t = float(r["t_ms"])
-        w = by.setdefault(
-            k,
-            {
-                "target": (float(r["dot_x"]), float(r["dot_y"])),
-                "from": t,
-                "to": t,
-                "phase_index": int(r["phase_index"]),
-            },
-        )
+        w = by.setdefault(k, {"target": (float(r["dot_x"]), float(r["dot_y"])), "from": t, "to": t,
+                              "phase_index": int(r["phase_index"])})
         w["to"] = t
     return list(by.values())
 
@@ -237,10 +178,7 @@ def score(tracker, ms, val, phases, size, cal):
     samples = [tracker.emit(m)[0] for m in ms]
     t = np.array([s.t for s in samples])
     xy = np.array([[np.nan, np.nan] if s.x is None else [s.x, s.y] for s in samples], dtype=float)
-    still, moved = (
-        dot_accuracy(t, xy, [w for w in val if w["phase_index"] == ph], size)
-        for ph in (phases[0], phases[-1])
-    )
+    still, moved = (dot_accuracy(t, xy, [w for w in val if w["phase_index"] == ph], size) for ph in (phases[0], phases[-1]))
     return still, moved, dot_accuracy(t, xy, cal, size)
 
 
@@ -248,49 +186,27 @@ def shown(opts: dict) -> dict:
     """correction options for printing (the subspace as its size)"""
     ps, rm = opts.get("embedding_pose_subspace"), opts.get("response_map")
     opts = {**opts, "embedding_pose_subspace": f"{len(ps.variances)} x {ps.dim}"} if ps is not None else opts
-    return (
-        {**opts, "response_map": f"{len(rm.pred[0])} + {len(rm.pred[1])} knots"} if rm is not None else opts
-    )
+    return {**opts, "response_map": f"{len(rm.pred[0])} + {len(rm.pred[1])} knots"} if rm is not None else opts
 
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--model", default=str(ROOT / "models_tfjs" / "blazegaze"))
     ap.add_argument("--sessions", type=int, default=6)
-    ap.add_argument(
-        "--start",
-        type=int,
-        default=0,
-        help="first session index (e.g. --start 6: six further faces, to check a choice made on 0-5)",
-    )
-    ap.add_argument(
-        "--identity",
-        choices=IDENTITIES,
-        help="only sessions of this source identity (e.g. the one a model was trained without, "
-        "data.holdout_identities): --sessions of them, from the --start-th on",
-    )
-    ap.add_argument(
-        "--painted",
-        action="store_true",
-        help=f"faces built from neither photo: painted identity {PAINTED_FIRST} + i (no training set uses them)",
-    )
-    ap.add_argument(
-        "--screens",
-        choices=["cycle", "paired"],
-        default="cycle",
-        help="screen per session: 'cycle' (i mod 6; with --identity one identity only ever gets the laptops, "
-        "the other the monitors) or 'paired' ((i // 2) mod 6: each identity sees every screen)",
-    )
-    ap.add_argument(
-        "--pose-subspace",
-        help="JSON from benchmarks/readout_pose_subspace.py, or a model card with "
-        "embedding_pose_subspace: adds the readout's head-movement penalty to the grid",
-    )
-    ap.add_argument(
-        "--response-map",
-        help="response_map.json from webeyetrack response-map, or a model card with "
-        "output_correction.response_map: adds the grid's main entries with the response map first",
-    )
+    ap.add_argument("--start", type=int, default=0,
+                    help="first session index (e.g. --start 6: six further faces, to check a choice made on 0-5)")
+    ap.add_argument("--identity", choices=IDENTITIES,
+                    help="only sessions of this source identity (e.g. the one a model was trained without, "
+                         "data.holdout_identities): --sessions of them, from the --start-th on")
+    ap.add_argument("--painted", action="store_true",
+                    help=f"faces built from neither photo: painted identity {PAINTED_FIRST} + i (no training set uses them)")
+    ap.add_argument("--screens", choices=["cycle", "paired"], default="cycle",
+                    help="screen per session: 'cycle' (i mod 6; with --identity one identity only ever gets the laptops, "
+                         "the other the monitors) or 'paired' ((i // 2) mod 6: each identity sees every screen)")
+    ap.add_argument("--pose-subspace", help="JSON from benchmarks/readout_pose_subspace.py, or a model card with "
+                    "embedding_pose_subspace: adds the readout's head-movement penalty to the grid")
+    ap.add_argument("--response-map", help="response_map.json from webeyetrack response-map, or a model card with "
+                    "output_correction.response_map: adds the grid's main entries with the response map first")
     ap.add_argument("--out", default=str(ROOT / "build" / "bench" / "calibration_correction.json"))
     a = ap.parse_args()
 
@@ -305,11 +221,7 @@ def main() -> int:
     pose_subspace = None
     if a.pose_subspace:  # readout_pose_subspace.py's JSON, or a model card that carries one
         doc = json.loads(Path(a.pose_subspace).read_text())
-        sub = (
-            doc["subspace"]
-            if "subspace" in doc
-            else doc["adaptation"]["output_correction"]["embedding_pose_subspace"]
-        )
+        sub = doc["subspace"] if "subspace" in doc else doc["adaptation"]["output_correction"]["embedding_pose_subspace"]
         pose_subspace = PoseSubspace.from_dict(sub)
     grid = GRID + FADE_GRID + (POSE_GRID if pose_subspace is not None else [])
     if response_map is not None:
@@ -342,18 +254,13 @@ def main() -> int:
         val = windows(truth, "validation")
         phases = sorted({w["phase_index"] for w in val})
         sc = script["screen"]
-        screen = Screen(
-            width_cm=sc["width_cm"], height_cm=sc["height_cm"], camera_offset_cm=sc["camera_offset_cm"]
-        )
+        screen = Screen(width_cm=sc["width_cm"], height_cm=sc["height_cm"], camera_offset_cm=sc["camera_offset_cm"])
         focal = 320 / np.tan(np.radians(30))
         tracker = Tracker(model_dir=a.model, screen=screen, focal_px=focal)
         tracker.collector.keep_all = True
         _, frames = read_video(d / "session.webm")
         try:
-            ms = [
-                tracker.measure(rgb, t)
-                for _, t, rgb in tqdm(frames, desc=f"session {i} measure", unit="frame", leave=False)
-            ]
+            ms = [tracker.measure(rgb, t) for _, t, rgb in tqdm(frames, desc=f"session {i} measure", unit="frame", leave=False)]
         finally:
             tracker.close()
         for w in cal:
@@ -364,17 +271,12 @@ def main() -> int:
             tracker.model.correction_options = options(name, ridges)
             tracker.personalise(ms[-1].t)
             row["still"][name], row["moved"][name], row.setdefault("calibration", {})[name] = score(
-                tracker, ms, val, phases, size, cal
-            )
+                tracker, ms, val, phases, size, cal)
         # error vs the number of calibration dots k (first k of the 9-dot order: centre, corners,
         # edge midpoints), without and with the correction the grid will pick; k = 0 is the
         # meta-learned head unadapted
-        order = sorted(
-            cal,
-            key=lambda w: GRID_ORDER.index(
-                (int(np.sign(round(w["target"][0], 3))), int(np.sign(round(w["target"][1], 3))))
-            ),
-        )
+        order = sorted(cal, key=lambda w: GRID_ORDER.index((int(np.sign(round(w["target"][0], 3))),
+                                                            int(np.sign(round(w["target"][1], 3))))))
         row["k"] = {}
         for k in KS:
             tracker.collector.clear_points()
@@ -390,18 +292,12 @@ def main() -> int:
                     tracker.pipeline.reset()
                 row["k"].setdefault(name, {})[str(k)] = score(tracker, ms, val, phases, size, cal)[:2]
         results.append(row)
-        print(
-            f"{i} {script['subject']:18s} {label:16s} still: none {row['still']['none']:.2f} -> gain 0.01 "
-            f"{row['still']['gain 0.01']:.2f} cm | moved: none {row['moved']['none']:.2f} -> {row['moved']['gain 0.01']:.2f} cm",
-            flush=True,
-        )
+        print(f"{i} {script['subject']:18s} {label:16s} still: none {row['still']['none']:.2f} -> gain 0.01 "
+              f"{row['still']['gain 0.01']:.2f} cm | moved: none {row['moved']['none']:.2f} -> {row['moved']['gain 0.01']:.2f} cm",
+              flush=True)
 
-    print(
-        f"\nmodel {a.model}; {len(results)} sessions; accuracy (cm) of each dot's mean answer, mean over dots and sessions"
-    )
-    print(
-        f"{'correction (ridges x N)':40s} {'head still':>11s} {'head moved':>11s}   per session (still / moved)"
-    )
+    print(f"\nmodel {a.model}; {len(results)} sessions; accuracy (cm) of each dot's mean answer, mean over dots and sessions")
+    print(f"{'correction (ridges x N)':40s} {'head still':>11s} {'head moved':>11s}   per session (still / moved)")
     for name, _ in grid:
         s = [r["still"][name] for r in results]
         m = [r["moved"][name] for r in results]
@@ -409,26 +305,17 @@ def main() -> int:
         print(f"{name:40s} {np.nanmean(s):11.2f} {np.nanmean(m):11.2f}   {per}")
     # the session measures of issue #13: calibration dots (seen by personalisation) vs the final dots
     # (head moved), and their ratio, per session and pooled
-    print(
-        f"\n{'correction':40s} {'calibration':>11s} {'final (moved)':>13s} {'ratio pooled':>12s}   per-session ratio"
-    )
+    print(f"\n{'correction':40s} {'calibration':>11s} {'final (moved)':>13s} {'ratio pooled':>12s}   per-session ratio")
     for name, _ in grid:
         c = np.array([r["calibration"][name] for r in results])
         m = np.array([r["moved"][name] for r in results])
-        print(
-            f"{name:40s} {np.nanmean(c):11.2f} {np.nanmean(m):13.2f} {np.nanmean(m) / np.nanmean(c):12.2f}   "
-            + " ".join(f"{x:.2f}" for x in m / c)
-        )
-    mean_score = {
-        n: np.nanmean([r["still"][n] for r in results] + [r["moved"][n] for r in results]) for n, _ in grid
-    }
+        print(f"{name:40s} {np.nanmean(c):11.2f} {np.nanmean(m):13.2f} {np.nanmean(m) / np.nanmean(c):12.2f}   "
+              + " ".join(f"{x:.2f}" for x in m / c))
+    mean_score = {n: np.nanmean([r["still"][n] for r in results] + [r["moved"][n] for r in results]) for n, _ in grid}
     best = min(mean_score, key=mean_score.get)
-    print(
-        f"lowest mean over both phases: {best} ({mean_score[best]:.2f} cm; none {mean_score['none']:.2f} cm); card: "
-        f"adaptation.output_correction = {shown(options(best, dict(grid)[best]))}"
-        if dict(grid)[best]
-        else f"lowest mean over both phases: no correction ({mean_score[best]:.2f} cm)"
-    )
+    print(f"lowest mean over both phases: {best} ({mean_score[best]:.2f} cm; none {mean_score['none']:.2f} cm); card: "
+          f"adaptation.output_correction = {shown(options(best, dict(grid)[best]))}"
+          if dict(grid)[best] else f"lowest mean over both phases: no correction ({mean_score[best]:.2f} cm)")
     print("\nerror vs calibration dots k (first k of centre, corners, edges), cm, head still / head moved")
     print(f"{'correction':40s} " + " ".join(f"{'k=' + str(k):>11s}" for k in KS))
     for name in ("none", best):
@@ -439,22 +326,7 @@ def main() -> int:
             cells.append(f"{st:5.2f}/{mv:5.2f}")
         print(f"{name:40s} " + " ".join(f"{c:>11s}" for c in cells))
     Path(a.out).parent.mkdir(parents=True, exist_ok=True)
-    Path(a.out).write_text(
-        json.dumps(
-            {
-                "model": a.model,
-                "identity": a.identity,
-                "painted": a.painted,
-                "screens": a.screens,
-                "grid": [[n, r] for n, r in grid],
-                "pose_subspace": a.pose_subspace,
-                "response_map": a.response_map,
-                "best": best,
-                "sessions": results,
-            },
-            indent=2,
-        )
-    )
+    Path(a.out).write_text(json.dumps({"model": a.model, "identity": a.identity, "painted": a.painted, "screens": a.screens, "grid": [[n, r] for n, r in grid], "pose_subspace": a.pose_subspace, "response_map": a.response_map, "best": best, "sessions": results}, indent=2))
     return 0
 
 
