@@ -117,7 +117,7 @@ def session_screen(i: int, screens: str = "cycle") -> tuple:
 
 
 #: --painted: session i's face is painted identity PAINTED_FIRST + i (training/synth/painted.py), a face
-#: built from neither photo; training sets use painted0-29 (docs/training/identity_split/painted_full/)
+#: built from neither photo; training sets use painted0-89 at most (training/configs/synth_cpu_painted_ft.yaml)
 PAINTED_FIRST = 100
 
 
@@ -209,6 +209,8 @@ def main() -> int:
                     "output_correction.response_map: adds the grid's main entries with the response map first")
     ap.add_argument("--out", default=str(ROOT / "build" / "bench" / "calibration_correction.json"))
     a = ap.parse_args()
+    if a.painted and a.identity:
+        ap.error("--painted and --identity are exclusive")
 
     from webeyetrack.tracker.correction import ResponseMap
 
@@ -243,8 +245,6 @@ def main() -> int:
 
     floor = card_floor(a.model)
     results = []
-    if a.painted and a.identity:
-        ap.error("--painted and --identity are exclusive")
     for i in session_indices(a.start, a.sessions, a.identity):
         label, script = session_script(i, a.screens, a.painted)
         tag = "" if a.screens == "cycle" else f"-{a.screens}"

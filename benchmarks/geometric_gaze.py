@@ -50,15 +50,15 @@ def _turn(v, yaw, pitch):
     return v @ rot.T
 
 
-def predict(p, d, screen, verts, principal):
-    """Normalised points of gaze (N, 2) of frames ``d`` (R, t, scale, iris px) for parameters ``p``."""
+def predict(p, d, screen, verts, intr):
+    """Normalised points of gaze (N, 2) of frames ``d`` (R, t, scale, iris px) for parameters ``p``;
+    ``intr``: the camera's Intrinsics."""
     out = []
     for k, (name, (a, b, _iris)) in enumerate(EYES.items()):  # iris columns: d["iris"][:, k]
         side = 1.0 if name == "right" else -1.0
         centre_head = 0.5 * (verts[a] + verts[b]) + np.array([side * p[0], p[1], p[2]])
         centre = np.einsum("nij,j->ni", d["R"], centre_head) * d["scale"][:, None] + d["t"]
-        uv = d["iris"][:, k]
-        ray = np.stack([(uv[:, 0] - principal[0]) / d["focal"], (uv[:, 1] - principal[1]) / d["focal"], np.ones(len(uv))], 1)
+        ray = intr.rays(d["iris"][:, k])
         ray /= np.linalg.norm(ray, axis=1, keepdims=True)
         radius = p[3] * d["scale"]
         along = np.sum(ray * centre, 1)
@@ -103,7 +103,7 @@ def main() -> int:
         t, keep, rot, trans, scale, iris = [], [], [], [], [], []
         try:
             for _, tms, rgb in tqdm(frames, desc=f"session {i} landmarks", unit="frame", leave=False):
-                geom = tracker._configure(rgb.shape[1], rgb.shape[0])
+                geom = tracker._configure(rgb.shape[1], rgb.shape[0])  # as Tracker.measure (tracker_bench.py too)
                 lm = tracker.landmarker.detect(rgb)
                 f = geom.process(lm.landmarks_px if lm.face_present else None, None, lm.num_faces)
                 ok = f.status == "ok" and f.recon is not None and f.eye_state == "open"
@@ -120,23 +120,24 @@ def main() -> int:
             iris = [[[float(r["iris_right_u"]), float(r["iris_right_v"])], [float(r["iris_left_u"]), float(r["iris_left_v"])]]
                     for r in truth]
         t, keep = np.asarray(t), np.asarray(keep)
-        frames_d = {"R": np.asarray(rot), "t": np.asarray(trans), "scale": np.asarray(scale), "iris": np.asarray(iris, float), "focal": focal}
+        intr = geom.intrinsics
+        frames_d = {"R": np.asarray(rot), "t": np.asarray(trans), "scale": np.asarray(scale), "iris": np.asarray(iris, float)}
         cal, val = cc.windows(truth, "calibration"), cc.windows(truth, "validation")
         phases = sorted({w["phase_index"] for w in val})
         in_cal = [(np.where((t >= w["from"] - 1e-6) & (t <= w["to"] + 1e-6) & keep)[0], w["target"]) for w in cal]
         idx = np.concatenate([m for m, _ in in_cal])
         target = np.concatenate([np.tile(tg, (len(m), 1)) for m, tg in in_cal])
-        sub = {k: (v[idx] if k != "focal" else v) for k, v in frames_d.items()}
+        sub = {k: v[idx] for k, v in frames_d.items()}
         per_dot = np.sqrt(len(idx) / len(cal))  # each dot weighs as one observation against the prior
 
-        def residual(p, sub=sub, target=target, screen=screen, size=size, per_dot=per_dot):
-            err = np.nan_to_num((predict(p, sub, screen, verts, (320, 240)) - target) * size, nan=50.0)
+        def residual(p, sub=sub, target=target, screen=screen, size=size, per_dot=per_dot, intr=intr):
+            err = np.nan_to_num((predict(p, sub, screen, verts, intr) - target) * size, nan=50.0)
             return np.concatenate([err.ravel() / per_dot, (p - P0) / PRIOR_SD])
 
         p = least_squares(residual, P0, x_scale=PRIOR_SD).x
         xy = np.full((len(t), 2), np.nan)
         ok = np.where(keep)[0]
-        xy[ok] = predict(p, {k: (v[ok] if k != "focal" else v) for k, v in frames_d.items()}, screen, verts, (320, 240))
+        xy[ok] = predict(p, {k: v[ok] for k, v in frames_d.items()}, screen, verts, intr)
         row = (cc.dot_accuracy(t, xy, cal, size),
                cc.dot_accuracy(t, xy, [w for w in val if w["phase_index"] == phases[0]], size),
                cc.dot_accuracy(t, xy, [w for w in val if w["phase_index"] == phases[-1]], size))

@@ -12,17 +12,15 @@
 //   node benchmarks/mesh_threads_browser.mjs [--rounds 3] [--calls 40] [--load-ms 6]
 //        [--model webeyetrack/assets/landmarks/facemesh-attention.onnx] [--out build/bench/mesh_threads.json]
 //
-// A small server here sends COOP / COEP / CORP (webeyetrack serve does not); every request that
-// does not go to 127.0.0.1 is blocked and reported.
+// A small server here sends COOP / COEP / CORP (webeyetrack serve does not); the harness's browser
+// blocks and reports every request that does not go to 127.0.0.1.
 
-import { existsSync, mkdirSync, readFileSync, rmSync, writeFileSync } from 'node:fs';
+import { existsSync, mkdirSync, readFileSync, writeFileSync } from 'node:fs';
 import http from 'node:http';
 import os from 'node:os';
 import path from 'node:path';
 import { parseArgs } from 'node:util';
-import { chromium } from 'playwright-core';
-
-import { CHROMIUM, CHROMIUM_FLAGS, REPO_ROOT, tempDir } from '../web/test/browser/harness.js';
+import { REPO_ROOT, launchBrowser } from '../web/test/browser/harness.js';
 
 const { values: args } = parseArgs({
   options: {
@@ -97,18 +95,10 @@ const server = http.createServer((req, res) => {
   return send(file.endsWith('.wasm') ? 'application/wasm' : 'text/javascript', readFileSync(file));
 });
 await new Promise((resolve) => server.listen(0, '127.0.0.1', resolve));
-const userDir = tempDir('webeyetrack-meshthreads-');
-const context = await chromium.launchPersistentContext(userDir, { executablePath: CHROMIUM, headless: true, args: CHROMIUM_FLAGS });
-const blocked = [];
-await context.route('**/*', (route) => {
-  const u = new URL(route.request().url());
-  if (u.hostname === '127.0.0.1') return route.continue();
-  blocked.push(u.href);
-  return route.abort();
-});
+const browser = await launchBrowser(); // the harness's Chromium: only 127.0.0.1 reachable, the rest recorded
 let report;
 try {
-  const page = await context.newPage();
+  const page = await browser.context.newPage();
   await page.goto(`http://127.0.0.1:${server.address().port}/`);
   report = await page.evaluate(async ({ rounds, calls }) => {
     const ask = (w, msg) => new Promise((resolve, reject) => {
@@ -133,11 +123,10 @@ try {
     return { isolated: self.crossOriginIsolated, info, ms };
   }, { rounds: ROUNDS, calls: CALLS });
 } finally {
-  await context.close();
+  await browser.close();
   server.close();
-  rmSync(userDir, { recursive: true, force: true });
 }
-if (blocked.length) throw new Error(`requests outside 127.0.0.1: ${blocked.join(', ')}`);
+if (browser.blocked.length) throw new Error(`requests outside 127.0.0.1: ${browser.blocked.join(', ')}`);
 if (!report.isolated || report.info[2].threads !== 2) throw new Error(`the page is not cross-origin isolated or the second worker did not get 2 threads: ${JSON.stringify(report.info)}`);
 
 const q = (a, p) => { const s = [...a].sort((x, y) => x - y); return s[Math.min(s.length - 1, Math.floor(p * s.length))]; };
