@@ -5,7 +5,17 @@
 //   node benchmarks/realtime_session.mjs [--sessions 2] [--subjects astronaut-v161,grace_hopper-v173]
 //        [--model models_tfjs/blazegaze] [--landmarks auto|cpu|face_mesh] [--fps 30] [--no-webgazer]
 //        [--no-python] [--hold-input default|on|off|adaptive] [--mesh-runtime auto|onnx|tfjs]
-//        [--out build/bench/realtime_session.json]
+//        [--isolated] [--mesh-threads auto|N|1,2] [--out build/bench/realtime_session.json]
+//
+// --isolated serves the pages cross-origin isolated (`webeyetrack serve --cross-origin-isolation`:
+// COOP/COEP), which onnxruntime-web's threads need; --mesh-threads sets the tracker's meshThreads
+// option (the mesh's onnxruntime threads).
+//
+// ARMS. --model and --mesh-threads take comma-separated lists (--model A,B; --mesh-threads 1,2):
+// every session runs our tracker once per combination, back to back in the same browser, the
+// order reversed every other session, and the pooled figures are printed per arm. An A/B on the
+// same clips and the same machine minutes (the machine's speed drifts by 1.5x between minutes,
+// docs/tracker/realtime.md). WebGazer runs once per session; `track` once per model.
 //
 // --mesh-runtime sets the tracker's meshRuntime option: where the CPU landmark path's mesh runs
 // (onnxruntime-web or TF.js; auto, the default, is onnxruntime-web when it starts).
@@ -62,6 +72,8 @@ const { values: args } = parseArgs({
     fps: { type: 'string', default: '30' },
     'hold-input': { type: 'string', default: 'default' },
     'mesh-runtime': { type: 'string', default: 'auto' },
+    'mesh-threads': { type: 'string', default: 'auto' },
+    isolated: { type: 'boolean', default: false },
     'free-ms': { type: 'string', default: '12000' },
     'no-webgazer': { type: 'boolean', default: false },
     'no-python': { type: 'boolean', default: false },
@@ -74,10 +86,16 @@ const FREE_MS = Number(args['free-ms']);
 if (!(nSessions >= 1 && FPS > 0 && FREE_MS > 0)) throw new Error('--sessions, --fps and --free-ms must be positive');
 if (!['default', 'on', 'off', 'adaptive'].includes(args['hold-input'])) throw new Error('--hold-input must be default, on, off or adaptive');
 if (!['auto', 'onnx', 'tfjs'].includes(args['mesh-runtime'])) throw new Error('--mesh-runtime must be auto, onnx or tfjs');
+const MESH_THREADS = args['mesh-threads'].split(',').map((x) => x.trim()).filter(Boolean).map((x) => (x === 'auto' ? 'auto' : Number(x)));
+if (!MESH_THREADS.length || MESH_THREADS.some((x) => x !== 'auto' && !(Number.isInteger(x) && x >= 1 && x <= 8))) throw new Error('--mesh-threads: auto or integers 1-8, comma-separated');
 const SUBJECTS = args.subjects ? args.subjects.split(',').map((x) => x.trim()).filter(Boolean) : DEFAULT_SUBJECTS;
 const CLICKS_PER_DOT = 5;
 const WG_DIR = path.join(REPO_ROOT, 'node_modules', 'webgazer');
-const modelDir = path.resolve(args.model);
+const MODELS = args.model.split(',').map((x) => x.trim()).filter(Boolean).map((m) => path.resolve(m));
+for (const m of MODELS) if (!existsSync(path.join(m, 'model_card.json'))) throw new Error(`--model ${m}: no model_card.json there`);
+const ARMS = MODELS.flatMap((model, mi) => MESH_THREADS.map((meshThreads) => ({ model, mi, meshThreads })));
+const armName = (a) => [MODELS.length > 1 ? path.relative(REPO_ROOT, a.model) : null, MESH_THREADS.length > 1 || a.meshThreads !== 'auto' ? `meshThreads ${a.meshThreads}` : null].filter(Boolean).join(', ');
+const armKey = (a) => `${a.mi}:${a.meshThreads}`;
 const prepareSession = (i) => prepareLiveSession(i, { fps: FPS, freeMs: FREE_MS, subjects: SUBJECTS });
 
 /** The aggregate CPU counters of /proc/stat (Linux; null elsewhere), in clock ticks. */
@@ -114,7 +132,7 @@ function cpuShare(a, b) {
 /** Frame windows of a session in frame indices. */
 const frameWindows = (wins, fps) => wins.map((w) => ({ ...w, fromFrame: Math.round((w.fromMs * fps) / 1000), toFrame: Math.round((w.toMs * fps) / 1000) }));
 
-async function runOurs(browser, serverUrl, s) {
+async function runOurs(browser, serverUrl, s, { model: modelDir, meshThreads }) {
   const page = await browser.context.newPage();
   await page.setViewportSize(VIEW);
   page.on('pageerror', (e) => console.error(`[ours] page error: ${e.message}`));
@@ -128,9 +146,9 @@ async function runOurs(browser, serverUrl, s) {
   await page.goto(`${serverUrl}/api/health`);
   await page.addScriptTag({ content: codeReaderSource() });
   const n = s.truth.length;
-  const res = await page.evaluate(async ({ n, calib, focal, screen, code, landmarks, holdInput, meshRuntime }) => {
+  const res = await page.evaluate(async ({ n, calib, focal, screen, code, landmarks, holdInput, meshRuntime, meshThreads }) => {
     const { WebEyeTrack } = await import('/static/webeyetrack.js');
-    const tracker = await WebEyeTrack.create({ modelUrl: '/__rt_model__/', focalPx: focal, screen, landmarks, calibration: { bufferMs: 1e9 }, historyMs: 1e9, historyMax: 100000, holdInput, meshRuntime });
+    const tracker = await WebEyeTrack.create({ modelUrl: '/__rt_model__/', focalPx: focal, screen, landmarks, calibration: { bufferMs: 1e9 }, historyMs: 1e9, historyMax: 100000, holdInput, meshRuntime, meshThreads });
     const samples = [];
     tracker.onGaze((smp) => samples.push({ t: smp.t, x: smp.x, y: smp.y, state: smp.state }));
     await tracker.start();
@@ -181,9 +199,9 @@ async function runOurs(browser, serverUrl, s) {
     await tracker.dispose();
     const inPass = samples.filter((x) => x.t >= passStart.t && x.t <= passEnd.t);
     const scored = inPass.map((x) => ({ ...x, frame: frameOfT.get(Math.round(x.t * 1000)) ?? null }));
-    return { info, stats, adapt, wallMs: passEnd.now - passStart.now, samples: scored, framesSeen: tOfFrame.size };
+    return { info, stats, adapt, wallMs: passEnd.now - passStart.now, samples: scored, framesSeen: tOfFrame.size, isolated: Boolean(self.crossOriginIsolated) };
   }, { n, fps: s.fps, calib: frameWindows(s.calib, s.fps), focal: s.script.focal_px ?? (320 / Math.tan(Math.PI / 6)), screen: SCREEN, code: CODE, landmarks: args.landmarks,
-    holdInput: { default: null, on: true, off: false, adaptive: 'adaptive' }[args['hold-input']], meshRuntime: args['mesh-runtime'] });
+    holdInput: { default: null, on: true, off: false, adaptive: 'adaptive' }[args['hold-input']], meshRuntime: args['mesh-runtime'], meshThreads });
   await page.close();
   return res;
 }
@@ -260,46 +278,57 @@ const median = (a) => { const v = a.filter(Number.isFinite).sort((x, y) => x - y
 
 await build();
 const sessions = Array.from({ length: nSessions }, (_, i) => prepareSession(i));
-const server = await startServer();
+const server = await startServer({ isolated: args.isolated });
 const results = [];
 try {
-  for (const s of sessions) {
-    const before = machineState();
+  for (const [si, s] of sessions.entries()) {
     const browser = await launchBrowser({ fakeVideo: s.coded });
     try {
-      console.log(`${s.name}: WebEyeTrack live ... (load ${before.load.map((x) => x.toFixed(2)).join(' ')}, ${before.dirtyMb} MB waiting to be written to disk, speed probe ${before.probeMs.toFixed(1)} ms)`);
-      const sampler = startSpeedProbeSampler();
-      let ours, probeDuring;
-      try { ours = await runOurs(browser, server.url, s); } finally { probeDuring = sampler.stop(); }
-      const cpuDuring = cpuShare(before.ticks, cpuTicks());
+      const arms = si % 2 ? [...ARMS].reverse() : ARMS;
+      const runs = [];
+      for (const arm of arms) {
+        const before = machineState();
+        console.log(`${s.name}: WebEyeTrack live${armName(arm) ? ` (${armName(arm)})` : ''} ... (load ${before.load.map((x) => x.toFixed(2)).join(' ')}, ${before.dirtyMb} MB waiting to be written to disk, speed probe ${before.probeMs.toFixed(1)} ms)`);
+        const sampler = startSpeedProbeSampler();
+        let ours, probeDuring;
+        try { ours = await runOurs(browser, server.url, s, arm); } finally { probeDuring = sampler.stop(); }
+        runs.push({ arm, ours, before, probeDuring, cpuDuring: cpuShare(before.ticks, cpuTicks()) });
+      }
       let wg = null;
       if (!args['no-webgazer']) {
         console.log(`${s.name}: WebGazer live ...`);
         wg = await runWebGazer(browser, server.url, s);
       }
-      const oursT = onTruthClock(ours.samples, s);
-      const r = {
-        name: s.name, frames: s.truth.length, fps: s.fps, landmarks: ours.info.landmarks, backend: ours.info.backend,
-        ours: {
-          samplesPerSecond: (ours.samples.length * 1000) / ours.wallMs, samples: ours.samples.length, framesSeen: ours.framesSeen,
-          latency: ours.stats.latency, drops: ours.stats.drops, dropped: ours.stats.dropped, failed: ours.stats.failed,
-          stages: Object.fromEntries(Object.entries(ours.stats.stages).map(([k, v]) => [k, v.p50])),
-          personalise: ours.adapt,
-          initial: scoreWindows(oursT, s.initial, s.script), final: scoreWindows(oursT, s.final, s.script),
-        },
-        blocked: browser.blocked.length, machineBefore: before, cpuDuring, probeDuring, holdInput: args['hold-input'],
-      };
-      if (wg) {
-        const wgT = onTruthClock(wg.out, s);
-        r.webgazer = { samplesPerSecond: (wg.out.length * 1000) / wg.wallMs, samples: wg.out.length, clicks: wg.recorded, held: wg.held,
-          initial: scoreWindows(wgT, s.initial, s.script), final: scoreWindows(wgT, s.final, s.script), dialogs: wg.dialogs };
-      }
+      const python = new Map();
       if (!args['no-python']) {
-        console.log(`${s.name}: webeyetrack track (offline, every frame) ...`);
-        const py = trackPython(s, s.calib, modelDir, { screen: SCREEN });
-        r.python = { initial: scoreWindows(py.samples, s.initial, s.script), final: scoreWindows(py.samples, s.final, s.script), ms: py.ms };
+        for (const m of MODELS) {
+          console.log(`${s.name}: webeyetrack track (offline, every frame${MODELS.length > 1 ? `, ${path.relative(REPO_ROOT, m)}` : ''}) ...`);
+          const py = trackPython(s, s.calib, m, { screen: SCREEN });
+          python.set(m, { initial: scoreWindows(py.samples, s.initial, s.script), final: scoreWindows(py.samples, s.final, s.script), ms: py.ms });
+        }
       }
-      results.push(r);
+      for (const { arm, ours, before, probeDuring, cpuDuring } of runs) {
+        const oursT = onTruthClock(ours.samples, s);
+        const r = {
+          name: s.name, frames: s.truth.length, fps: s.fps, landmarks: ours.info.landmarks, backend: ours.info.backend,
+          model: path.relative(REPO_ROOT, arm.model), arm: armKey(arm), meshThreadsRequested: arm.meshThreads, isolated: ours.isolated,
+          ours: {
+            samplesPerSecond: (ours.samples.length * 1000) / ours.wallMs, samples: ours.samples.length, framesSeen: ours.framesSeen,
+            latency: ours.stats.latency, drops: ours.stats.drops, dropped: ours.stats.dropped, failed: ours.stats.failed,
+            stages: Object.fromEntries(Object.entries(ours.stats.stages).map(([k, v]) => [k, v.p50])),
+            personalise: ours.adapt,
+            initial: scoreWindows(oursT, s.initial, s.script), final: scoreWindows(oursT, s.final, s.script),
+          },
+          blocked: browser.blocked.length, machineBefore: before, cpuDuring, probeDuring, holdInput: args['hold-input'],
+        };
+        if (wg) {
+          const wgT = onTruthClock(wg.out, s);
+          r.webgazer = { samplesPerSecond: (wg.out.length * 1000) / wg.wallMs, samples: wg.out.length, clicks: wg.recorded, held: wg.held,
+            initial: scoreWindows(wgT, s.initial, s.script), final: scoreWindows(wgT, s.final, s.script), dialogs: wg.dialogs };
+        }
+        if (python.has(arm.model)) r.python = python.get(arm.model);
+        results.push(r);
+      }
     } finally {
       await browser.close();
     }
@@ -310,9 +339,10 @@ try {
 
 const f = (x, d = 2) => (x === null || x === undefined || !Number.isFinite(x) ? '-' : x.toFixed(d));
 const acc = (rep) => rep?.overall?.accuracy?.cm ?? null;
-console.log(`\nmachine: ${os.cpus().length} cores, load ${os.loadavg().map((x) => x.toFixed(2)).join(' ')}; model ${path.relative(REPO_ROOT, modelDir)}`);
+console.log(`\nmachine: ${os.cpus().length} cores, load ${os.loadavg().map((x) => x.toFixed(2)).join(' ')}; model${MODELS.length > 1 ? 's' : ''} ${MODELS.map((m) => path.relative(REPO_ROOT, m)).join(', ')}`);
 for (const r of results) {
-  console.log(`\n${r.name} (${r.frames} frames at ${r.fps} fps; landmarks ${r.landmarks.backend} in ${r.landmarks.where}${r.landmarks.meshRuntime ? `, mesh on ${r.landmarks.meshRuntime}` : ''}, TF.js ${r.backend})`);
+  const thr = r.landmarks.meshThreads ? ` (${r.landmarks.meshThreads} thread${r.landmarks.meshThreads > 1 ? 's' : ''}${r.landmarks.meshThreadsReason ? `: ${r.landmarks.meshThreadsReason}` : ''})` : '';
+  console.log(`\n${r.name} (${r.frames} frames at ${r.fps} fps; landmarks ${r.landmarks.backend} in ${r.landmarks.where}${r.landmarks.meshRuntime ? `, mesh on ${r.landmarks.meshRuntime}${thr}` : ''}, TF.js ${r.backend}; page ${r.isolated ? '' : 'not '}cross-origin isolated)`);
   const o = r.ours;
   console.log(`  WebEyeTrack: ${f(o.samplesPerSecond, 1)} samples/s; latency p50 ${f(o.latency.p50, 0)} ms, p95 ${f(o.latency.p95, 0)} ms; dropped ${o.dropped} (${JSON.stringify(o.drops)}), failed ${o.failed}`);
   console.log(`  stage medians (ms): ${Object.entries(o.stages).map(([k, v]) => `${k} ${f(v, 1)}`).join(', ')}`);
@@ -323,28 +353,45 @@ for (const r of results) {
     (r.webgazer ? `; WebGazer ${f(acc(r.webgazer.initial))} / ${f(acc(r.webgazer.final))}` : ''));
   if (r.webgazer) console.log(`  WebGazer: ${f(r.webgazer.samplesPerSecond, 1)} samples/s, ${r.webgazer.clicks} clicks (${r.webgazer.held} held)`);
 }
-const pool = (sel) => { const v = results.map(sel).filter(Number.isFinite); return v.length ? v.reduce((a, b) => a + b, 0) / v.length : null; };
-const sps = pool((r) => r.ours.samplesPerSecond), wgSps = pool((r) => r.webgazer?.samplesPerSecond);
-const ourFinal = pool((r) => acc(r.ours.final)), wgFinal = pool((r) => acc(r.webgazer?.final));
-const ourInit = pool((r) => acc(r.ours.initial)), pyInit = pool((r) => acc(r.python?.initial)), pyFinal = pool((r) => acc(r.python?.final));
-const stage = (k) => median(results.map((r) => r.ours.stages[k]));
+/** Pooled figures and the aims over some of the results (one meshThreads value). */
+function pooled(rs) {
+  const pool = (sel) => { const v = rs.map(sel).filter(Number.isFinite); return v.length ? v.reduce((a, b) => a + b, 0) / v.length : null; };
+  const sps = pool((r) => r.ours.samplesPerSecond), wgSps = pool((r) => r.webgazer?.samplesPerSecond);
+  const ourFinal = pool((r) => acc(r.ours.final)), wgFinal = pool((r) => acc(r.webgazer?.final));
+  const ourInit = pool((r) => acc(r.ours.initial)), pyInit = pool((r) => acc(r.python?.initial)), pyFinal = pool((r) => acc(r.python?.final));
+  const stage = (k) => median(rs.map((r) => r.ours.stages[k]));
+  const aims = [
+    ['>= 25 samples/s end to end', sps, sps === null ? null : sps >= 25],
+    ['>= 3x WebGazer samples/s', wgSps ? sps / wgSps : null, wgSps ? sps / wgSps >= 3 : null],
+    ['landmarks <= 20 ms', stage('landmarks'), stage('landmarks') <= 20],
+    ['geometry + eye patch <= 3 ms', stage('geometry') + stage('eyePatch'), stage('geometry') + stage('eyePatch') <= 3],
+    ['BlazeGaze <= 5 ms', stage('model'), stage('model') <= 5],
+    ['9-point personalisation <= 0.5 s (wall)', pool((r) => r.ours.personalise?.wallMs) / 1000, pool((r) => r.ours.personalise?.wallMs) <= 500],
+    ['browser within 10 % of webeyetrack track (head still)', pyInit ? ourInit / pyInit : null, pyInit ? ourInit / pyInit <= 1.1 : null],
+    ['browser within 10 % of webeyetrack track (head moved)', pyFinal ? ourFinal / pyFinal : null, pyFinal ? ourFinal / pyFinal <= 1.1 : null],
+    ['final dots <= 0.6 x WebGazer', wgFinal ? ourFinal / wgFinal : null, wgFinal ? ourFinal / wgFinal <= 0.6 : null],
+  ];
+  return { sps, wgSps, ourInit, ourFinal, pyInit, pyFinal, wgFinal, aims };
+}
 const verdict = (ok) => (ok === null ? 'n/a' : ok ? 'PASS' : 'FAIL');
-const aims = [
-  ['>= 25 samples/s end to end', sps, sps === null ? null : sps >= 25],
-  ['>= 3x WebGazer samples/s', wgSps ? sps / wgSps : null, wgSps ? sps / wgSps >= 3 : null],
-  ['landmarks <= 20 ms', stage('landmarks'), stage('landmarks') <= 20],
-  ['geometry + eye patch <= 3 ms', stage('geometry') + stage('eyePatch'), stage('geometry') + stage('eyePatch') <= 3],
-  ['BlazeGaze <= 5 ms', stage('model'), stage('model') <= 5],
-  ['9-point personalisation <= 0.5 s (wall)', pool((r) => r.ours.personalise?.wallMs) / 1000, pool((r) => r.ours.personalise?.wallMs) <= 500],
-  ['browser within 10 % of webeyetrack track (head still)', pyInit ? ourInit / pyInit : null, pyInit ? ourInit / pyInit <= 1.1 : null],
-  ['browser within 10 % of webeyetrack track (head moved)', pyFinal ? ourFinal / pyFinal : null, pyFinal ? ourFinal / pyFinal <= 1.1 : null],
-  ['final dots <= 0.6 x WebGazer', wgFinal ? ourFinal / wgFinal : null, wgFinal ? ourFinal / wgFinal <= 0.6 : null],
-];
-console.log(`\npooled over ${results.length} sessions: WebEyeTrack ${f(sps, 1)} samples/s, WebGazer ${f(wgSps, 1)}; accuracy head still / moved ${f(ourInit)} / ${f(ourFinal)} cm (track ${f(pyInit)} / ${f(pyFinal)}, WebGazer - / ${f(wgFinal)})`);
-for (const [what, value, ok] of aims) console.log(`  ${verdict(ok)}  ${what}: ${f(value)}`);
+const byArm = ARMS.map((a) => ({ ...a, name: armName(a), ...pooled(results.filter((r) => r.arm === armKey(a))) }));
+for (const a of byArm) {
+  const n = results.filter((r) => r.arm === armKey(a)).length;
+  console.log(`\npooled over ${n} sessions${ARMS.length > 1 ? ` (${a.name})` : ''}: WebEyeTrack ${f(a.sps, 1)} samples/s, WebGazer ${f(a.wgSps, 1)}; accuracy head still / moved ${f(a.ourInit)} / ${f(a.ourFinal)} cm (track ${f(a.pyInit)} / ${f(a.pyFinal)}, WebGazer - / ${f(a.wgFinal)})`);
+  for (const [what, value, ok] of a.aims) console.log(`  ${verdict(ok)}  ${what}: ${f(value)}`);
+}
+if (ARMS.length > 1) {
+  console.log(`\nper session, landmarks / BlazeGaze ms per arm (${ARMS.map((a, i) => `${i + 1}: ${armName(a)}`).join('; ')}; same clip, same browser, back to back):`);
+  for (const name of [...new Set(results.map((r) => r.name))]) {
+    const rs = results.filter((r) => r.name === name);
+    console.log(`  ${name}: ${rs.map((r) => `${ARMS.findIndex((a) => armKey(a) === r.arm) + 1}: ${f(r.ours.stages.landmarks, 1)} / ${f(r.ours.stages.model, 1)} (probe ${f(r.probeDuring.median, 1)})`).join('; ')}`);
+  }
+}
+const aims = byArm[0].aims;
 const blocked = results.reduce((a, r) => a + r.blocked, 0);
 console.log(`requests outside 127.0.0.1: ${blocked}`);
 mkdirSync(path.dirname(args.out), { recursive: true });
-writeFileSync(args.out, JSON.stringify({ args, results, aims: aims.map(([what, value, ok]) => ({ what, value, ok })) }, null, 2));
+writeFileSync(args.out, JSON.stringify({ args, results, aims: aims.map(([what, value, ok]) => ({ what, value, ok })),
+  byArm: byArm.map((a) => ({ model: path.relative(REPO_ROOT, a.model), meshThreads: a.meshThreads, aims: a.aims.map(([what, value, ok]) => ({ what, value, ok })) })) }, null, 2));
 console.log(`report: ${path.relative(REPO_ROOT, args.out)}`);
 if (blocked) process.exitCode = 1;

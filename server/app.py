@@ -111,6 +111,6 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.add_middleware(BodySizeLimit, limit=settings.max_request_bytes, upload_limit=settings.max_upload_bytes,
                        path_limits=((recordings.CHUNK_PATH, settings.max_recording_chunk_bytes),
                                     (recordings.COMPLETE_PATH, settings.max_recording_complete_bytes)))
-    app.add_middleware(SecurityHeaders)
+    app.add_middleware(SecurityHeaders, isolate=settings.cross_origin_isolation)
     mount_static(app)
     return app

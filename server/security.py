@@ -340,12 +340,23 @@ class BodySizeLimit:
                 await _send_413(send, limit)
 
 
+ISOLATION_HEADERS = (
+    (b"cross-origin-opener-policy", b"same-origin"),
+    (b"cross-origin-embedder-policy", b"require-corp"),
+    # public assets (scripts, models, wasm) may be loaded by isolated pages on other origins
+    (b"cross-origin-resource-policy", b"cross-origin"),
+)
+
+
 class SecurityHeaders:
     """ASGI middleware: ``nosniff`` and ``DENY`` framing on every response, plus a ``Server-Timing``
-    header with the time the app spent on the request (ms; the load test reads it)."""
+    header with the time the app spent on the request (ms; the load test reads it). With
+    ``isolate`` (setting ``cross_origin_isolation``) also :data:`ISOLATION_HEADERS`, so that the
+    server's pages and workers are cross-origin isolated and may use wasm threads."""
 
-    def __init__(self, app: ASGIApp):
+    def __init__(self, app: ASGIApp, isolate: bool = False):
         self.app = app
+        self.isolate = isolate
 
     async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
         if scope["type"] != "http":
@@ -361,6 +372,8 @@ class SecurityHeaders:
                     headers.append((b"x-content-type-options", b"nosniff"))
                 if b"x-frame-options" not in names:
                     headers.append((b"x-frame-options", b"DENY"))
+                if self.isolate:
+                    headers.extend(h for h in ISOLATION_HEADERS if h[0] not in names)
                 headers.append((b"server-timing", f"app;dur={(time.perf_counter() - t0) * 1000:.2f}".encode()))
                 message = {**message, "headers": headers}
             await send(message)

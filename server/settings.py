@@ -31,6 +31,13 @@ class Settings(BaseSettings):
         default_factory=list,
         description="extra origins allowed by CORS; empty = only the server's own origin (no CORS headers)",
     )
+    cross_origin_isolation: bool = Field(
+        default=False,
+        description="send COOP same-origin / COEP require-corp on every response (and CORP cross-origin, so "
+                    "that isolated pages elsewhere may load the assets): pages become cross-origin isolated, "
+                    "which wasm threads need (the tracker's meshThreads); every resource a page loads must "
+                    "then come from this server or send CORP itself",
+    )
     public_base_url: str | None = Field(default=None, description="base URL printed in participant links")
     run_migrations: bool = Field(default=True, description="apply Alembic migrations at startup")
 

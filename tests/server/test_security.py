@@ -249,3 +249,37 @@ def test_session_deleted_behind_the_cache_answers_410(env):
     r = env.client.post("/api/participant/session/batches", json=batch(1), headers=bearer(tok))
     assert r.status_code == 410
     assert env.client.post("/api/participant/session/batches", json=batch(2), headers=bearer(tok)).status_code == 401
+
+
+def test_cross_origin_isolation_is_opt_in_and_covers_every_response(env, tmp_path):
+    from tests.server.conftest import Env
+
+    for path in ("/api/health", "/", "/no/such/page"):
+        r = env.client.get(path)
+        assert "cross-origin-opener-policy" not in r.headers, path
+        assert "cross-origin-embedder-policy" not in r.headers, path
+
+    e = Env(Settings(data_dir=tmp_path / "iso", cross_origin_isolation=True))
+    for path in ("/api/health", "/", "/no/such/page"):
+        r = e.client.get(path)
+        assert r.headers["cross-origin-opener-policy"] == "same-origin", path
+        assert r.headers["cross-origin-embedder-policy"] == "require-corp", path
+        assert r.headers["cross-origin-resource-policy"] == "cross-origin", path
+        assert r.headers["x-content-type-options"] == "nosniff", path
+    r = e.client.post("/api/participant/sessions", json={"link_token": "nope"})  # errors carry them too
+    assert r.status_code == 422 and r.headers["cross-origin-embedder-policy"] == "require-corp"
+    e.app.state.db.dispose()
+
+
+def test_serve_flag_sets_cross_origin_isolation(monkeypatch):
+    import argparse
+
+    from webeyetrack.commands import serve
+
+    parser = argparse.ArgumentParser()
+    serve.register(parser.add_subparsers())
+    args = parser.parse_args(["serve", "--cross-origin-isolation"])
+    assert args.cross_origin_isolation is True
+    assert parser.parse_args(["serve"]).cross_origin_isolation is None
+    monkeypatch.setenv("WEBEYETRACK_CROSS_ORIGIN_ISOLATION", "1")
+    assert Settings().cross_origin_isolation is True

@@ -69,6 +69,8 @@ export interface CpuLandmarkerOptions {
   ioHandlers?: { detector: unknown; mesh?: unknown };
   /** where the mesh runs: onnxruntime-web ('onnx'), TF.js ('tfjs'), or onnx with TF.js when it cannot start ['auto'] */
   meshRuntime?: 'auto' | 'onnx' | 'tfjs';
+  /** onnxruntime-web threads of the mesh; more than 1 only on a cross-origin isolated page ['auto': 1] */
+  meshThreads?: 'auto' | number;
   /** the onnxruntime-web module (else imported from ortBase) */
   ort?: unknown;
   /** URL folder of onnxruntime-web's ort.wasm.min.mjs and wasm ['/vendor/onnxruntime-web/'] */
@@ -86,6 +88,9 @@ export declare class CpuFaceLandmarker {
   /** where the mesh runs, and why */
   readonly meshRuntime: 'onnx' | 'tfjs';
   readonly meshRuntimeReason: string;
+  /** onnxruntime threads the mesh runs on (1 on TF.js), and why */
+  readonly meshThreads: number;
+  readonly meshThreadsReason: string;
   /** landmarks of the tracked (or newly detected) face; image: RGBA (ImageData) or RGB bytes; calls run in order */
   detect(image: { data: Uint8Array | Uint8ClampedArray; width: number; height: number; channels?: number }): Promise<CpuLandmarkResult>;
   /** forget the tracked face: the next frame runs the detector */
@@ -93,6 +98,8 @@ export declare class CpuFaceLandmarker {
   close(): void;
 }
 export declare function createCpuFaceLandmarker(options: CpuLandmarkerOptions): Promise<CpuFaceLandmarker>;
+/** onnxruntime-web threads for the mesh: 'auto' is 1; more than 1 falls back to 1 without cross-origin isolation */
+export declare function chooseMeshThreads(o: { requested?: 'auto' | number; crossOriginIsolated?: boolean }): { threads: number; reason: string };
 export declare const DEFAULT_LANDMARK_MODEL_BASE: string;
 export declare const DEFAULT_TASKS_WASM_BASE: string;
 
@@ -413,6 +420,7 @@ export interface TrackerOptions {
   /** the CPU path's detector and mesh models (default '/assets/landmarks/') */ landmarkModelBase?: string;
   /** onnxruntime-web's files, the CPU path's mesh runtime (default '/vendor/onnxruntime-web/') */ ortBase?: string;
   /** where the CPU path's mesh runs (default 'auto': onnxruntime-web, TF.js when it cannot start) */ meshRuntime?: 'auto' | 'onnx' | 'tfjs';
+  /** onnxruntime-web threads of that mesh (default 'auto': 1); more than 1 needs a cross-origin isolated page (webeyetrack serve --cross-origin-isolation) */ meshThreads?: 'auto' | number;
   /** every result carries the frame's features (onResult; default false) */ features?: boolean;
   /** frames over which lastTimings' latency p50 / p95 are taken (default 120) */ statsWindow?: number;
   /** hold the newest frame offered while landmarks run (FrameLoop's holdInput); null (default): 'adaptive' for the CPU landmark path, false on the main thread */ holdInput?: boolean | 'adaptive' | null;
@@ -466,7 +474,7 @@ export interface LandmarkOutput {
   ms: number;
 }
 export interface LandmarkStage { where: 'main' | 'worker'; backend: string; detect(bitmap: ImageBitmap, tMs: number): Promise<LandmarkOutput>; close(): void; /** why 'auto' fell back to face_mesh */ fallback?: string }
-export declare function createLandmarkStage(opts: { landmarks?: LandmarkChoice; faceMeshBase?: string; taskModelUrl?: string | null; maxFaces?: number; landmarkWorkerUrl?: string; landmarkModelBase?: string; tfjsWasmBase?: string; ortBase?: string; meshRuntime?: 'auto' | 'onnx' | 'tfjs' }): Promise<LandmarkStage>;
+export declare function createLandmarkStage(opts: { landmarks?: LandmarkChoice; faceMeshBase?: string; taskModelUrl?: string | null; maxFaces?: number; landmarkWorkerUrl?: string; landmarkModelBase?: string; tfjsWasmBase?: string; ortBase?: string; meshRuntime?: 'auto' | 'onnx' | 'tfjs'; meshThreads?: 'auto' | number }): Promise<LandmarkStage>;
 export interface Percentiles { p50: number | null; p95: number | null; count: number }
 export interface LoopTimings {
   capture: number; landmarks: number; wait: number; worker: number; geometry: number; eyePatch: number; model: number;

@@ -21,7 +21,7 @@ export {
   DEFAULT_TASKS_WASM_BASE,
 } from './landmarks.js';
 // The CPU landmark path (MediaPipe's face mesh on TF.js; pass your TF.js module as options.tf).
-export { createCpuFaceLandmarker, CpuFaceLandmarker, DEFAULT_LANDMARK_MODEL_BASE } from './landmarks/cpu_landmarker.js';
+export { chooseMeshThreads, createCpuFaceLandmarker, CpuFaceLandmarker, DEFAULT_LANDMARK_MODEL_BASE } from './landmarks/cpu_landmarker.js';
 
 // The tracker: WebEyeTrack plus its pipeline pieces, usable on their own.
 export { WebEyeTrack } from './tracker/web_eye_track.js';

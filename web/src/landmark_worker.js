@@ -2,8 +2,8 @@
 // mesh pipeline on wasm (the detector on TF.js, the mesh on onnxruntime-web or TF.js), off the main
 // thread, on the one RPC protocol (rpc.js).
 //
-//   init {modelBase, wasmBase, ortBase?, meshRuntime?, backend?, staticImageMode?}
-//        -> {backend, threads, simd, meshRuntime, meshRuntimeReason}
+//   init {modelBase, wasmBase, ortBase?, meshRuntime?, meshThreads?, backend?, staticImageMode?}
+//        -> {backend, threads, simd, meshRuntime, meshRuntimeReason, meshThreads, meshThreadsReason, isolated}
 //   detect {bitmap, t}   -> {result: LandmarkResult + {detected, presence, timings}, pixels: {data, width, height}}
 //       the bitmap is drawn once; its RGBA pixels come back (transferred) so that the tracker
 //       worker gets the frame without a second readback
@@ -47,7 +47,7 @@ serveRpc(self, {
     await tf.ready();
     landmarker = await createCpuFaceLandmarker({
       tf, modelBase: m.modelBase, staticImageMode: Boolean(m.staticImageMode),
-      meshRuntime: m.meshRuntime ?? 'auto', ...(m.ortBase ? { ortBase: m.ortBase } : {}),
+      meshRuntime: m.meshRuntime ?? 'auto', meshThreads: m.meshThreads ?? 'auto', ...(m.ortBase ? { ortBase: m.ortBase } : {}),
     });
     const wasm = /** @type {any} */ (tf.backend());
     return {
@@ -56,6 +56,9 @@ serveRpc(self, {
       simd: Boolean(await tf.env().getAsync('WASM_HAS_SIMD_SUPPORT').catch(() => false)),
       meshRuntime: landmarker.meshRuntime,
       meshRuntimeReason: landmarker.meshRuntimeReason,
+      meshThreads: landmarker.meshThreads,
+      meshThreadsReason: landmarker.meshThreadsReason,
+      isolated: Boolean(self.crossOriginIsolated),
     };
   },
   async detect(m) {

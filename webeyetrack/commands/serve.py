@@ -38,6 +38,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--data-dir", default=None, help="where the SQLite database and uploads live")
     p.add_argument("--workers", type=_workers, default=1,
                    help="server processes (default 1); more than 1 needs PostgreSQL (DATABASE_URL)")
+    p.add_argument("--cross-origin-isolation", action="store_true", default=None,
+                   help="send COOP/COEP so that pages are cross-origin isolated (wasm threads for the tracker's "
+                        "meshThreads); same as WEBEYETRACK_CROSS_ORIGIN_ISOLATION=1")
     p.add_argument("--log-level", default="info")
     p.set_defaults(func=run)
 
@@ -51,6 +54,8 @@ def run(args: argparse.Namespace) -> int:
 
     if args.data_dir:
         os.environ["WEBEYETRACK_DATA_DIR"] = args.data_dir
+    if getattr(args, "cross_origin_isolation", None):
+        os.environ["WEBEYETRACK_CROSS_ORIGIN_ISOLATION"] = "1"
     from webeyetrack.server.app import create_app
     from webeyetrack.server.cli import database_errors, load_settings, open_database
 

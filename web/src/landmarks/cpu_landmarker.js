@@ -32,6 +32,21 @@ export const MESH_MODEL_FILE = 'facemesh-attention.json';
 /** The same mesh as ONNX (webeyetrack/landmark_onnx.py): inputs and outputs named `<TF.js node>:0`. */
 export const MESH_ONNX_FILE = 'facemesh-attention.onnx';
 export const MESH_RUNTIMES = Object.freeze(['auto', 'onnx', 'tfjs']);
+
+/**
+ * How many onnxruntime-web threads the mesh gets. Threads need cross-origin isolation
+ * (SharedArrayBuffer); without it onnxruntime runs one whatever is asked. 'auto' is one thread:
+ * on 2 cores a second mesh thread competes with the tracker worker and the page
+ * (docs/tracker/landmarks_onnx.md, "Two mesh threads in the live pipeline").
+ * @param {{requested?: 'auto' | number, crossOriginIsolated?: boolean}} o
+ * @returns {{threads: number, reason: string}}
+ */
+export function chooseMeshThreads({ requested = 'auto', crossOriginIsolated = false }) {
+  if (requested === 'auto') return { threads: 1, reason: 'auto: one thread' };
+  if (!(Number.isInteger(requested) && requested >= 1 && requested <= 8)) throw new RangeError(`meshThreads must be 'auto' or an integer 1-8, got ${JSON.stringify(requested)}`);
+  if (requested > 1 && !crossOriginIsolated) return { threads: 1, reason: `requested ${requested}, but the page is not cross-origin isolated: 1 thread` };
+  return { threads: requested, reason: 'requested' };
+}
 export const DEFAULT_LANDMARK_MODEL_BASE = '/assets/landmarks/';
 
 /**
@@ -68,6 +83,8 @@ export const MESH_OUTPUT_NODES = Object.freeze({
  * @property {'auto' | 'onnx' | 'tfjs'} [meshRuntime='auto']  where the mesh runs: 'onnx' on
  *   onnxruntime-web (an error if it cannot start), 'tfjs' on TF.js, 'auto' onnx and TF.js
  *   when onnxruntime-web or the ONNX file cannot be loaded (the reason in `meshRuntimeReason`)
+ * @property {'auto' | number} [meshThreads='auto']  onnxruntime-web threads for the mesh (chooseMeshThreads);
+ *   the chosen count and why in `meshThreads` / `meshThreadsReason`
  * @property {any} [ort]  the onnxruntime-web module (else imported from `ortBase`)
  * @property {string} [ortBase]  URL folder of onnxruntime-web's ort.wasm.min.mjs and its wasm
  * @property {string | Uint8Array} [onnxModel]  the ONNX mesh (URL or bytes) [modelBase + MESH_ONNX_FILE]
@@ -125,8 +142,10 @@ export async function createCpuFaceLandmarker(options) {
     minDetectionConfidence: DETECTOR_SCORE_THRESHOLD,
     minTrackingConfidence: MESH_PRESENCE_THRESHOLD,
     meshRuntime: 'auto',
+    meshThreads: 'auto',
     ...options,
   };
+  const threadChoice = chooseMeshThreads({ requested: opts.meshThreads, crossOriginIsolated: Boolean(globalThis.crossOriginIsolated) });
   if (!MESH_RUNTIMES.includes(opts.meshRuntime)) throw new RangeError(`meshRuntime must be one of ${MESH_RUNTIMES.join(', ')}, got ${JSON.stringify(opts.meshRuntime)}`);
   const base = withSlash(opts.modelBase);
   installFastGather(tf); // the mesh's bilinear sampling: row copies instead of the wasm Gather
@@ -152,8 +171,8 @@ export async function createCpuFaceLandmarker(options) {
       if (!res.ok) throw new Error(`${src}: HTTP ${res.status} (run webeyetrack build-assets)`);
       bytes = new Uint8Array(await res.arrayBuffer());
     }
-    // one thread: a second would compete with the tracker worker and the page for 2 cores
-    if (!ort.env.wasm.numThreads) ort.env.wasm.numThreads = 1;
+    // process-wide in onnxruntime-web and read when its wasm starts: the mesh is its only user here
+    ort.env.wasm.numThreads = threadChoice.threads;
     const session = await ort.InferenceSession.create(bytes, { executionProviders: ['wasm'], graphOptimizationLevel: 'all' });
     return new OnnxMesh(ort, session);
   };
@@ -185,7 +204,8 @@ export async function createCpuFaceLandmarker(options) {
     mesh.dispose();
     throw err;
   }
-  return new CpuFaceLandmarker(tf, detector, mesh, { ...opts, meshRuntimeReason: reason });
+  const threads = mesh.runtime === 'onnx' ? threadChoice : { threads: 1, reason: 'the TF.js mesh' };
+  return new CpuFaceLandmarker(tf, detector, mesh, { ...opts, meshRuntimeReason: reason, meshThreads: threads.threads, meshThreadsReason: threads.reason });
 }
 
 /** The attention mesh on TF.js (a graph model with its shape subgraphs folded). */
@@ -241,6 +261,9 @@ export class CpuFaceLandmarker {
     /** where the mesh runs ('onnx' | 'tfjs') and why */
     this.meshRuntime = mesh.runtime;
     this.meshRuntimeReason = opts.meshRuntimeReason;
+    /** onnxruntime threads the mesh runs on (1 on TF.js) and why */
+    this.meshThreads = opts.meshThreads ?? 1;
+    this.meshThreadsReason = opts.meshThreadsReason ?? '';
     /** @type {Promise<unknown>} calls run one after the other (the tracked region is state) */
     this._queue = Promise.resolve();
     /** @type {Roi | null} region for the next frame, from this frame's landmarks */

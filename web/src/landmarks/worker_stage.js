@@ -14,6 +14,7 @@ import { createRpc } from '../rpc.js';
  * @property {string} tfjsWasmBase  TF.js wasm binaries
  * @property {string} [ortBase]  onnxruntime-web's files (the mesh's runtime)
  * @property {'auto' | 'onnx' | 'tfjs'} [meshRuntime='auto']
+ * @property {'auto' | number} [meshThreads='auto']  onnxruntime-web threads of the mesh (cross-origin isolated pages)
  */
 
 /**
@@ -28,7 +29,7 @@ export async function createWorkerLandmarkStage(opts) {
   try {
     info = await rpc.call('init', {
       modelBase: opts.landmarkModelBase, wasmBase: opts.tfjsWasmBase, backend: 'wasm',
-      ortBase: opts.ortBase, meshRuntime: opts.meshRuntime ?? 'auto',
+      ortBase: opts.ortBase, meshRuntime: opts.meshRuntime ?? 'auto', meshThreads: opts.meshThreads ?? 'auto',
     });
   } catch (err) {
     rpc.close();

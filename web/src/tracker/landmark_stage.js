@@ -41,6 +41,7 @@ import { createWorkerLandmarkStage } from '../landmarks/worker_stage.js';
  * @property {string} [tfjsWasmBase]  TF.js wasm binaries ('cpu')
  * @property {string} [ortBase]  onnxruntime-web's files: the mesh's runtime ('cpu')
  * @property {'auto' | 'onnx' | 'tfjs'} [meshRuntime='auto']  where the CPU path's mesh runs ('cpu')
+ * @property {'auto' | number} [meshThreads='auto']  onnxruntime-web threads of that mesh ('cpu')
  */
 
 /** Renderer strings of software WebGL implementations. */
@@ -100,6 +101,7 @@ export async function createLandmarkStage(opts) {
     tfjsWasmBase: opts.tfjsWasmBase ?? '/vendor/tfjs-backend-wasm/',
     ortBase: new URL(opts.ortBase ?? '/vendor/onnxruntime-web/', globalThis.location?.href).href,
     meshRuntime: opts.meshRuntime ?? 'auto',
+    meshThreads: opts.meshThreads ?? 'auto',
   });
   if (choice === 'cpu') return cpu();
   // 'auto': a CPU path that cannot start (its models or worker not deployed) falls back to

@@ -27,6 +27,8 @@ import { MESH_RUNTIMES } from '../landmarks/cpu_landmarker.js';
  * @property {string} [ortBase='/vendor/onnxruntime-web/']  onnxruntime-web's module and wasm: the CPU path's mesh ('cpu')
  * @property {'auto' | 'onnx' | 'tfjs'} [meshRuntime='auto']  where the CPU path's mesh runs: onnxruntime-web
  *   (about 40 % faster), TF.js, or onnxruntime-web with TF.js when it cannot start ('cpu')
+ * @property {'auto' | number} [meshThreads='auto']  onnxruntime-web threads of that mesh; more than 1 needs a
+ *   cross-origin isolated page (COOP/COEP, `webeyetrack serve --cross-origin-isolation`); 'auto': 1 ('cpu')
  * @property {'wasm' | 'webgl' | 'cpu'} [backend='wasm']  TF.js backend in the worker (wasm is fastest headless)
  * @property {{widthCm?: number, heightCm?: number, widthPx?: number, heightPx?: number, cameraOffsetCm?: number}} [screen]
  *   [34 x 19 cm, window.screen.width x height px (CSS px), camera 1 cm above the top edge]
@@ -62,6 +64,7 @@ export const TRACKER_DEFAULTS = Object.freeze({
   tfjsWasmBase: '/vendor/tfjs-backend-wasm/',
   ortBase: '/vendor/onnxruntime-web/',
   meshRuntime: 'auto',
+  meshThreads: 'auto',
   backend: 'wasm',
   screen: {},
   camera: { width: 640, height: 480, facingMode: 'user' },
@@ -100,6 +103,7 @@ export function resolveOptions(options = {}, display = globalThis.screen) {
   if (!['wasm', 'webgl', 'cpu'].includes(opts.backend)) throw new RangeError(`backend must be wasm, webgl or cpu, got ${opts.backend}`);
   if (!LANDMARK_CHOICES.includes(opts.landmarks)) throw new RangeError(`landmarks must be one of ${LANDMARK_CHOICES.join(', ')}, got ${opts.landmarks}`);
   if (!MESH_RUNTIMES.includes(opts.meshRuntime)) throw new RangeError(`meshRuntime must be one of ${MESH_RUNTIMES.join(', ')}, got ${opts.meshRuntime}`);
+  if (!(opts.meshThreads === 'auto' || (Number.isInteger(opts.meshThreads) && opts.meshThreads >= 1 && opts.meshThreads <= 8))) throw new RangeError(`meshThreads must be 'auto' or an integer 1-8, got ${opts.meshThreads}`);
   if (![null, true, false, 'adaptive'].includes(opts.holdInput)) throw new RangeError(`holdInput must be true, false, 'adaptive' or null, got ${opts.holdInput}`);
   for (const k of ['historyMax', 'statsWindow']) if (!(Number.isInteger(opts[k]) && opts[k] >= 1)) throw new RangeError(`${k} must be an integer >= 1, got ${opts[k]}`);
   opts.screen = {

@@ -48,6 +48,7 @@ export class WebEyeTrack {
     this.info = { ...info, landmarks: {
       where: landmarkStage.where, backend: landmarkStage.backend,
       ...(landmarkStage.info?.meshRuntime ? { meshRuntime: landmarkStage.info.meshRuntime, meshRuntimeReason: landmarkStage.info.meshRuntimeReason } : {}),
+      ...(landmarkStage.info?.meshThreads ? { meshThreads: landmarkStage.info.meshThreads, meshThreadsReason: landmarkStage.info.meshThreadsReason, isolated: landmarkStage.info.isolated } : {}),
       ...(landmarkStage.fallback ? { fallback: landmarkStage.fallback } : {}),
     } };
     this.screen = new Screen(opts.screen);

@@ -2,7 +2,8 @@
 // (landmark_worker.js, TF.js wasm) on the golden photos gives the same 478 landmarks as Python's
 // MediaPipe FaceMesh (tests/golden: static mode and tracking), and the tracker runs on either
 // landmark path ('cpu' in a worker, 'face_mesh' on WebGL on the main thread), with 'auto' picking
-// the CPU path where WebGL is software-rendered. No request leaves 127.0.0.1.
+// the CPU path where WebGL is software-rendered; served cross-origin isolated, the mesh runs on two
+// onnxruntime threads with the same landmarks. No request leaves 127.0.0.1.
 
 import assert from 'node:assert/strict';
 import { readFileSync, rmSync } from 'node:fs';
@@ -122,10 +123,10 @@ test('the tracker runs on both landmark paths; auto picks the CPU path on softwa
     return out;
   });
   // the mesh on onnxruntime-web by default (its wasm and the ONNX mesh served by our server), TF.js on request
-  const onnx = { where: 'worker', backend: 'cpu', meshRuntime: 'onnx', meshRuntimeReason: 'auto: onnxruntime-web started' };
+  const onnx = { where: 'worker', backend: 'cpu', meshRuntime: 'onnx', meshRuntimeReason: 'auto: onnxruntime-web started', meshThreads: 1, meshThreadsReason: 'auto: one thread', isolated: false };
   assert.deepEqual(r.auto.info, onnx, 'headless --disable-gpu has software WebGL: auto = cpu');
   assert.deepEqual(r.cpu.info, onnx);
-  assert.deepEqual(r.cpuTfjs.info, { where: 'worker', backend: 'cpu', meshRuntime: 'tfjs', meshRuntimeReason: 'requested' });
+  assert.deepEqual(r.cpuTfjs.info, { where: 'worker', backend: 'cpu', meshRuntime: 'tfjs', meshRuntimeReason: 'requested', meshThreads: 1, meshThreadsReason: 'the TF.js mesh', isolated: false });
   assert.deepEqual(r.face_mesh.info, { where: 'main', backend: 'face_mesh' });
   for (const k of ['cpu', 'cpuTfjs', 'face_mesh']) {
     assert.ok(r[k].withPose >= 6, `${k}: a face with head pose on most frames (${r[k].states})`);
@@ -140,4 +141,54 @@ test('the tracker runs on both landmark paths; auto picks the CPU path on softwa
   assert.deepEqual(errors.filter((e) => !/no-such-landmark-models/.test(e)), []);
   assert.deepEqual(browser.blocked, []);
   await page.close();
+});
+
+test('served cross-origin isolated: the mesh runs on 2 onnxruntime threads with the same landmarks, and the tracker tracks', { timeout: 240000 }, async () => {
+  const iso = await startServer({ isolated: true });
+  const page = await browser.context.newPage();
+  const errors = [];
+  page.on('pageerror', (e) => errors.push(String(e)));
+  page.on('console', (m) => { if (m.type() === 'error') errors.push(m.text()); });
+  try {
+    await routeTestModel(page);
+    await page.goto(`${iso.url}/api/health`);
+    const golden = JSON.parse(readFileSync(path.join(GOLDEN, 'geometry_vectors.json'), 'utf8'));
+    const c = golden.cases.find((g) => g.name === 'astronaut');
+    const rgb = [...gunzipSync(readFileSync(path.join(GOLDEN, c.image.file)))];
+    const r = await page.evaluate(async ({ rgb, width, height }) => {
+      const rgba = new Uint8ClampedArray(width * height * 4);
+      for (let i = 0; i < width * height; i++) {
+        for (let k = 0; k < 3; k++) rgba[4 * i + k] = rgb[3 * i + k];
+        rgba[4 * i + 3] = 255;
+      }
+      const { createLandmarkStage, WebEyeTrack } = await import('/static/webeyetrack.js');
+      const stage = await createLandmarkStage({ landmarks: 'cpu', meshThreads: 2 });
+      // the stage's first frame runs the detector and then the mesh, as static mode does
+      const bitmap = await createImageBitmap(new ImageData(rgba, width, height));
+      const { result } = await stage.detect(bitmap, 0);
+      const info = stage.info;
+      stage.close();
+      const tracker = await WebEyeTrack.create({ modelUrl: '/__test_model__/', landmarks: 'cpu', meshThreads: 2 });
+      const seen = [];
+      await tracker.start();
+      await new Promise((resolve) => { const off = tracker.onGaze((s) => { seen.push(s); if (seen.length >= 8) { off(); resolve(); } }); });
+      const trackerInfo = tracker.info.landmarks;
+      await tracker.dispose();
+      return { isolated: self.crossOriginIsolated, info, landmarksPx: Array.from(result.landmarksPx ?? []), trackerInfo, withPose: seen.filter((s) => s.headPose).length };
+    }, { rgb, width: c.image.width, height: c.image.height });
+    assert.equal(r.isolated, true, 'COOP + COEP from webeyetrack serve --cross-origin-isolation');
+    assert.equal(r.info.meshThreads, 2);
+    assert.equal(r.info.isolated, true);
+    assert.equal(r.info.meshRuntime, 'onnx');
+    const d = c.landmarks_px.map((p, i) => Math.hypot(r.landmarksPx[3 * i] - p[0], r.landmarksPx[3 * i + 1] - p[1]));
+    assert.ok(median(d) <= 1 && d[468] <= 0.5 && d[473] <= 0.5, `2 threads: median ${median(d).toFixed(3)} px, iris ${d[468].toFixed(3)} / ${d[473].toFixed(3)}`);
+    assert.equal(r.trackerInfo.meshThreads, 2);
+    assert.equal(r.trackerInfo.meshThreadsReason, 'requested');
+    assert.ok(r.withPose >= 6, `a face with head pose on most frames (${r.withPose} of 8)`);
+    assert.deepEqual(errors, []);
+    assert.deepEqual(browser.blocked, []);
+  } finally {
+    await page.close();
+    await iso.stop();
+  }
 });

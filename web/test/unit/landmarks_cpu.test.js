@@ -14,7 +14,7 @@ import '@tensorflow/tfjs-backend-wasm';
 import * as ort from 'onnxruntime-web/wasm';
 
 import { ssdAnchorCentres, SHORT_RANGE_ANCHORS } from '../../src/landmarks/anchors.js';
-import { castIntMatMuls, createCpuFaceLandmarker, DETECTOR_MODEL_FILE, MESH_MODEL_FILE, MESH_ONNX_FILE } from '../../src/landmarks/cpu_landmarker.js';
+import { castIntMatMuls, chooseMeshThreads, createCpuFaceLandmarker, DETECTOR_MODEL_FILE, MESH_MODEL_FILE, MESH_ONNX_FILE } from '../../src/landmarks/cpu_landmarker.js';
 import { weightedNms } from '../../src/landmarks/detector.js';
 import { REFINEMENTS } from '../../src/landmarks/refinement.js';
 import { normalizeRadians, regionToImageAffine, roiFromBox } from '../../src/landmarks/roi.js';
@@ -208,4 +208,27 @@ test('meshRuntime: auto falls back to TF.js with a reason, onnx fails clearly, a
   auto.close();
   await assert.rejects(createCpuFaceLandmarker({ tf, ort, meshRuntime: 'onnx', onnxModel: broken, ioHandlers: handlers() }), /meshRuntime "onnx": the ONNX mesh did not start/);
   await assert.rejects(createCpuFaceLandmarker({ tf, ort, meshRuntime: 'webgpu', ioHandlers: handlers() }), /meshRuntime must be one of/);
+});
+
+test('meshThreads: auto is one thread; more only when cross-origin isolated; the landmarker says what it runs', async () => {
+  assert.deepEqual(chooseMeshThreads({}), { threads: 1, reason: 'auto: one thread' });
+  assert.deepEqual(chooseMeshThreads({ requested: 2, crossOriginIsolated: true }), { threads: 2, reason: 'requested' });
+  const notIsolated = chooseMeshThreads({ requested: 2, crossOriginIsolated: false });
+  assert.equal(notIsolated.threads, 1);
+  assert.match(notIsolated.reason, /not cross-origin isolated/);
+  assert.equal(chooseMeshThreads({ requested: 1 }).threads, 1);
+  for (const bad of [0, 9, 1.5, '2', null]) assert.throws(() => chooseMeshThreads({ requested: bad }), /meshThreads must be 'auto' or an integer 1-8/);
+  const handlers = () => ({ detector: graphHandler(DETECTOR_MODEL_FILE), mesh: graphHandler(MESH_MODEL_FILE) });
+  // Node is not cross-origin isolated: 2 requested, 1 run, and onnxruntime is told so
+  const lm = await createCpuFaceLandmarker({ tf, ort, meshThreads: 2, onnxModel: onnxBytes(), ioHandlers: handlers() });
+  assert.equal(lm.meshRuntime, 'onnx');
+  assert.equal(lm.meshThreads, 1);
+  assert.match(lm.meshThreadsReason, /not cross-origin isolated/);
+  assert.equal(ort.env.wasm.numThreads, 1);
+  lm.close();
+  const onTfjs = await createCpuFaceLandmarker({ tf, ort, meshRuntime: 'tfjs', ioHandlers: handlers() });
+  assert.equal(onTfjs.meshThreads, 1);
+  assert.equal(onTfjs.meshThreadsReason, 'the TF.js mesh');
+  onTfjs.close();
+  await assert.rejects(createCpuFaceLandmarker({ tf, ort, meshThreads: 0, ioHandlers: handlers() }), /meshThreads must be/);
 });

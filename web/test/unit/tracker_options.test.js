@@ -25,5 +25,8 @@ test('unknown names and bad values are refused with the reason', () => {
   assert.throws(() => resolveOptions({ landmarks: 'tasks' }, display), /landmarks must be one of auto, face_mesh, cpu/);
   assert.throws(() => resolveOptions({ historyMax: 0 }, display), /historyMax must be an integer >= 1/);
   assert.throws(() => resolveOptions({ statsWindow: 2.5 }, display), /statsWindow must be an integer >= 1/);
+  assert.throws(() => resolveOptions({ meshThreads: 0 }, display), /meshThreads must be 'auto' or an integer 1-8/);
+  assert.throws(() => resolveOptions({ meshThreads: '2' }, display), /meshThreads must be 'auto' or an integer 1-8/);
+  assert.equal(resolveOptions({ meshThreads: 2 }, display).meshThreads, 2);
   assert.throws(() => resolveOptions({ screen: { widthCm: -1 } }, display));
 });
