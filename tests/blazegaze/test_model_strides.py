@@ -80,3 +80,45 @@ def test_every_shipped_config_loads_and_builds(path):
     from webeyetrack.training.blazegaze.model import build_models
 
     assert build_models(load_config(path).model).embedding_dim > 0
+
+
+FAST = dict(stem_stride=4, stem_kernel=4, stage_strides=[1, 2, 2, 2, 1])
+
+
+def test_stage_kernels_set_each_stage_and_a_warm_start_crops_the_centre(tmp_path):
+    """3x3 depthwise in stage 0 (issue #12: the stage's two 5x5 layers are half the encoder's time
+    in TF.js wasm); a model with 5x5 everywhere warm-starts it with the centre of each kernel."""
+    from webeyetrack.training.blazegaze.model import build_models
+    from webeyetrack.training.blazegaze.stage1 import warm_start
+
+    fast = build_models(ModelConfig(**FAST))
+    small = build_models(ModelConfig(**FAST, stage_kernels=[3, 5, 5, 5, 5]))
+    kernels = {la.name: la.kernel_size for la in small.encoder.layers if type(la).__name__ == "DepthwiseConv2D"}
+    assert kernels["s0b0_dw1"] == kernels["s0b1_dw1"] == (3, 3) and kernels["s1b0_dw1"] == (5, 5)
+    assert 0.75 < _macs(small) / _macs(fast) < 0.9
+    assert small.encoder(np.zeros((1, 128, 512, 3), np.float32)).shape == (1, 512)
+
+    rng = np.random.default_rng(0)
+    fast.train.set_weights([rng.normal(size=w.shape).astype(np.float32) for w in fast.train.get_weights()])
+    h5 = tmp_path / "fast.h5"
+    fast.train.save_weights(str(h5))
+    warm_start(small, str(h5), ModelConfig(**FAST, stage_kernels=[3, 5, 5, 5, 5]))
+    src, dst = fast.train.get_layer("s0b1_dw1").get_weights(), small.train.get_layer("s0b1_dw1").get_weights()
+    np.testing.assert_array_equal(dst[0], src[0][1:4, 1:4])  # the centre 3x3 of the 5x5
+    np.testing.assert_array_equal(dst[1], src[1])  # bias as it was
+    for name in ("stem", "s1b0_dw1", "s4b0_pw1", "head_out"):
+        for a, b in zip(fast.train.get_layer(name).get_weights(), small.train.get_layer(name).get_weights(), strict=True):
+            np.testing.assert_array_equal(a, b)
+    # a warm start that is not a crop is refused by name
+    wide = build_models(ModelConfig(**FAST, stage_channels=[32, 48, 64, 96, 96]))
+    wide.train.save_weights(str(tmp_path / "wide.h5"))
+    with pytest.raises(ValueError):
+        warm_start(small, str(tmp_path / "wide.h5"), ModelConfig(**FAST, stage_kernels=[3, 5, 5, 5, 5]))
+
+
+def test_stage_kernels_must_be_odd_and_one_per_stage():
+    from webeyetrack.training.blazegaze.config import load_config
+
+    for bad in ([3, 5], [4, 5, 5, 5, 5], [0, 5, 5, 5, 5]):
+        with pytest.raises(ValueError, match="stage_kernels"):
+            load_config(None, {"model": {"stage_kernels": bad}})

@@ -104,6 +104,15 @@ class ModelConfig:
     embedding_dropout: float = 0.0
     decoder_channels: list[int] = field(default_factory=lambda: [32, 24, 16, 16, 8])
     kernel_size: int = 5
+    #: Depthwise kernel of each stage (odd, one per stage); empty = ``kernel_size`` everywhere. Stage
+    #: 0 runs at the highest resolution: its two 5x5 depthwise convs are about half of the fast
+    #: layout's encoder time in TF.js wasm (docs/tracker/encoder_runtime.md), and 3x3 there costs
+    #: 0.3-0.45x of 5x5 per layer (issue #12). A warm start from a model with larger kernels takes
+    #: their centre (stage1.warm_start).
+    stage_kernels: list[int] = field(default_factory=list)
+
+    def kernel_of(self, stage: int) -> int:
+        return int(self.stage_kernels[stage]) if self.stage_kernels else int(self.kernel_size)
 
 
 @dataclass
@@ -340,6 +349,10 @@ def validate(cfg: Config) -> None:
         raise ValueError("model.patch_height and patch_width must be multiples of 32 (5 stride-2 stages)")
     if len(m.stage_channels) != 5 or len(m.decoder_channels) != 5:
         raise ValueError("model.stage_channels and model.decoder_channels need 5 entries each")
+    if m.stage_kernels and (len(m.stage_kernels) != len(m.stage_channels)
+                            or any(int(k) != k or k < 1 or k % 2 == 0 for k in m.stage_kernels)):
+        raise ValueError(f"model.stage_kernels needs one odd kernel size per stage ({len(m.stage_channels)}), "
+                         f"got {m.stage_kernels}")
     if not 0.0 <= m.embedding_dropout < 1.0:
         raise ValueError(f"model.embedding_dropout must be in [0, 1), got {m.embedding_dropout}")
     if cfg.maml.support_mode not in ("pose_group", "random", "best"):

@@ -110,7 +110,7 @@ def build_models(cfg: ModelConfig) -> BlazeGazeModels:
     """Build the BlazeGaze models for ``cfg`` (fresh random weights)."""
     _, keras = keras_modules()
     L = keras.layers
-    H, W, k = cfg.patch_height, cfg.patch_width, cfg.kernel_size
+    H, W = cfg.patch_height, cfg.patch_width
     patch = keras.Input((H, W, 3), name="patch")
     pose = keras.Input((head_input_dim(cfg),), name="head_pose")
 
@@ -130,6 +130,7 @@ def build_models(cfg: ModelConfig) -> BlazeGazeModels:
     for i, ch in enumerate(cfg.stage_channels):
         stride = int(cfg.stage_strides[i])
         double = i >= 3
+        k = cfg.kernel_of(i)
         x = _blaze_block(keras, x, ch, stride, k, f"s{i}b0", double)
         for j in range(1, cfg.blocks_per_stage + (1 if i == 0 else 0)):
             x = _blaze_block(keras, x, ch, 1, k, f"s{i}b{j}", double)

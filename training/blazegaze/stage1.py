@@ -14,6 +14,7 @@ shipped recipe, docs/training/task_loss/).
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import time
 from pathlib import Path
@@ -164,18 +165,45 @@ def distillation_loss(tf, emb, teacher_emb):
     return tf.reduce_mean(tf.square(emb - teacher_emb)) / scale
 
 
-def warm_start(models: BlazeGazeModels, path: str) -> None:
-    """Load the layers of the .h5 at ``path`` by name into the training model (see ``init_weights``)."""
+def warm_start(models: BlazeGazeModels, path: str, model_cfg=None) -> None:
+    """Load the layers of the .h5 at ``path`` by name into the training model (see ``init_weights``).
+
+    With ``model_cfg.stage_kernels`` set, the .h5 may come from the same layout with ``kernel_size``
+    everywhere: a depthwise kernel larger than this model's gives its centre (5x5 -> 3x3), every
+    other weight must match in shape."""
     p = Path(path)
     if not p.is_file():
         raise FileNotFoundError(f"stage1.init_weights: {p} is not a file (an .h5 of a BlazeGaze model)")
     before = [np.array(w) for w in models.encoder.get_weights()]
-    models.train.load_weights(str(p), by_name=True, skip_mismatch=False)
+    cropped = 0
+    if model_cfg is not None and model_cfg.stage_kernels:
+        source = build_models(dataclasses.replace(model_cfg, stage_kernels=[]))
+        source.train.load_weights(str(p), by_name=True, skip_mismatch=False)
+        for layer in models.train.layers:
+            src_ws = source.train.get_layer(layer.name).get_weights() if layer.weights else []
+            new_ws = []
+            for dst, src in zip(layer.get_weights(), src_ws, strict=True):
+                if dst.shape != src.shape:
+                    kh, kw = dst.shape[:2]
+                    ok = (dst.ndim == 4 and dst.shape[2:] == src.shape[2:] and src.shape[0] >= kh
+                          and (src.shape[0] - kh) % 2 == 0 and (src.shape[1] - kw) % 2 == 0)
+                    if not ok:
+                        raise ValueError(f"stage1.init_weights: {layer.name} has shape {src.shape} in {p}, "
+                                         f"{dst.shape} here, and is not a larger odd kernel to crop")
+                    oh, ow = (src.shape[0] - kh) // 2, (src.shape[1] - kw) // 2
+                    src = src[oh:oh + kh, ow:ow + kw]
+                    cropped += 1
+                new_ws.append(src)
+            if new_ws:
+                layer.set_weights(new_ws)
+    else:
+        models.train.load_weights(str(p), by_name=True, skip_mismatch=False)
     after = models.encoder.get_weights()
     loaded = sum(not np.array_equal(a, b) for a, b in zip(before, after, strict=True))
     if loaded == 0:
         raise ValueError(f"stage1.init_weights: {p} has none of the encoder's layers")
-    print(f"stage 1: warm start from {p} ({loaded} of {len(after)} encoder weight tensors loaded)")
+    print(f"stage 1: warm start from {p} ({loaded} of {len(after)} encoder weight tensors loaded"
+          f"{f', {cropped} depthwise kernels cropped to their centre' if cropped else ''})")
 
 
 def make_step_fns(models: BlazeGazeModels, cfg: Config, optimizer, teacher=None):
@@ -329,7 +357,7 @@ def train_stage1(cfg: Config, prep: Prepared | None = None, resume: bool = True)
         ckpt.restore(manager.latest_checkpoint)
         print(f"stage 1: resumed from {manager.latest_checkpoint} at epoch {int(epoch_var.numpy())}")
     elif s.init_weights:
-        warm_start(models, s.init_weights)
+        warm_start(models, s.init_weights, cfg.model)
     train_step, eval_step, eval_task_step = make_step_fns(models, cfg, optimizer, teacher)
     writer = tf.summary.create_file_writer(str(cfg.out_path / "tb" / "stage1"))
     val_idx = prep.idx["val"] if len(prep.idx["val"]) else prep.idx["train"]
