@@ -98,7 +98,8 @@ def test_export_writes_tfjs_models_and_card(run):
         assert "Lambda" not in json.dumps(mj["modelTopology"])
         for g in mj["weightsManifest"]:
             assert all((out / sub / p).exists() for p in g["paths"])
-    card = json.loads((out / "model_card.json").read_text())
+    card = json.loads((out / "model_card.json").read_text(),
+                      parse_constant=lambda c: pytest.fail(f"model_card.json holds {c}: not JSON for the browser"))
     a = card["adaptation"]
     s2 = json.loads((run["out"] / "stage2" / "summary.json").read_text())
     assert a["optimizer"] == "sgd" and a["learning_rate"] == s2["chosen"]["inner_lr"]
@@ -264,3 +265,18 @@ def test_default_model_meets_size_budget():
 def test_train_with_missing_shards_is_a_clear_error(tmp_path, capsys):
     assert main(["train", "--config", str(TINY), "--set", f"data.dirs=[{tmp_path}]"]) == 2
     assert "no manifest.json" in capsys.readouterr().err
+
+
+def test_model_card_is_strict_json_when_a_sweep_rate_diverged():
+    """A MAML sweep rate that diverges records NaN losses; the card must still be JSON that a
+    browser's JSON.parse reads (NaN -> null)."""
+    import math
+
+    from webeyetrack.training.blazegaze.export import _finite
+
+    card = {"sweep": [{"inner_lr": 0.3, "val": {"before": float("nan"), "after": math.inf}, "steps": 5}],
+            "ok": 0.12, "name": "x"}
+    clean = _finite(card)
+    assert clean == {"sweep": [{"inner_lr": 0.3, "val": {"before": None, "after": None}, "steps": 5}],
+                     "ok": 0.12, "name": "x"}
+    json.dumps(clean, allow_nan=False)  # raises on any NaN left

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import datetime as _dt
 import json
+import math
 import os
 import shutil
 import sys
@@ -26,6 +27,17 @@ from . import keras_modules
 from .config import Config
 from .model import HEAD_LAYER_NAMES, BlazeGazeModels, head_input_dim
 from .onnx_export import ONNX_ENCODER, save_onnx
+
+
+def _finite(obj):
+    """``obj`` with every non-finite float (NaN, +-inf) replaced by None (JSON null)."""
+    if isinstance(obj, float):
+        return obj if math.isfinite(obj) else None
+    if isinstance(obj, dict):
+        return {k: _finite(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_finite(v) for v in obj]
+    return obj
 
 
 def _import_tfjs_converter():
@@ -246,7 +258,8 @@ def export_run(cfg: Config, models: BlazeGazeModels | None = None, out_dir: str 
         # PoG error on held-out subjects (cm, degrees) per calibration protocol, mean and std over subjects
         "evaluation": evaluations or None,
     }
-    (out / "model_card.json").write_text(json.dumps(card, indent=2))
+    # strict JSON: the browser's JSON.parse refuses NaN (a diverged rate of the MAML sweep records one)
+    (out / "model_card.json").write_text(json.dumps(_finite(card), indent=2, allow_nan=False))
     return out
 
 

@@ -69,7 +69,7 @@ export interface CpuLandmarkerOptions {
   ioHandlers?: { detector: unknown; mesh?: unknown };
   /** where the mesh runs: onnxruntime-web ('onnx'), TF.js ('tfjs'), or onnx with TF.js when it cannot start ['auto'] */
   meshRuntime?: 'auto' | 'onnx' | 'tfjs';
-  /** onnxruntime-web threads of the mesh; more than 1 only on a cross-origin isolated page ['auto': 1] */
+  /** onnxruntime-web threads of the mesh; more than 1 only on a cross-origin isolated page ['auto': 2 there with 2+ cores, else 1] */
   meshThreads?: 'auto' | number;
   /** the onnxruntime-web module (else imported from ortBase) */
   ort?: unknown;
@@ -98,8 +98,8 @@ export declare class CpuFaceLandmarker {
   close(): void;
 }
 export declare function createCpuFaceLandmarker(options: CpuLandmarkerOptions): Promise<CpuFaceLandmarker>;
-/** onnxruntime-web threads for the mesh: 'auto' is 1; more than 1 falls back to 1 without cross-origin isolation */
-export declare function chooseMeshThreads(o: { requested?: 'auto' | number; crossOriginIsolated?: boolean }): { threads: number; reason: string };
+/** onnxruntime-web threads for the mesh: 'auto' is 2 when cross-origin isolated with 2+ cores, else 1; more than 1 falls back to 1 without isolation */
+export declare function chooseMeshThreads(o: { requested?: 'auto' | number; crossOriginIsolated?: boolean; hardwareConcurrency?: number }): { threads: number; reason: string };
 export declare const DEFAULT_LANDMARK_MODEL_BASE: string;
 export declare const DEFAULT_TASKS_WASM_BASE: string;
 
@@ -420,7 +420,7 @@ export interface TrackerOptions {
   /** the CPU path's detector and mesh models (default '/assets/landmarks/') */ landmarkModelBase?: string;
   /** onnxruntime-web's files, the CPU path's mesh runtime (default '/vendor/onnxruntime-web/') */ ortBase?: string;
   /** where the CPU path's mesh runs (default 'auto': onnxruntime-web, TF.js when it cannot start) */ meshRuntime?: 'auto' | 'onnx' | 'tfjs';
-  /** onnxruntime-web threads of that mesh (default 'auto': 1); more than 1 needs a cross-origin isolated page (webeyetrack serve --cross-origin-isolation) */ meshThreads?: 'auto' | number;
+  /** onnxruntime-web threads of that mesh (default 'auto': 2 on a cross-origin isolated page with 2+ cores, else 1); more than 1 needs such a page (webeyetrack serve --cross-origin-isolation) */ meshThreads?: 'auto' | number;
   /** every result carries the frame's features (onResult; default false) */ features?: boolean;
   /** frames over which lastTimings' latency p50 / p95 are taken (default 120) */ statsWindow?: number;
   /** hold the newest frame offered while landmarks run (FrameLoop's holdInput); null (default): 'adaptive' for the CPU landmark path, false on the main thread */ holdInput?: boolean | 'adaptive' | null;

@@ -35,14 +35,20 @@ export const MESH_RUNTIMES = Object.freeze(['auto', 'onnx', 'tfjs']);
 
 /**
  * How many onnxruntime-web threads the mesh gets. Threads need cross-origin isolation
- * (SharedArrayBuffer); without it onnxruntime runs one whatever is asked. 'auto' is one thread:
- * on 2 cores a second mesh thread competes with the tracker worker and the page
- * (docs/tracker/landmarks_onnx.md, "Two mesh threads in the live pipeline").
- * @param {{requested?: 'auto' | number, crossOriginIsolated?: boolean}} o
+ * (SharedArrayBuffer); without it onnxruntime runs one whatever is asked. 'auto': two on a
+ * cross-origin isolated page with at least 2 logical cores, else one. Measured live on 2 cores
+ * (docs/tracker/landmarks_onnx.md, "Twentieth session"): two threads without spinning gave
+ * landmarks 12.6-16.4 ms against 19.4-27.4 (medians of 4 sessions, two runs) and BlazeGaze
+ * 4.5-6.1 against 6.6-8.3 ms, for 2-4 % fewer samples per second.
+ * @param {{requested?: 'auto' | number, crossOriginIsolated?: boolean, hardwareConcurrency?: number}} o
  * @returns {{threads: number, reason: string}}
  */
-export function chooseMeshThreads({ requested = 'auto', crossOriginIsolated = false }) {
-  if (requested === 'auto') return { threads: 1, reason: 'auto: one thread' };
+export function chooseMeshThreads({ requested = 'auto', crossOriginIsolated = false, hardwareConcurrency = 1 }) {
+  if (requested === 'auto') {
+    if (!crossOriginIsolated) return { threads: 1, reason: 'auto: not cross-origin isolated, one thread' };
+    const cores = Math.max(1, Math.floor(Number(hardwareConcurrency) || 1));
+    return cores >= 2 ? { threads: 2, reason: `auto: cross-origin isolated, ${cores} logical cores` } : { threads: 1, reason: 'auto: one logical core' };
+  }
   if (!(Number.isInteger(requested) && requested >= 1 && requested <= 8)) throw new RangeError(`meshThreads must be 'auto' or an integer 1-8, got ${JSON.stringify(requested)}`);
   if (requested > 1 && !crossOriginIsolated) return { threads: 1, reason: `requested ${requested}, but the page is not cross-origin isolated: 1 thread` };
   return { threads: requested, reason: 'requested' };
@@ -145,7 +151,7 @@ export async function createCpuFaceLandmarker(options) {
     meshThreads: 'auto',
     ...options,
   };
-  const threadChoice = chooseMeshThreads({ requested: opts.meshThreads, crossOriginIsolated: Boolean(globalThis.crossOriginIsolated) });
+  const threadChoice = chooseMeshThreads({ requested: opts.meshThreads, crossOriginIsolated: Boolean(globalThis.crossOriginIsolated), hardwareConcurrency: globalThis.navigator?.hardwareConcurrency });
   if (!MESH_RUNTIMES.includes(opts.meshRuntime)) throw new RangeError(`meshRuntime must be one of ${MESH_RUNTIMES.join(', ')}, got ${JSON.stringify(opts.meshRuntime)}`);
   const base = withSlash(opts.modelBase);
   installFastGather(tf); // the mesh's bilinear sampling: row copies instead of the wasm Gather
@@ -173,7 +179,13 @@ export async function createCpuFaceLandmarker(options) {
     }
     // process-wide in onnxruntime-web and read when its wasm starts: the mesh is its only user here
     ort.env.wasm.numThreads = threadChoice.threads;
-    const session = await ort.InferenceSession.create(bytes, { executionProviders: ['wasm'], graphOptimizationLevel: 'all' });
+    // no spinning: a thread waiting for work would otherwise keep a core busy that the tracker
+    // worker needs (two spinning mesh threads kept both cores 95 % busy and made landmarks and
+    // BlazeGaze slower than one thread; without spinning both were faster)
+    const session = await ort.InferenceSession.create(bytes, {
+      executionProviders: ['wasm'], graphOptimizationLevel: 'all',
+      ...(threadChoice.threads > 1 ? { extra: { session: { intra_op: { allow_spinning: '0' } } } } : {}),
+    });
     return new OnnxMesh(ort, session);
   };
   const detectorP = load('detector', DETECTOR_MODEL_FILE, [1, DETECTOR_INPUT, DETECTOR_INPUT, 3]);

@@ -123,7 +123,7 @@ test('the tracker runs on both landmark paths; auto picks the CPU path on softwa
     return out;
   });
   // the mesh on onnxruntime-web by default (its wasm and the ONNX mesh served by our server), TF.js on request
-  const onnx = { where: 'worker', backend: 'cpu', meshRuntime: 'onnx', meshRuntimeReason: 'auto: onnxruntime-web started', meshThreads: 1, meshThreadsReason: 'auto: one thread', isolated: false };
+  const onnx = { where: 'worker', backend: 'cpu', meshRuntime: 'onnx', meshRuntimeReason: 'auto: onnxruntime-web started', meshThreads: 1, meshThreadsReason: 'auto: not cross-origin isolated, one thread', isolated: false };
   assert.deepEqual(r.auto.info, onnx, 'headless --disable-gpu has software WebGL: auto = cpu');
   assert.deepEqual(r.cpu.info, onnx);
   assert.deepEqual(r.cpuTfjs.info, { where: 'worker', backend: 'cpu', meshRuntime: 'tfjs', meshRuntimeReason: 'requested', meshThreads: 1, meshThreadsReason: 'the TF.js mesh', isolated: false });
@@ -143,7 +143,7 @@ test('the tracker runs on both landmark paths; auto picks the CPU path on softwa
   await page.close();
 });
 
-test('served cross-origin isolated: the mesh runs on 2 onnxruntime threads with the same landmarks, and the tracker tracks', { timeout: 240000 }, async () => {
+test('served cross-origin isolated: the mesh runs on 2 onnxruntime threads with the same landmarks, auto picks them, and the tracker tracks', { timeout: 240000 }, async () => {
   const iso = await startServer({ isolated: true });
   const page = await browser.context.newPage();
   const errors = [];
@@ -168,7 +168,7 @@ test('served cross-origin isolated: the mesh runs on 2 onnxruntime threads with 
       const { result } = await stage.detect(bitmap, 0);
       const info = stage.info;
       stage.close();
-      const tracker = await WebEyeTrack.create({ modelUrl: '/__test_model__/', landmarks: 'cpu', meshThreads: 2 });
+      const tracker = await WebEyeTrack.create({ modelUrl: '/__test_model__/', landmarks: 'cpu' }); // meshThreads 'auto'
       const seen = [];
       await tracker.start();
       await new Promise((resolve) => { const off = tracker.onGaze((s) => { seen.push(s); if (seen.length >= 8) { off(); resolve(); } }); });
@@ -182,8 +182,8 @@ test('served cross-origin isolated: the mesh runs on 2 onnxruntime threads with 
     assert.equal(r.info.meshRuntime, 'onnx');
     const d = c.landmarks_px.map((p, i) => Math.hypot(r.landmarksPx[3 * i] - p[0], r.landmarksPx[3 * i + 1] - p[1]));
     assert.ok(median(d) <= 1 && d[468] <= 0.5 && d[473] <= 0.5, `2 threads: median ${median(d).toFixed(3)} px, iris ${d[468].toFixed(3)} / ${d[473].toFixed(3)}`);
-    assert.equal(r.trackerInfo.meshThreads, 2);
-    assert.equal(r.trackerInfo.meshThreadsReason, 'requested');
+    assert.equal(r.trackerInfo.meshThreads, 2, `auto on an isolated page: ${r.trackerInfo.meshThreadsReason}`);
+    assert.match(r.trackerInfo.meshThreadsReason, /^auto: cross-origin isolated, \d+ logical cores$/);
     assert.ok(r.withPose >= 6, `a face with head pose on most frames (${r.withPose} of 8)`);
     assert.deepEqual(errors, []);
     assert.deepEqual(browser.blocked, []);

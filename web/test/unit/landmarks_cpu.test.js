@@ -210,8 +210,11 @@ test('meshRuntime: auto falls back to TF.js with a reason, onnx fails clearly, a
   await assert.rejects(createCpuFaceLandmarker({ tf, ort, meshRuntime: 'webgpu', ioHandlers: handlers() }), /meshRuntime must be one of/);
 });
 
-test('meshThreads: auto is one thread; more only when cross-origin isolated; the landmarker says what it runs', async () => {
-  assert.deepEqual(chooseMeshThreads({}), { threads: 1, reason: 'auto: one thread' });
+test('meshThreads: auto is two threads only when cross-origin isolated on 2+ cores; the landmarker says what it runs', async () => {
+  assert.deepEqual(chooseMeshThreads({}), { threads: 1, reason: 'auto: not cross-origin isolated, one thread' });
+  assert.deepEqual(chooseMeshThreads({ crossOriginIsolated: true, hardwareConcurrency: 2 }), { threads: 2, reason: 'auto: cross-origin isolated, 2 logical cores' });
+  assert.equal(chooseMeshThreads({ crossOriginIsolated: true, hardwareConcurrency: 1 }).threads, 1);
+  assert.equal(chooseMeshThreads({ crossOriginIsolated: false, hardwareConcurrency: 8 }).threads, 1);
   assert.deepEqual(chooseMeshThreads({ requested: 2, crossOriginIsolated: true }), { threads: 2, reason: 'requested' });
   const notIsolated = chooseMeshThreads({ requested: 2, crossOriginIsolated: false });
   assert.equal(notIsolated.threads, 1);
