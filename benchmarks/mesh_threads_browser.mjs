@@ -6,8 +6,8 @@
 // live pipeline). Prints median / p90 ms per mesh call for each.
 //
 // It answers one question for issue #12: do threads give the landmark stage the 1.5x it would need
-// to hold 20 ms in the machine's slow regime (docs/tracker/realtime.md)? The tracker itself keeps
-// one thread (cpu_landmarker.js).
+// to hold 20 ms in the machine's slow regime (docs/tracker/realtime.md)? The tracker's own choice
+// (meshThreads, cpu_landmarker.js) was then measured live: realtime_session.mjs --isolated --mesh-threads 1,2.
 //
 //   node benchmarks/mesh_threads_browser.mjs [--rounds 3] [--calls 40] [--load-ms 6]
 //        [--model webeyetrack/assets/landmarks/facemesh-attention.onnx] [--out build/bench/mesh_threads.json]
