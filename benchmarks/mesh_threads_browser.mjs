@@ -12,7 +12,8 @@
 //   node benchmarks/mesh_threads_browser.mjs [--rounds 3] [--calls 40] [--load-ms 6]
 //        [--model webeyetrack/assets/landmarks/facemesh-attention.onnx] [--out build/bench/mesh_threads.json]
 //
-// A small server here sends COOP / COEP / CORP (webeyetrack serve does not); the harness's browser
+// A small server here sends COOP / COEP / CORP (as `webeyetrack serve --cross-origin-isolation` does),
+// serving the ONNX file given; the harness's browser
 // blocks and reports every request that does not go to 127.0.0.1.
 
 import { existsSync, mkdirSync, readFileSync, writeFileSync } from 'node:fs';

@@ -55,6 +55,7 @@ import path from 'node:path';
 import { parseArgs } from 'node:util';
 
 import { build } from '../web/build.mjs';
+import { checkMeshThreads } from '../web/src/landmarks/cpu_landmarker.js';
 import { FRAME_CODE as CODE, codeReaderSource } from '../web/test/browser/frame_code.js';
 import { REPO_ROOT, launchBrowser, startServer } from '../web/test/browser/harness.js';
 import { scoreWindows, trackPython } from '../web/test/browser/session_compare.js';
@@ -87,7 +88,8 @@ if (!(nSessions >= 1 && FPS > 0 && FREE_MS > 0)) throw new Error('--sessions, --
 if (!['default', 'on', 'off', 'adaptive'].includes(args['hold-input'])) throw new Error('--hold-input must be default, on, off or adaptive');
 if (!['auto', 'onnx', 'tfjs'].includes(args['mesh-runtime'])) throw new Error('--mesh-runtime must be auto, onnx or tfjs');
 const MESH_THREADS = args['mesh-threads'].split(',').map((x) => x.trim()).filter(Boolean).map((x) => (x === 'auto' ? 'auto' : Number(x)));
-if (!MESH_THREADS.length || MESH_THREADS.some((x) => x !== 'auto' && !(Number.isInteger(x) && x >= 1 && x <= 8))) throw new Error('--mesh-threads: auto or integers 1-8, comma-separated');
+if (!MESH_THREADS.length) throw new Error('--mesh-threads: auto or integers 1-8, comma-separated');
+MESH_THREADS.forEach(checkMeshThreads);
 const SUBJECTS = args.subjects ? args.subjects.split(',').map((x) => x.trim()).filter(Boolean) : DEFAULT_SUBJECTS;
 const CLICKS_PER_DOT = 5;
 const WG_DIR = path.join(REPO_ROOT, 'node_modules', 'webgazer');

@@ -186,7 +186,7 @@ def warm_start(models: BlazeGazeModels, path: str, model_cfg=None) -> None:
                 if dst.shape != src.shape:
                     kh, kw = dst.shape[:2]
                     ok = (dst.ndim == 4 and dst.shape[2:] == src.shape[2:] and src.shape[0] >= kh
-                          and (src.shape[0] - kh) % 2 == 0 and (src.shape[1] - kw) % 2 == 0)
+                          and src.shape[1] >= kw and (src.shape[0] - kh) % 2 == 0 and (src.shape[1] - kw) % 2 == 0)
                     if not ok:
                         raise ValueError(f"stage1.init_weights: {layer.name} has shape {src.shape} in {p}, "
                                          f"{dst.shape} here, and is not a larger odd kernel to crop")

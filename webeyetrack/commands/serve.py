@@ -54,7 +54,7 @@ def run(args: argparse.Namespace) -> int:
 
     if args.data_dir:
         os.environ["WEBEYETRACK_DATA_DIR"] = args.data_dir
-    if getattr(args, "cross_origin_isolation", None):
+    if args.cross_origin_isolation:
         os.environ["WEBEYETRACK_CROSS_ORIGIN_ISOLATION"] = "1"
     from webeyetrack.server.app import create_app
     from webeyetrack.server.cli import database_errors, load_settings, open_database

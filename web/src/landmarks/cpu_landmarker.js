@@ -33,6 +33,27 @@ export const MESH_MODEL_FILE = 'facemesh-attention.json';
 export const MESH_ONNX_FILE = 'facemesh-attention.onnx';
 export const MESH_RUNTIMES = Object.freeze(['auto', 'onnx', 'tfjs']);
 
+export const DEFAULT_LANDMARK_MODEL_BASE = '/assets/landmarks/';
+
+/**
+ * Output node of the attention mesh graph model for each raw output (identified against
+ * Python's FaceMesh on the golden images; see web/test/unit/landmarks_cpu.test.js).
+ */
+export const MESH_OUTPUT_NODES = Object.freeze({
+  faceFlag: 'Identity',
+  mesh: 'Identity_4',
+  lips: 'Identity_3',
+  leftEye: 'Identity_1',
+  rightEye: 'Identity_5',
+  leftIris: 'Identity_2',
+  rightIris: 'Identity_6',
+});
+
+/** Throws a RangeError unless ``value`` is a meshThreads option: 'auto' or an integer 1-8. */
+export function checkMeshThreads(value) {
+  if (!(value === 'auto' || (Number.isInteger(value) && value >= 1 && value <= 8))) throw new RangeError(`meshThreads must be 'auto' or an integer 1-8, got ${JSON.stringify(value)}`);
+}
+
 /**
  * How many onnxruntime-web threads the mesh gets. Threads need cross-origin isolation
  * (SharedArrayBuffer); without it onnxruntime runs one whatever is asked. 'auto': two on a
@@ -49,25 +70,10 @@ export function chooseMeshThreads({ requested = 'auto', crossOriginIsolated = fa
     const cores = Math.max(1, Math.floor(Number(hardwareConcurrency) || 1));
     return cores >= 2 ? { threads: 2, reason: `auto: cross-origin isolated, ${cores} logical cores` } : { threads: 1, reason: 'auto: one logical core' };
   }
-  if (!(Number.isInteger(requested) && requested >= 1 && requested <= 8)) throw new RangeError(`meshThreads must be 'auto' or an integer 1-8, got ${JSON.stringify(requested)}`);
+  checkMeshThreads(requested);
   if (requested > 1 && !crossOriginIsolated) return { threads: 1, reason: `requested ${requested}, but the page is not cross-origin isolated: 1 thread` };
   return { threads: requested, reason: 'requested' };
 }
-export const DEFAULT_LANDMARK_MODEL_BASE = '/assets/landmarks/';
-
-/**
- * Output node of the attention mesh graph model for each raw output (identified against
- * Python's FaceMesh on the golden images; see web/test/unit/landmarks_cpu.test.js).
- */
-export const MESH_OUTPUT_NODES = Object.freeze({
-  faceFlag: 'Identity',
-  mesh: 'Identity_4',
-  lips: 'Identity_3',
-  leftEye: 'Identity_1',
-  rightEye: 'Identity_5',
-  leftIris: 'Identity_2',
-  rightIris: 'Identity_6',
-});
 
 /**
  * @typedef {import('../geometry/eye_patch.js').RGBImage} RGBImage

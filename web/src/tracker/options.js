@@ -7,7 +7,7 @@ import { Screen } from '../geometry/screen.js';
 import { ASSET_LAYOUT, assetUrls } from '../assets.js';
 import { DEFAULT_FACE_MESH_BASE } from '../landmarks.js';
 import { LANDMARK_CHOICES } from './landmark_stage.js';
-import { MESH_RUNTIMES } from '../landmarks/cpu_landmarker.js';
+import { checkMeshThreads, MESH_RUNTIMES } from '../landmarks/cpu_landmarker.js';
 
 /**
  * @typedef {Object} TrackerOptions  every field optional; defaults in brackets
@@ -104,7 +104,7 @@ export function resolveOptions(options = {}, display = globalThis.screen) {
   if (!['wasm', 'webgl', 'cpu'].includes(opts.backend)) throw new RangeError(`backend must be wasm, webgl or cpu, got ${opts.backend}`);
   if (!LANDMARK_CHOICES.includes(opts.landmarks)) throw new RangeError(`landmarks must be one of ${LANDMARK_CHOICES.join(', ')}, got ${opts.landmarks}`);
   if (!MESH_RUNTIMES.includes(opts.meshRuntime)) throw new RangeError(`meshRuntime must be one of ${MESH_RUNTIMES.join(', ')}, got ${opts.meshRuntime}`);
-  if (!(opts.meshThreads === 'auto' || (Number.isInteger(opts.meshThreads) && opts.meshThreads >= 1 && opts.meshThreads <= 8))) throw new RangeError(`meshThreads must be 'auto' or an integer 1-8, got ${opts.meshThreads}`);
+  checkMeshThreads(opts.meshThreads);
   if (![null, true, false, 'adaptive'].includes(opts.holdInput)) throw new RangeError(`holdInput must be true, false, 'adaptive' or null, got ${opts.holdInput}`);
   for (const k of ['historyMax', 'statsWindow']) if (!(Number.isInteger(opts[k]) && opts[k] >= 1)) throw new RangeError(`${k} must be an integer >= 1, got ${opts[k]}`);
   opts.screen = {
