@@ -123,9 +123,19 @@ def test_training_on_tasks_logs_the_calibrated_loss_and_its_weight_acts(toy):
     assert main(["train", "--config", str(TINY), *sets, "--stage", "1"]) == 0
     h = json.loads((base / "readout" / "stage1" / "summary.json").read_text())["history"][0]
     assert np.isfinite(h["train"]["task"]) and np.isfinite(h["val"]["task"])
-    # same batches and start: the total differs by the weighted task term only at the first step,
-    # so the weighted run's logged total is the larger one
-    assert hist["task"]["train"]["loss"] > hist["control"]["train"]["loss"]
+    # the optimised total is the weighted sum of the logged terms, the task term with its weight
+    # (an identity of every step, so of the epoch means, whatever path CPU TensorFlow's
+    # nondeterministic sums take; comparing the two runs' totals was such a path and flaked)
+    from webeyetrack.training.blazegaze.config import load_config
+
+    s1 = load_config(TINY).stage1
+    for name, beta in (("control", 0.0), ("task", 5.0)):
+        t = hist[name]["train"]
+        base_terms = (s1.beta_reconstruction * t["recon"] + s1.beta_gaze * t["gaze"]
+                      + s1.beta_consistency * t["consistency"])
+        assert t["loss"] == pytest.approx(base_terms + beta * t["task"], rel=1e-3)
+    # and the task term is a visible part of the weighted run's total
+    assert 5.0 * hist["task"]["train"]["task"] > 0.01 * hist["task"]["train"]["loss"]
 
 
 def test_the_task_loss_needs_task_batches_and_a_correction(toy, capsys):
