@@ -5,11 +5,12 @@
 //   node benchmarks/realtime_session.mjs [--sessions 2] [--subjects astronaut-v161,grace_hopper-v173]
 //        [--model models_tfjs/blazegaze] [--landmarks auto|cpu|face_mesh] [--fps 30] [--no-webgazer]
 //        [--no-python] [--hold-input default|on|off|adaptive] [--mesh-runtime auto|onnx|tfjs]
-//        [--isolated] [--mesh-threads auto|N|1,2] [--out build/bench/realtime_session.json]
+//        [--isolation auto|on|off] [--mesh-threads auto|N|1,2] [--out build/bench/realtime_session.json]
 //
-// --isolated serves the pages cross-origin isolated (`webeyetrack serve --cross-origin-isolation`:
-// COOP/COEP), which onnxruntime-web's threads need; --mesh-threads sets the tracker's meshThreads
-// option (the mesh's onnxruntime threads).
+// --isolation is the server's `--cross-origin-isolation` (default auto, the server's own default:
+// the benchmark's page is isolated, COOP/COEP, which onnxruntime-web's threads need; `off` measures
+// a page that is not; --isolated means on); --mesh-threads sets the tracker's meshThreads option
+// (the mesh's onnxruntime threads; auto takes 2 on an isolated page).
 //
 // ARMS. --model and --mesh-threads take comma-separated lists (--model A,B; --mesh-threads 1,2):
 // every session runs our tracker once per combination, back to back in the same browser, the
@@ -74,6 +75,7 @@ const { values: args } = parseArgs({
     'hold-input': { type: 'string', default: 'default' },
     'mesh-runtime': { type: 'string', default: 'auto' },
     'mesh-threads': { type: 'string', default: 'auto' },
+    isolation: { type: 'string', default: 'auto' },
     isolated: { type: 'boolean', default: false },
     'free-ms': { type: 'string', default: '12000' },
     'no-webgazer': { type: 'boolean', default: false },
@@ -280,7 +282,8 @@ const median = (a) => { const v = a.filter(Number.isFinite).sort((x, y) => x - y
 
 await build();
 const sessions = Array.from({ length: nSessions }, (_, i) => prepareSession(i));
-const server = await startServer({ isolated: args.isolated });
+if (!['auto', 'on', 'off'].includes(args.isolation)) throw new Error(`--isolation must be auto, on or off, not ${args.isolation}`);
+const server = await startServer({ isolation: args.isolated ? 'on' : args.isolation });
 const results = [];
 try {
   for (const [si, s] of sessions.entries()) {

@@ -260,6 +260,12 @@ class PublicStudy(BaseModel):
     calibration: CalibrationSettings
     url_params: list[str] = Field(default_factory=list, description="URL parameters the page sends at session start")
     recording: PublicRecording = Field(default_factory=PublicRecording)
+    isolated_page: bool = Field(
+        default=False,
+        description="the participant page may reload itself cross-origin isolated (/study/?isolate=1, so "
+                    "that the tracker runs wasm threads): the server isolates pages (cross_origin_isolation "
+                    "'auto' or 'on') and every stimulus of the study is served by this server",
+    )
 
 
 class DeviceInfo(StrictModel):
@@ -271,6 +277,8 @@ class DeviceInfo(StrictModel):
     camera_label: str = Field(default="", max_length=200, description="camera name only, never an image")
     camera_width_px: int | None = Field(default=None, ge=0, le=16384)
     camera_height_px: int | None = Field(default=None, ge=0, le=16384)
+    cross_origin_isolated: bool | None = Field(
+        default=None, description="the page was cross-origin isolated (the tracker could run wasm threads)")
 
 
 class ScreenInfo(StrictModel):

@@ -348,15 +348,25 @@ ISOLATION_HEADERS = (
 )
 
 
+#: What a response that must stay out of isolation sends under ``cross_origin_isolation: auto`` (the
+#: participant page of a study with stimuli from elsewhere): the middleware adds no header a response
+#: already carries.
+NOT_ISOLATED_HEADERS = {"Cross-Origin-Opener-Policy": "unsafe-none", "Cross-Origin-Embedder-Policy": "unsafe-none"}
+
+
 class SecurityHeaders:
     """ASGI middleware: ``nosniff`` and ``DENY`` framing on every response, plus a ``Server-Timing``
-    header with the time the app spent on the request (ms; the load test reads it). With
-    ``isolate`` (setting ``cross_origin_isolation``) also :data:`ISOLATION_HEADERS`, so that the
-    server's pages and workers are cross-origin isolated and may use wasm threads."""
+    header with the time the app spent on the request (ms; the load test reads it). With ``isolate``
+    'on' or 'auto' (setting ``cross_origin_isolation``) also :data:`ISOLATION_HEADERS` on every
+    response that does not send its own (:data:`NOT_ISOLATED_HEADERS`), so that the server's pages and
+    workers are cross-origin isolated and may use wasm threads."""
 
-    def __init__(self, app: ASGIApp, isolate: bool = False):
+    def __init__(self, app: ASGIApp, isolate: str | bool = "off"):
         self.app = app
-        self.isolate = isolate
+        mode = {True: "on", False: "off"}.get(isolate, isolate) if isinstance(isolate, bool) else isolate
+        if mode not in ("auto", "on", "off"):
+            raise ValueError(f"isolate must be 'auto', 'on' or 'off', not {isolate!r}")
+        self.isolate = mode != "off"
 
     async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
         if scope["type"] != "http":

@@ -31,12 +31,15 @@ class Settings(BaseSettings):
         default_factory=list,
         description="extra origins allowed by CORS; empty = only the server's own origin (no CORS headers)",
     )
-    cross_origin_isolation: bool = Field(
-        default=False,
-        description="send COOP same-origin / COEP require-corp on every response (and CORP cross-origin, so "
-                    "that isolated pages elsewhere may load the assets): pages become cross-origin isolated, "
-                    "which wasm threads need (the tracker's meshThreads); every resource a page loads must "
-                    "then come from this server or send CORP itself",
+    cross_origin_isolation: Literal["auto", "on", "off"] = Field(
+        default="auto",
+        description="COOP same-origin / COEP require-corp, which make pages cross-origin isolated so that "
+                    "the tracker may run wasm threads (meshThreads 'auto' takes 2). 'auto': on every "
+                    "response except the participant page, which asks for it (/study/?isolate=1) only for a "
+                    "study whose stimuli all come from this server (a URL stimulus from elsewhere would be "
+                    "blocked under COEP). 'on': every response, the participant page too. 'off': none. "
+                    "Isolated responses also send CORP cross-origin, so that isolated pages elsewhere may "
+                    "load the assets. 1/true and 0/false mean on and off",
     )
     public_base_url: str | None = Field(default=None, description="base URL printed in participant links")
     run_migrations: bool = Field(default=True, description="apply Alembic migrations at startup")
@@ -71,6 +74,16 @@ class Settings(BaseSettings):
         description="addresses or networks (CIDR) of reverse proxies whose X-Forwarded-For is believed; "
                     "empty = none: the client address is the TCP peer's, whatever the headers say",
     )
+
+    @field_validator("cross_origin_isolation", mode="before")
+    @classmethod
+    def _isolation_words(cls, v):
+        if isinstance(v, bool):
+            return "on" if v else "off"
+        if isinstance(v, str):
+            w = v.strip().lower()
+            return {"1": "on", "true": "on", "yes": "on", "0": "off", "false": "off", "no": "off"}.get(w, w)
+        return v
 
     @field_validator("trusted_proxies")
     @classmethod

@@ -3,8 +3,9 @@
 
 from __future__ import annotations
 
-from fastapi import APIRouter
+from fastapi import APIRouter, Request
 from fastapi.responses import FileResponse, JSONResponse, RedirectResponse
+from webeyetrack.server.security import NOT_ISOLATED_HEADERS
 
 from webeyetrack import paths
 
@@ -23,11 +24,23 @@ HEADERS = {"Content-Security-Policy": CSP, "Cache-Control": "no-store", "Referre
            "Permissions-Policy": "camera=(self), microphone=()"}
 
 
-def _page(name: str):
+def _page(name: str, request: Request | None = None):
     page = STUDY_PAGES / name
     if not page.exists():
         return JSONResponse({"detail": f"study page missing: {page}"}, 404)
-    return FileResponse(page, media_type="text/html", headers=HEADERS)
+    headers = HEADERS
+    if (name == "participant.html" and request is not None
+            and request.app.state.settings.cross_origin_isolation == "auto" and not participant_page_isolated(request)):
+        headers = {**HEADERS, **NOT_ISOLATED_HEADERS}
+    return FileResponse(page, media_type="text/html", headers=headers)
+
+
+def participant_page_isolated(request: Request) -> bool:
+    """Whether this load of the participant page is cross-origin isolated. Under ``auto`` only when the
+    page asks (``?isolate=1``): it does so, by reloading itself, for a study whose stimuli all come from
+    this server (``PublicStudy.isolated_page``), since COEP would block a URL stimulus from elsewhere."""
+    mode = request.app.state.settings.cross_origin_isolation
+    return mode == "on" or (mode == "auto" and request.query_params.get("isolate") == "1")
 
 
 @router.api_route("/study", methods=["GET", "HEAD"])
@@ -36,8 +49,8 @@ def study_redirect():
 
 
 @router.api_route("/study/", methods=["GET", "HEAD"])
-def participant_page():
-    return _page("participant.html")
+def participant_page(request: Request):
+    return _page("participant.html", request)
 
 
 @router.api_route("/study/researcher", methods=["GET", "HEAD"])
@@ -46,8 +59,8 @@ def researcher_page():
 
 
 @router.api_route("/static/study/{name}.html", methods=["GET", "HEAD"])
-def study_page_as_static(name: str):
+def study_page_as_static(name: str, request: Request):
     """The same pages under their static URL keep their CSP (the static mount would serve them bare)."""
     if name not in {p.stem for p in STUDY_PAGES.glob("*.html")}:
         return JSONResponse({"detail": "Not Found"}, 404)
-    return _page(f"{name}.html")
+    return _page(f"{name}.html", request)

@@ -45,12 +45,14 @@ def _link(s, token: str) -> models.ParticipantLink:
     return link
 
 
-def _public(study: models.Study) -> schemas.PublicStudy:
+def _public(study: models.Study, isolation: str = "off") -> schemas.PublicStudy:
+    own_stimuli = all(st.kind != "url" for st in study.stimuli)  # no URL stimulus from elsewhere
     return schemas.PublicStudy(name=study.name, description=study.description, consent_text=study.consent_text,
                                screen=schemas.ScreenSettings(**study.screen),
                                calibration=schemas.CalibrationSettings(**study.calibration),
                                url_params=recruitment(study).url_params,
-                               recording=_public_recording(study))
+                               recording=_public_recording(study),
+                               isolated_page=isolation != "off" and own_stimuli)
 
 
 def _public_recording(study: models.Study) -> schemas.PublicRecording:
@@ -66,7 +68,7 @@ def study_for_link(body: schemas.LinkToken, db: DB, request: Request):
         raise HTTPException(429, "too many requests", headers={"Retry-After": "5"})
     with db.read() as s:
         link = _link(s, body.link_token)
-        return _public(s.get(models.Study, link.study_id))
+        return _public(s.get(models.Study, link.study_id), request.app.state.settings.cross_origin_isolation)
 
 
 @router.post("/sessions", response_model=schemas.SessionCreated, status_code=201)
@@ -92,7 +94,8 @@ def start_session(body: schemas.SessionCreate, db: DB, request: Request):
             study_id=study.id, link_id=link.id, token_hash=hash_token(token), device=body.device.model_dump(),
             screen=body.screen.model_dump(), gaze_source=body.gaze_source, url_params=kept,
         ))
-        return schemas.SessionCreated(session_token=token, study=_public(study),
+        return schemas.SessionCreated(session_token=token,
+                                      study=_public(study, request.app.state.settings.cross_origin_isolation),
                                       stimuli=[stimulus_out(x) for x in study.stimuli],
                                       completion_url=schemas.fill_redirect(rec.completion_url, kept),
                                       abort_url=schemas.fill_redirect(rec.abort_url, kept))

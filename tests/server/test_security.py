@@ -251,24 +251,76 @@ def test_session_deleted_behind_the_cache_answers_410(env):
     assert env.client.post("/api/participant/session/batches", json=batch(2), headers=bearer(tok)).status_code == 401
 
 
-def test_cross_origin_isolation_is_opt_in_and_covers_every_response(env, tmp_path):
+def _isolation(r) -> tuple[str | None, str | None]:
+    return r.headers.get("cross-origin-opener-policy"), r.headers.get("cross-origin-embedder-policy")
+
+
+ISOLATED = ("same-origin", "require-corp")
+
+
+def test_cross_origin_isolation_auto_covers_every_response_but_a_participant_page_that_did_not_ask(env, tmp_path):
     from tests.server.conftest import Env
 
-    for path in ("/api/health", "/", "/no/such/page"):
+    assert env.settings.cross_origin_isolation == "auto"  # the default
+    for path in ("/api/health", "/", "/no/such/page", "/study/researcher", "/study/?isolate=1",
+                 "/static/study/participant.html?isolate=1"):
         r = env.client.get(path)
-        assert "cross-origin-opener-policy" not in r.headers, path
-        assert "cross-origin-embedder-policy" not in r.headers, path
-
-    e = Env(Settings(data_dir=tmp_path / "iso", cross_origin_isolation=True))
-    for path in ("/api/health", "/", "/no/such/page"):
-        r = e.client.get(path)
-        assert r.headers["cross-origin-opener-policy"] == "same-origin", path
-        assert r.headers["cross-origin-embedder-policy"] == "require-corp", path
+        assert _isolation(r) == ISOLATED, path
         assert r.headers["cross-origin-resource-policy"] == "cross-origin", path
         assert r.headers["x-content-type-options"] == "nosniff", path
-    r = e.client.post("/api/participant/sessions", json={"link_token": "nope"})  # errors carry them too
-    assert r.status_code == 422 and r.headers["cross-origin-embedder-policy"] == "require-corp"
-    e.app.state.db.dispose()
+    r = env.client.post("/api/participant/sessions", json={"link_token": "nope"})  # errors carry them too
+    assert r.status_code == 422 and _isolation(r) == ISOLATED
+    # the participant page stays out unless it asks: a URL stimulus from elsewhere would be blocked
+    for path in ("/study/", "/study/?isolate=0", "/static/study/participant.html"):
+        r = env.client.get(path)
+        assert r.status_code == 200 and _isolation(r) == ("unsafe-none", "unsafe-none"), path
+
+    on = Env(Settings(data_dir=tmp_path / "on", cross_origin_isolation="on"))
+    for path in ("/api/health", "/", "/study/", "/static/study/participant.html"):
+        assert _isolation(on.client.get(path)) == ISOLATED, path
+    on.app.state.db.dispose()
+    off = Env(Settings(data_dir=tmp_path / "off", cross_origin_isolation="off"))
+    for path in ("/api/health", "/", "/study/", "/study/?isolate=1"):
+        r = off.client.get(path)
+        assert _isolation(r) == (None, None) and "cross-origin-resource-policy" not in r.headers, path
+    off.app.state.db.dispose()
+
+
+def test_the_participant_page_is_told_to_isolate_only_when_every_stimulus_is_served_here(env, tmp_path):
+    import io
+
+    from PIL import Image
+
+    from tests.server.conftest import Env
+
+    def isolated_page(e, token):
+        r = e.client.post("/api/participant/study", json={"link_token": token})
+        assert r.status_code == 200, r.text
+        return r.json()["isolated_page"]
+
+    study = env.study()
+    token = env.link(study["id"])["token"]
+    assert isolated_page(env, token) is True  # no stimuli
+    buf = io.BytesIO()
+    Image.new("RGB", (32, 24), "red").save(buf, "PNG")
+    r = env.client.post(f"/api/studies/{study['id']}/stimuli/upload", data={"name": "img"},
+                        files={"image": ("a.png", buf.getvalue(), "image/png")}, headers=env.auth)
+    assert r.status_code == 201, r.text
+    assert isolated_page(env, token) is True  # an uploaded image is fetched from our API
+    r = env.client.post(f"/api/studies/{study['id']}/stimuli", json={"name": "site", "url": "https://example.org/"},
+                        headers=env.auth)
+    assert r.status_code == 201, r.text
+    assert isolated_page(env, token) is False  # COEP would block it
+    # the session answer says the same
+    r = env.client.post("/api/participant/sessions", json={
+        "link_token": token, "consent": True, "device": {"user_agent": "pytest"},
+        "screen": {"width_px": 1600, "height_px": 900}})
+    assert r.status_code == 201 and r.json()["study"]["isolated_page"] is False
+
+    off = Env(Settings(data_dir=tmp_path / "off", cross_origin_isolation="off"))
+    s2 = off.study()
+    assert isolated_page(off, off.link(s2["id"])["token"]) is False  # the server would not isolate it
+    off.app.state.db.dispose()
 
 
 def test_serve_flag_sets_cross_origin_isolation(monkeypatch):
@@ -278,8 +330,16 @@ def test_serve_flag_sets_cross_origin_isolation(monkeypatch):
 
     parser = argparse.ArgumentParser()
     serve.register(parser.add_subparsers())
-    args = parser.parse_args(["serve", "--cross-origin-isolation"])
-    assert args.cross_origin_isolation is True
-    assert parser.parse_args(["serve"]).cross_origin_isolation is None
-    monkeypatch.setenv("WEBEYETRACK_CROSS_ORIGIN_ISOLATION", "1")
-    assert Settings().cross_origin_isolation is True
+    assert parser.parse_args(["serve", "--cross-origin-isolation"]).cross_origin_isolation == "on"
+    assert parser.parse_args(["serve", "--cross-origin-isolation", "auto"]).cross_origin_isolation == "auto"
+    assert parser.parse_args(["serve", "--no-cross-origin-isolation"]).cross_origin_isolation == "off"
+    assert parser.parse_args(["serve"]).cross_origin_isolation is None  # the setting's default: auto
+    with pytest.raises(SystemExit):
+        parser.parse_args(["serve", "--cross-origin-isolation", "maybe"])
+    assert Settings().cross_origin_isolation == "auto"
+    for word, mode in (("1", "on"), ("true", "on"), ("0", "off"), ("off", "off"), ("auto", "auto")):
+        monkeypatch.setenv("WEBEYETRACK_CROSS_ORIGIN_ISOLATION", word)
+        assert Settings().cross_origin_isolation == mode, word
+    monkeypatch.setenv("WEBEYETRACK_CROSS_ORIGIN_ISOLATION", "maybe")
+    with pytest.raises(ValueError, match="auto"):
+        Settings()

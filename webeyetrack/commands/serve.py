@@ -38,9 +38,13 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--data-dir", default=None, help="where the SQLite database and uploads live")
     p.add_argument("--workers", type=_workers, default=1,
                    help="server processes (default 1); more than 1 needs PostgreSQL (DATABASE_URL)")
-    p.add_argument("--cross-origin-isolation", action="store_true", default=None,
-                   help="send COOP/COEP so that pages are cross-origin isolated (wasm threads for the tracker's "
-                        "meshThreads); same as WEBEYETRACK_CROSS_ORIGIN_ISOLATION=1")
+    p.add_argument("--cross-origin-isolation", nargs="?", const="on", default=None, choices=("auto", "on", "off"),
+                   help="COOP/COEP, so that pages are cross-origin isolated and the tracker runs wasm threads "
+                        "(meshThreads): 'auto' (the default) isolates every page but the participant page of "
+                        "a study with stimuli from elsewhere; the bare flag means 'on' (every page); 'off' "
+                        "none. Same as WEBEYETRACK_CROSS_ORIGIN_ISOLATION")
+    p.add_argument("--no-cross-origin-isolation", dest="cross_origin_isolation", action="store_const", const="off",
+                   help="same as --cross-origin-isolation off")
     p.add_argument("--log-level", default="info")
     p.set_defaults(func=run)
 
@@ -55,7 +59,7 @@ def run(args: argparse.Namespace) -> int:
     if args.data_dir:
         os.environ["WEBEYETRACK_DATA_DIR"] = args.data_dir
     if args.cross_origin_isolation:
-        os.environ["WEBEYETRACK_CROSS_ORIGIN_ISOLATION"] = "1"
+        os.environ["WEBEYETRACK_CROSS_ORIGIN_ISOLATION"] = args.cross_origin_isolation
     from webeyetrack.server.app import create_app
     from webeyetrack.server.cli import database_errors, load_settings, open_database
 

@@ -134,6 +134,15 @@ async function main() {
   } catch (e) {
     return fail(e.status === 404 ? 'This link is not valid (any more).' : `Could not load the study: ${e.message}`);
   }
+  // A study whose stimuli all come from this server runs the page cross-origin isolated, so that the
+  // tracker may use wasm threads (two landmark mesh threads): the server isolates the page only when
+  // it asks (?isolate=1), since COEP would block a URL stimulus from elsewhere. The token goes along
+  // in the #fragment, as it came.
+  if (study.isolated_page && !globalThis.crossOriginIsolated && params.get('isolate') !== '1') {
+    params.set('isolate', '1');
+    location.replace(`${location.pathname}?${params}#${linkToken}`);
+    return;
+  }
   $('study-name').textContent = study.name;
   $('study-description').textContent = study.description;
   $('consent-text').textContent = study.consent_text;
@@ -210,6 +219,7 @@ async function main() {
         language: (navigator.language || '').slice(0, 50), hardware_concurrency: navigator.hardwareConcurrency ?? null,
         device_pixel_ratio: devicePixelRatio, camera_label: (stream?.getVideoTracks()[0]?.label ?? '').slice(0, 200),
         camera_width_px: track.width ?? null, camera_height_px: track.height ?? null,
+        cross_origin_isolated: Boolean(globalThis.crossOriginIsolated),
       },
       screen: { width_px: innerWidth, height_px: innerHeight,
         ...(screenCm ? { width_cm: screenCm.widthCm, height_cm: screenCm.heightCm } : {}) },

@@ -91,6 +91,7 @@ class StudyUpload {
         user_agent: navigator.userAgent.slice(0, 500), language: (navigator.language || '').slice(0, 50),
         hardware_concurrency: navigator.hardwareConcurrency ?? null, device_pixel_ratio: globalThis.devicePixelRatio || null,
         camera_label: (track?.label || '').slice(0, 200), camera_width_px: video?.videoWidth || null, camera_height_px: video?.videoHeight || null,
+        cross_origin_isolated: Boolean(globalThis.crossOriginIsolated),
       },
       screen: { width_px: innerWidth, height_px: innerHeight, width_cm: s.widthCm * (innerWidth / s.widthPx), height_cm: s.heightCm * (innerHeight / s.heightPx) },
       url_params: Object.fromEntries(new URLSearchParams(location.search)),

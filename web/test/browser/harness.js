@@ -55,15 +55,16 @@ export function makeFakeWebcam(out, extraArgs = []) {
 /**
  * Start `.venv/bin/webeyetrack serve` on a free port and wait for /api/health.
  * `dataDir` is its data directory (e.g. for `webeyetrack admin --data-dir DIR create-researcher`).
- * `isolated`: serve with --cross-origin-isolation (COOP/COEP: pages may use wasm threads).
+ * `isolation`: the server's --cross-origin-isolation, 'auto' (its default: every page isolated but the
+ * participant page of a study with stimuli from elsewhere), 'on' or 'off'; `isolated: true` means 'on'.
  * @returns {Promise<{url: string, dataDir: string, stop: () => Promise<void>}>}
  */
-export async function startServer({ timeoutMs = 40000, isolated = false } = {}) {
+export async function startServer({ timeoutMs = 40000, isolated = false, isolation = isolated ? 'on' : 'auto' } = {}) {
   const port = await freePort();
   const dataDir = tempDir('webeyetrack-serve-');
   const exe = path.join(VENV_BIN, 'webeyetrack');
   if (!existsSync(exe)) throw new Error(`${exe} is missing: run scripts/install.sh`);
-  const proc = spawn(exe, ['serve', '--host', '127.0.0.1', '--port', String(port), '--data-dir', dataDir, '--log-level', 'warning', ...(isolated ? ['--cross-origin-isolation'] : [])], {
+  const proc = spawn(exe, ['serve', '--host', '127.0.0.1', '--port', String(port), '--data-dir', dataDir, '--log-level', 'warning', '--cross-origin-isolation', isolation], {
     cwd: REPO_ROOT,
     stdio: ['ignore', 'inherit', 'inherit'],
   });

@@ -2,8 +2,10 @@
 // (landmark_worker.js, TF.js wasm) on the golden photos gives the same 478 landmarks as Python's
 // MediaPipe FaceMesh (tests/golden: static mode and tracking), and the tracker runs on either
 // landmark path ('cpu' in a worker, 'face_mesh' on WebGL on the main thread), with 'auto' picking
-// the CPU path where WebGL is software-rendered; served cross-origin isolated, the mesh runs on two
-// onnxruntime threads with the same landmarks. No request leaves 127.0.0.1.
+// the CPU path where WebGL is software-rendered. Served without isolation (--cross-origin-isolation
+// off) the mesh runs one onnxruntime thread; served as the server's default (auto: every page but a
+// participant page with stimuli from elsewhere is cross-origin isolated) it runs two, with the same
+// landmarks. No request leaves 127.0.0.1.
 
 import assert from 'node:assert/strict';
 import { readFileSync, rmSync } from 'node:fs';
@@ -21,7 +23,7 @@ before(async () => {
   await build();
   clipDir = tempDir('webeyetrack-lmk-');
   const clip = makeFakeWebcam(path.join(clipDir, 'astronaut.y4m'), ['--frames', '30']);
-  server = await startServer();
+  server = await startServer({ isolation: 'off' });
   browser = await launchBrowser({ fakeVideo: clip });
 });
 
@@ -143,8 +145,8 @@ test('the tracker runs on both landmark paths; auto picks the CPU path on softwa
   await page.close();
 });
 
-test('served cross-origin isolated: the mesh runs on 2 onnxruntime threads with the same landmarks, auto picks them, and the tracker tracks', { timeout: 240000 }, async () => {
-  const iso = await startServer({ isolated: true });
+test('served with the default isolation: the mesh runs on 2 onnxruntime threads with the same landmarks, auto picks them, and the tracker tracks', { timeout: 240000 }, async () => {
+  const iso = await startServer(); // --cross-origin-isolation auto
   const page = await browser.context.newPage();
   const errors = [];
   page.on('pageerror', (e) => errors.push(String(e)));
@@ -176,7 +178,7 @@ test('served cross-origin isolated: the mesh runs on 2 onnxruntime threads with 
       await tracker.dispose();
       return { isolated: self.crossOriginIsolated, info, landmarksPx: Array.from(result.landmarksPx ?? []), trackerInfo, withPose: seen.filter((s) => s.headPose).length };
     }, { rgb, width: c.image.width, height: c.image.height });
-    assert.equal(r.isolated, true, 'COOP + COEP from webeyetrack serve --cross-origin-isolation');
+    assert.equal(r.isolated, true, 'COOP + COEP from webeyetrack serve (isolation auto, the default)');
     assert.equal(r.info.meshThreads, 2);
     assert.equal(r.info.isolated, true);
     assert.equal(r.info.meshRuntime, 'onnx');
