@@ -5,14 +5,15 @@
 //   node benchmarks/realtime_session.mjs [--sessions 2] [--subjects astronaut-v161,grace_hopper-v173]
 //        [--model models_tfjs/blazegaze] [--landmarks auto|cpu|face_mesh] [--fps 30] [--no-webgazer]
 //        [--no-python] [--hold-input default|on|off|adaptive] [--mesh-runtime auto|onnx|tfjs]
-//        [--isolation auto|on|off] [--mesh-threads auto|N|1,2] [--out build/bench/realtime_session.json]
+//        [--isolation auto|on|off|auto,off] [--mesh-threads auto|N|1,2] [--out build/bench/realtime_session.json]
 //
 // --isolation is the server's `--cross-origin-isolation` (default auto, the server's own default:
 // the benchmark's page is isolated, COOP/COEP, which onnxruntime-web's threads need; `off` measures
-// a page that is not; --isolated means on); --mesh-threads sets the tracker's meshThreads option
+// a page that is not; --isolated means on; a list, e.g. auto,off, is an arm with one server per
+// value); --mesh-threads sets the tracker's meshThreads option
 // (the mesh's onnxruntime threads; auto takes 2 on an isolated page).
 //
-// ARMS. --model and --mesh-threads take comma-separated lists (--model A,B; --mesh-threads 1,2):
+// ARMS. --model, --mesh-threads and --isolation take comma-separated lists (--model A,B; --mesh-threads 1,2; --isolation auto,off):
 // every session runs our tracker once per combination, back to back in the same browser, the
 // order reversed every other session, and the pooled figures are printed per arm. An A/B on the
 // same clips and the same machine minutes (the machine's speed drifts by 1.5x between minutes,
@@ -97,9 +98,13 @@ const CLICKS_PER_DOT = 5;
 const WG_DIR = path.join(REPO_ROOT, 'node_modules', 'webgazer');
 const MODELS = args.model.split(',').map((x) => x.trim()).filter(Boolean).map((m) => path.resolve(m));
 for (const m of MODELS) if (!existsSync(path.join(m, 'model_card.json'))) throw new Error(`--model ${m}: no model_card.json there`);
-const ARMS = MODELS.flatMap((model, mi) => MESH_THREADS.map((meshThreads) => ({ model, mi, meshThreads })));
-const armName = (a) => [MODELS.length > 1 ? path.relative(REPO_ROOT, a.model) : null, MESH_THREADS.length > 1 || a.meshThreads !== 'auto' ? `meshThreads ${a.meshThreads}` : null].filter(Boolean).join(', ');
-const armKey = (a) => `${a.mi}:${a.meshThreads}`;
+const ISOLATIONS = args.isolated ? ['on'] : args.isolation.split(',').map((x) => x.trim()).filter(Boolean);
+for (const iso of ISOLATIONS) if (!['auto', 'on', 'off'].includes(iso)) throw new Error(`--isolation: auto, on or off (comma-separated), not ${iso}`);
+if (!ISOLATIONS.length || new Set(ISOLATIONS).size !== ISOLATIONS.length) throw new Error('--isolation: one or more distinct values');
+const ARMS = MODELS.flatMap((model, mi) => MESH_THREADS.flatMap((meshThreads) => ISOLATIONS.map((isolation) => ({ model, mi, meshThreads, isolation }))));
+const armName = (a) => [MODELS.length > 1 ? path.relative(REPO_ROOT, a.model) : null, MESH_THREADS.length > 1 || a.meshThreads !== 'auto' ? `meshThreads ${a.meshThreads}` : null,
+  ISOLATIONS.length > 1 ? `isolation ${a.isolation}` : null].filter(Boolean).join(', ');
+const armKey = (a) => `${a.mi}:${a.meshThreads}:${a.isolation}`;
 const prepareSession = (i) => prepareLiveSession(i, { fps: FPS, freeMs: FREE_MS, subjects: SUBJECTS });
 
 /** The aggregate CPU counters of /proc/stat (Linux; null elsewhere), in clock ticks. */
@@ -282,8 +287,9 @@ const median = (a) => { const v = a.filter(Number.isFinite).sort((x, y) => x - y
 
 await build();
 const sessions = Array.from({ length: nSessions }, (_, i) => prepareSession(i));
-if (!['auto', 'on', 'off'].includes(args.isolation)) throw new Error(`--isolation must be auto, on or off, not ${args.isolation}`);
-const server = await startServer({ isolation: args.isolated ? 'on' : args.isolation });
+// one server per isolation arm (the headers are the server's); WebGazer runs on the first
+const servers = Object.fromEntries(await Promise.all(ISOLATIONS.map(async (iso) => [iso, await startServer({ isolation: iso })])));
+const server = servers[ISOLATIONS[0]];
 const results = [];
 try {
   for (const [si, s] of sessions.entries()) {
@@ -296,7 +302,7 @@ try {
         console.log(`${s.name}: WebEyeTrack live${armName(arm) ? ` (${armName(arm)})` : ''} ... (load ${before.load.map((x) => x.toFixed(2)).join(' ')}, ${before.dirtyMb} MB waiting to be written to disk, speed probe ${before.probeMs.toFixed(1)} ms)`);
         const sampler = startSpeedProbeSampler();
         let ours, probeDuring;
-        try { ours = await runOurs(browser, server.url, s, arm); } finally { probeDuring = sampler.stop(); }
+        try { ours = await runOurs(browser, servers[arm.isolation].url, s, arm); } finally { probeDuring = sampler.stop(); }
         runs.push({ arm, ours, before, probeDuring, cpuDuring: cpuShare(before.ticks, cpuTicks()) });
       }
       let wg = null;
@@ -316,7 +322,7 @@ try {
         const oursT = onTruthClock(ours.samples, s);
         const r = {
           name: s.name, frames: s.truth.length, fps: s.fps, landmarks: ours.info.landmarks, backend: ours.info.backend,
-          model: path.relative(REPO_ROOT, arm.model), arm: armKey(arm), meshThreadsRequested: arm.meshThreads, isolated: ours.isolated,
+          model: path.relative(REPO_ROOT, arm.model), arm: armKey(arm), meshThreadsRequested: arm.meshThreads, isolation: arm.isolation, isolated: ours.isolated,
           ours: {
             samplesPerSecond: (ours.samples.length * 1000) / ours.wallMs, samples: ours.samples.length, framesSeen: ours.framesSeen,
             latency: ours.stats.latency, drops: ours.stats.drops, dropped: ours.stats.dropped, failed: ours.stats.failed,
@@ -339,7 +345,7 @@ try {
     }
   }
 } finally {
-  await server.stop();
+  for (const sv of Object.values(servers)) await sv.stop();
 }
 
 const f = (x, d = 2) => (x === null || x === undefined || !Number.isFinite(x) ? '-' : x.toFixed(d));

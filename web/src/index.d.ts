@@ -420,7 +420,7 @@ export interface TrackerOptions {
   /** the CPU path's detector and mesh models (default '/assets/landmarks/') */ landmarkModelBase?: string;
   /** onnxruntime-web's files, the CPU path's mesh runtime (default '/vendor/onnxruntime-web/') */ ortBase?: string;
   /** where the CPU path's mesh runs (default 'auto': onnxruntime-web, TF.js when it cannot start) */ meshRuntime?: 'auto' | 'onnx' | 'tfjs';
-  /** onnxruntime-web threads of that mesh (default 'auto': 2 on a cross-origin isolated page with 2+ cores, else 1); more than 1 needs such a page (webeyetrack serve --cross-origin-isolation) */ meshThreads?: 'auto' | number;
+  /** onnxruntime-web threads of that mesh (default 'auto': 2 on a cross-origin isolated page with 4+ logical cores, else 1); more than 1 needs such a page (webeyetrack serve isolates its pages by default) */ meshThreads?: 'auto' | number;
   /** every result carries the frame's features (onResult; default false) */ features?: boolean;
   /** frames over which lastTimings' latency p50 / p95 are taken (default 120) */ statsWindow?: number;
   /** hold the newest frame offered while landmarks run (FrameLoop's holdInput); null (default): 'adaptive' for the CPU landmark path, false on the main thread */ holdInput?: boolean | 'adaptive' | null;

@@ -10,9 +10,9 @@
 //   reset  forget the tracked face | memory -> tf.memory() | dispose
 
 import * as tf from '@tensorflow/tfjs';
-import { setWasmPaths } from '@tensorflow/tfjs-backend-wasm';
 import { createCpuFaceLandmarker } from './landmarks/cpu_landmarker.js';
 import { serveRpc, withTransfer } from './rpc.js';
+import { startTfjsBackend } from './tfjs_backend.js';
 
 /** @type {import('./landmarks/cpu_landmarker.js').CpuFaceLandmarker | null} */
 let landmarker = null;
@@ -42,9 +42,7 @@ function pixels(bitmap) {
 serveRpc(self, {
   async init(m) {
     const backend = m.backend ?? 'wasm';
-    if (backend === 'wasm') setWasmPaths(m.wasmBase.endsWith('/') ? m.wasmBase : `${m.wasmBase}/`);
-    if (!(await tf.setBackend(backend))) throw new Error(`TF.js backend ${backend} did not start`);
-    await tf.ready();
+    await startTfjsBackend(tf, backend, m.wasmBase);
     landmarker = await createCpuFaceLandmarker({
       tf, modelBase: m.modelBase, staticImageMode: Boolean(m.staticImageMode),
       meshRuntime: m.meshRuntime ?? 'auto', meshThreads: m.meshThreads ?? 'auto', ...(m.ortBase ? { ortBase: m.ortBase } : {}),

@@ -13,10 +13,10 @@
 //   getHead -> {weights, personalised, correction, card} | setHead {weights, correction} | memory -> tf.memory() | dispose
 
 import * as tf from '@tensorflow/tfjs';
-import { setWasmPaths } from '@tensorflow/tfjs-backend-wasm';
 import { FaceModel } from './geometry/face_model.js';
 import { Screen } from './geometry/screen.js';
 import { serveRpc, withTransfer } from './rpc.js';
+import { startTfjsBackend } from './tfjs_backend.js';
 import { GazeModel } from './tracker/gaze_model.js';
 import { resultTransfer } from './tracker/result.js';
 import { Tracker } from './tracker/tracker.js';
@@ -29,9 +29,7 @@ let canvas = null;
 let ctx = null;
 
 async function init(m) {
-  if (m.backend === 'wasm') setWasmPaths(m.wasmBase.endsWith('/') ? m.wasmBase : `${m.wasmBase}/`);
-  if (!(await tf.setBackend(m.backend))) throw new Error(`TF.js backend ${m.backend} did not start`);
-  await tf.ready();
+  await startTfjsBackend(tf, m.backend, m.wasmBase);
   const faceModel = await FaceModel.load(m.faceGeometryUrl);
   const model = m.modelUrl ? await GazeModel.load(tf, { baseUrl: m.modelUrl }) : null;
   tracker = new Tracker(faceModel, new Screen(m.screen), model, m.tracker ?? {});

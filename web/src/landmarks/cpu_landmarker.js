@@ -54,13 +54,20 @@ export function checkMeshThreads(value) {
   if (!(value === 'auto' || (Number.isInteger(value) && value >= 1 && value <= 8))) throw new RangeError(`meshThreads must be 'auto' or an integer 1-8, got ${JSON.stringify(value)}`);
 }
 
+/** Logical cores from which `meshThreads: 'auto'` gives the mesh a second onnxruntime thread. */
+export const MESH_TWO_THREADS_MIN_CORES = 4;
+
 /**
  * How many onnxruntime-web threads the mesh gets. Threads need cross-origin isolation
  * (SharedArrayBuffer); without it onnxruntime runs one whatever is asked. 'auto': two on a
- * cross-origin isolated page with at least 2 logical cores, else one. Measured live on 2 cores
- * (docs/tracker/landmarks_onnx.md, "Twentieth session"): two threads without spinning gave
- * landmarks 12.6-16.4 ms against 19.4-27.4 (medians of 4 sessions, two runs) and BlazeGaze
- * 4.5-6.1 against 6.6-8.3 ms, for 2-4 % fewer samples per second.
+ * cross-origin isolated page with at least MESH_TWO_THREADS_MIN_CORES logical cores, else one.
+ * The page's main thread, the landmark worker and the tracker worker (BlazeGaze) are busy at once,
+ * so a second mesh thread helps only where a core is free for it. Measured live on the 2-core
+ * machine (docs/tracker/realtime.md, twenty-first session), two threads without spinning against
+ * one: BlazeGaze slower in 8 of 8 paired sessions (pooled 10.4 vs 8.0 ms; 13.1 vs 8.2 against a
+ * page without isolation), 2-3 fewer samples per second, landmarks level (24.9 vs 26.3 ms). (The
+ * twentieth session had found two threads faster, 12.6-16.4 vs 19.4-27.4 ms, in runs where TF.js's
+ * threaded wasm binary also ran on both arms.) 4+ cores are not measured here.
  * @param {{requested?: 'auto' | number, crossOriginIsolated?: boolean, hardwareConcurrency?: number}} o
  * @returns {{threads: number, reason: string}}
  */
@@ -68,7 +75,9 @@ export function chooseMeshThreads({ requested = 'auto', crossOriginIsolated = fa
   if (requested === 'auto') {
     if (!crossOriginIsolated) return { threads: 1, reason: 'auto: not cross-origin isolated, one thread' };
     const cores = Math.max(1, Math.floor(Number(hardwareConcurrency) || 1));
-    return cores >= 2 ? { threads: 2, reason: `auto: cross-origin isolated, ${cores} logical cores` } : { threads: 1, reason: 'auto: one logical core' };
+    return cores >= MESH_TWO_THREADS_MIN_CORES
+      ? { threads: 2, reason: `auto: cross-origin isolated, ${cores} logical cores` }
+      : { threads: 1, reason: `auto: cross-origin isolated, but ${cores} logical core${cores > 1 ? 's' : ''}: a second mesh thread would take BlazeGaze's core` };
   }
   checkMeshThreads(requested);
   if (requested > 1 && !crossOriginIsolated) return { threads: 1, reason: `requested ${requested}, but the page is not cross-origin isolated: 1 thread` };

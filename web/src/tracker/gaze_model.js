@@ -218,7 +218,7 @@ export class GazeModel {
    * The encoder runtime of embedAsync() (the TF.js encoder is always loaded: embed() and the fallback):
    * `encoderRuntime` 'tfjs'; 'onnx' (onnxruntime-web on the card's files.encoder_onnx; an error if it
    * cannot start); or 'auto' (default): onnx with threads where they can help (cross-origin isolated
-   * and >= 4 logical cores, see onnx_encoder.js), else TF.js; if onnx fails to start, TF.js, and
+   * and >= 6 logical cores, see onnx_encoder.js), else TF.js; if onnx fails to start, TF.js, and
    * `encoderInfo.reason` says why.
    * @param {any} tf
    * @param {{baseUrl?: string, card?: ModelCard, encoder?: any, head?: any, fetch?: typeof fetch,

@@ -7,7 +7,8 @@
 // Measured on 2 shared cores in headless Chromium (benchmarks/blazegaze_runtime_browser.mjs): one
 // thread is as fast as TF.js wasm (about 10.5 ms); a second thread only pays where a core is free
 // (min 7.3 ms, median 21.6 ms when the other core is busy). So `auto` picks this path only with
-// threads: a cross-origin isolated context (SharedArrayBuffer) and at least 4 logical cores.
+// threads that have cores of their own: a cross-origin isolated context (SharedArrayBuffer) and at
+// least 6 logical cores (the page's main thread and the landmark mesh's two threads keep about 3).
 // Without isolation onnxruntime-web runs one thread (it cannot start wasm threads).
 
 /** Default URL of onnxruntime-web's wasm ES module, served from node_modules by our server. */
@@ -22,8 +23,8 @@ const ORT_MODULE = 'ort.wasm.min.mjs';
 export function chooseEncoderRuntime({ requested = 'auto', hasOnnxModel, crossOriginIsolated = false, hardwareConcurrency = 1 }) {
   const cores = Math.max(1, Math.floor(Number(hardwareConcurrency) || 1));
   const threadsPossible = Boolean(crossOriginIsolated);
-  // half the cores, at most 4: the landmark stage and the page need the others
-  const threads = threadsPossible ? Math.max(1, Math.min(4, Math.floor(cores / 2))) : 1;
+  // what the page's main thread and the landmark mesh (two threads from 4 cores) leave, at most 4
+  const threads = threadsPossible ? Math.max(1, Math.min(4, Math.floor((cores - 2) / 2))) : 1;
   if (requested === 'tfjs') return { runtime: 'tfjs', threads: 1, reason: 'requested' };
   if (requested === 'onnx') {
     if (!hasOnnxModel) throw new Error('encoderRuntime "onnx": the model card names no ONNX encoder (files.encoder_onnx); re-export the model');

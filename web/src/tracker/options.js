@@ -28,8 +28,8 @@ import { checkMeshThreads, MESH_RUNTIMES } from '../landmarks/cpu_landmarker.js'
  * @property {'auto' | 'onnx' | 'tfjs'} [meshRuntime='auto']  where the CPU path's mesh runs: onnxruntime-web
  *   (about 40 % faster), TF.js, or onnxruntime-web with TF.js when it cannot start ('cpu')
  * @property {'auto' | number} [meshThreads='auto']  onnxruntime-web threads of that mesh; more than 1 needs a
- *   cross-origin isolated page (COOP/COEP, `webeyetrack serve --cross-origin-isolation`); 'auto': 2 there
- *   (with 2+ logical cores), else 1 ('cpu')
+ *   cross-origin isolated page (COOP/COEP, which `webeyetrack serve` sends by default); 'auto': 2 there
+ *   with 4+ logical cores, else 1 ('cpu'; chooseMeshThreads says why)
  * @property {'wasm' | 'webgl' | 'cpu'} [backend='wasm']  TF.js backend in the worker (wasm is fastest headless)
  * @property {{widthCm?: number, heightCm?: number, widthPx?: number, heightPx?: number, cameraOffsetCm?: number}} [screen]
  *   [34 x 19 cm, window.screen.width x height px (CSS px), camera 1 cm above the top edge]

@@ -4,8 +4,8 @@
 // landmark path ('cpu' in a worker, 'face_mesh' on WebGL on the main thread), with 'auto' picking
 // the CPU path where WebGL is software-rendered. Served without isolation (--cross-origin-isolation
 // off) the mesh runs one onnxruntime thread; served as the server's default (auto: every page but a
-// participant page with stimuli from elsewhere is cross-origin isolated) it runs two, with the same
-// landmarks. No request leaves 127.0.0.1.
+// participant page with stimuli from elsewhere is cross-origin isolated) it may run two, with the same
+// landmarks, and 'auto' takes two from 4 logical cores. No request leaves 127.0.0.1.
 
 import assert from 'node:assert/strict';
 import { readFileSync, rmSync } from 'node:fs';
@@ -14,6 +14,7 @@ import { gunzipSync } from 'node:zlib';
 import { after, before, test } from 'node:test';
 
 import { build } from '../../build.mjs';
+import { chooseMeshThreads } from '../../src/landmarks/cpu_landmarker.js';
 import { launchBrowser, makeFakeWebcam, REPO_ROOT, routeTestModel, startServer, tempDir } from './harness.js';
 
 const GOLDEN = path.join(REPO_ROOT, 'tests', 'golden');
@@ -145,10 +146,12 @@ test('the tracker runs on both landmark paths; auto picks the CPU path on softwa
   await page.close();
 });
 
-test('served with the default isolation: the mesh runs on 2 onnxruntime threads with the same landmarks, auto picks them, and the tracker tracks', { timeout: 240000 }, async () => {
+test('served with the default isolation: the mesh runs on 2 onnxruntime threads with the same landmarks, auto picks by cores, and the tracker tracks', { timeout: 240000 }, async () => {
   const iso = await startServer(); // --cross-origin-isolation auto
   const page = await browser.context.newPage();
   const errors = [];
+  const wasmFetched = [];
+  page.on('request', (q) => { if (/\.wasm(\?|$)/.test(q.url())) wasmFetched.push(new URL(q.url()).pathname.split('/').pop()); });
   page.on('pageerror', (e) => errors.push(String(e)));
   page.on('console', (m) => { if (m.type() === 'error') errors.push(m.text()); });
   try {
@@ -176,7 +179,7 @@ test('served with the default isolation: the mesh runs on 2 onnxruntime threads 
       await new Promise((resolve) => { const off = tracker.onGaze((s) => { seen.push(s); if (seen.length >= 8) { off(); resolve(); } }); });
       const trackerInfo = tracker.info.landmarks;
       await tracker.dispose();
-      return { isolated: self.crossOriginIsolated, info, landmarksPx: Array.from(result.landmarksPx ?? []), trackerInfo, withPose: seen.filter((s) => s.headPose).length };
+      return { isolated: self.crossOriginIsolated, cores: navigator.hardwareConcurrency, info, landmarksPx: Array.from(result.landmarksPx ?? []), trackerInfo, withPose: seen.filter((s) => s.headPose).length };
     }, { rgb, width: c.image.width, height: c.image.height });
     assert.equal(r.isolated, true, 'COOP + COEP from webeyetrack serve (isolation auto, the default)');
     assert.equal(r.info.meshThreads, 2);
@@ -184,9 +187,14 @@ test('served with the default isolation: the mesh runs on 2 onnxruntime threads 
     assert.equal(r.info.meshRuntime, 'onnx');
     const d = c.landmarks_px.map((p, i) => Math.hypot(r.landmarksPx[3 * i] - p[0], r.landmarksPx[3 * i + 1] - p[1]));
     assert.ok(median(d) <= 1 && d[468] <= 0.5 && d[473] <= 0.5, `2 threads: median ${median(d).toFixed(3)} px, iris ${d[468].toFixed(3)} / ${d[473].toFixed(3)}`);
-    assert.equal(r.trackerInfo.meshThreads, 2, `auto on an isolated page: ${r.trackerInfo.meshThreadsReason}`);
-    assert.match(r.trackerInfo.meshThreadsReason, /^auto: cross-origin isolated, \d+ logical cores$/);
+    // auto on an isolated page: two threads from 4 logical cores (a core free for the second), else one
+    const want = chooseMeshThreads({ crossOriginIsolated: true, hardwareConcurrency: r.cores });
+    assert.deepEqual({ threads: r.trackerInfo.meshThreads, reason: r.trackerInfo.meshThreadsReason }, want);
     assert.ok(r.withPose >= 6, `a face with head pose on most frames (${r.withPose} of 8)`);
+    // the threads are the mesh's: TF.js keeps its single-threaded SIMD binary on an isolated page
+    // (its threaded one ran one thread and slowed BlazeGaze 2-3x live; web/src/tfjs_backend.js)
+    assert.ok(wasmFetched.includes('tfjs-backend-wasm-simd.wasm'), wasmFetched.join(', '));
+    assert.ok(!wasmFetched.includes('tfjs-backend-wasm-threaded-simd.wasm'), wasmFetched.join(', '));
     assert.deepEqual(errors, []);
     assert.deepEqual(browser.blocked, []);
   } finally {

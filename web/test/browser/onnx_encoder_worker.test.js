@@ -137,8 +137,8 @@ test('not cross-origin isolated: a forced onnx encoder runs one thread with the 
   assert.ok(r.maxDiff < 1e-5, `max |onnx - tfjs| = ${r.maxDiff}`);
 });
 
-test('cross-origin isolated (COOP + COEP): auto on 4 cores runs onnxruntime with 2 threads, same embeddings', async () => {
-  const r = await runWorker('isolated', { encoderRuntime: 'auto', hardwareConcurrency: 4 });
+test('cross-origin isolated (COOP + COEP): auto on 6 cores runs onnxruntime with 2 threads, same embeddings', async () => {
+  const r = await runWorker('isolated', { encoderRuntime: 'auto', hardwareConcurrency: 6 });
   assert.ok(r.ok, r.error);
   assert.equal(r.isolated, true);
   assert.deepEqual([r.info.runtime, r.info.threads], ['onnx', 2], r.info.reason);

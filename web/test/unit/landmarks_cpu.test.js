@@ -212,7 +212,11 @@ test('meshRuntime: auto falls back to TF.js with a reason, onnx fails clearly, a
 
 test('meshThreads: auto is two threads only when cross-origin isolated on 2+ cores; the landmarker says what it runs', async () => {
   assert.deepEqual(chooseMeshThreads({}), { threads: 1, reason: 'auto: not cross-origin isolated, one thread' });
-  assert.deepEqual(chooseMeshThreads({ crossOriginIsolated: true, hardwareConcurrency: 2 }), { threads: 2, reason: 'auto: cross-origin isolated, 2 logical cores' });
+  // two threads only where a core is free for the second (measured on 2 cores: slower there)
+  assert.deepEqual(chooseMeshThreads({ crossOriginIsolated: true, hardwareConcurrency: 2 }),
+    { threads: 1, reason: "auto: cross-origin isolated, but 2 logical cores: a second mesh thread would take BlazeGaze's core" });
+  assert.equal(chooseMeshThreads({ crossOriginIsolated: true, hardwareConcurrency: 3 }).threads, 1);
+  assert.deepEqual(chooseMeshThreads({ crossOriginIsolated: true, hardwareConcurrency: 4 }), { threads: 2, reason: 'auto: cross-origin isolated, 4 logical cores' });
   assert.equal(chooseMeshThreads({ crossOriginIsolated: true, hardwareConcurrency: 1 }).threads, 1);
   assert.equal(chooseMeshThreads({ crossOriginIsolated: false, hardwareConcurrency: 8 }).threads, 1);
   assert.deepEqual(chooseMeshThreads({ requested: 2, crossOriginIsolated: true }), { threads: 2, reason: 'requested' });

@@ -89,9 +89,12 @@ test('encoder runtime choice: auto uses onnx only with threads that have a core 
   const auto = (o) => chooseEncoderRuntime({ hasOnnxModel: true, ...o });
   assert.equal(auto({ crossOriginIsolated: false, hardwareConcurrency: 16 }).runtime, 'tfjs');
   assert.equal(auto({ crossOriginIsolated: true, hardwareConcurrency: 2 }).runtime, 'tfjs');
+  // 4 cores: the page and the mesh's two threads leave none for a second encoder thread
+  assert.equal(auto({ crossOriginIsolated: true, hardwareConcurrency: 4 }).runtime, 'tfjs');
   assert.deepEqual(
-    [auto({ crossOriginIsolated: true, hardwareConcurrency: 4 }).runtime, auto({ crossOriginIsolated: true, hardwareConcurrency: 4 }).threads],
+    [auto({ crossOriginIsolated: true, hardwareConcurrency: 6 }).runtime, auto({ crossOriginIsolated: true, hardwareConcurrency: 6 }).threads],
     ['onnx', 2]);
+  assert.equal(auto({ crossOriginIsolated: true, hardwareConcurrency: 8 }).threads, 3);
   assert.equal(auto({ crossOriginIsolated: true, hardwareConcurrency: 32 }).threads, 4);
   assert.equal(auto({ crossOriginIsolated: true, hardwareConcurrency: 8, hasOnnxModel: false }).runtime, 'tfjs');
   // explicit onnx without isolation: one thread
