@@ -9,7 +9,9 @@
 // every frame the recording task's video presents, with the frame's requestVideoFrameCallback
 // times, and (2) logs every change of the dot element (MutationObserver, on the animation frame's
 // clock, document.timeline.currentTime). The dot shown when frame k was captured is the DOM's dot
-// at frame k's capture time (captureTime when plausible, else the callback time). The exported
+// at frame k's capture time (captureTime when plausible, else the callback time: then by callback
+// order, and a change drawn at the callback's own time is on the screen after it, so that frame
+// saw the previous dot, whichever callback of the rendering step ran first). The exported
 // video is decoded with OpenCV; each decoded frame's code says which camera frame it is, and its
 // target in frames.csv, and in the converted shards, must equal that truth EXACTLY (1e-6, the CSV's
 // rounding). Frames the display never presented have no row (counted; their codes are checked to
@@ -196,7 +198,13 @@ print(json.dumps({"subjects": subjects, "results": json.loads((run / "run" / "ev
 function dotFor(dots, f) {
   const byTime = Number.isFinite(f.ct) && f.ct <= f.now && f.ct >= f.now - 1000;
   let cur = null;
-  for (const d of dots) { if (byTime ? d.t < f.ct : d.seq < f.seq) cur = d; else break; }
+  for (const d of dots) {
+    // by callback order, except a change drawn at the callback's own time (the same rendering step):
+    // it is on the screen after that time, so the frame saw the previous dot (docs/study/recording.md),
+    // whichever of the two callbacks the browser happened to run first
+    const before = byTime ? d.t < f.ct : d.seq < f.seq && !(Math.abs(d.t - f.now) < CHANGE_WINDOW_MS);
+    if (before) cur = d; else break;
+  }
   return { target: cur ? cur.target : null, byTime };
 }
 
