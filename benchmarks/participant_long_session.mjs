@@ -177,6 +177,8 @@ try {
   const on = Math.min(...mk.filter((m) => m.kind === 'stimulus_onset').map((m) => m.t));
   const off = Math.max(...mk.filter((m) => m.kind === 'stimulus_offset').map((m) => m.t));
   report.samplesPerSecond = stored.filter((t) => t >= on && t <= off).length / ((off - on) / 1000);
+  // whether the participant page ran cross-origin isolated (it asks for it when every stimulus is ours)
+  report.crossOriginIsolated = sess.device?.cross_origin_isolated ?? null;
   const seqs = [...sent.keys()].sort((a, b) => a - b);
   const wireT = seqs.flatMap((q) => sent.get(q));
   const sortNum = (a) => [...a].sort((x, y) => x - y);
@@ -203,7 +205,7 @@ mkdirSync(path.dirname(args.out), { recursive: true });
 writeFileSync(args.out, JSON.stringify(report, null, 2));
 const sv = report.server;
 log(`session ${sv.status}; ${sv.exportRows} samples stored, ${sv.uniqueT} distinct t_ms; ${sv.wireSamples} samples in ${report.wire.distinctBatches} distinct batches on the wire (seq 0..${sv.maxSeq}, contiguous ${sv.seqContiguous}); stored == sent: ${sv.identical}`);
-log(`tracker rate over the stimuli: ${report.samplesPerSecond.toFixed(2)} samples/s`);
+log(`tracker rate over the stimuli: ${report.samplesPerSecond.toFixed(2)} samples/s; page cross-origin isolated: ${report.crossOriginIsolated}`);
 log(`wire: ${report.wire.posts} POSTs, ${report.wire.failedPosts} failed (network), statuses ${JSON.stringify(report.wire.statuses)}; waiting at the end: ${report.pendingAtEnd}; "${report.finalQueue}"`);
 log(`page errors: ${report.errors.length}; requests outside 127.0.0.1: ${report.blocked.length}`);
 const plot = args.out.replace(/\.json$/, '') + '.png';
