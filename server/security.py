@@ -361,12 +361,11 @@ class SecurityHeaders:
     response that does not send its own (:data:`NOT_ISOLATED_HEADERS`), so that the server's pages and
     workers are cross-origin isolated and may use wasm threads."""
 
-    def __init__(self, app: ASGIApp, isolate: str | bool = "off"):
+    def __init__(self, app: ASGIApp, isolate: str = "off"):
         self.app = app
-        mode = {True: "on", False: "off"}.get(isolate, isolate) if isinstance(isolate, bool) else isolate
-        if mode not in ("auto", "on", "off"):
+        if isolate not in ("auto", "on", "off"):
             raise ValueError(f"isolate must be 'auto', 'on' or 'off', not {isolate!r}")
-        self.isolate = mode != "off"
+        self.isolate = isolate != "off"
 
     async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
         if scope["type"] != "http":

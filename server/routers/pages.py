@@ -24,23 +24,21 @@ HEADERS = {"Content-Security-Policy": CSP, "Cache-Control": "no-store", "Referre
            "Permissions-Policy": "camera=(self), microphone=()"}
 
 
-def _page(name: str, request: Request | None = None):
+def _page(name: str, headers: dict[str, str] = HEADERS):
     page = STUDY_PAGES / name
     if not page.exists():
         return JSONResponse({"detail": f"study page missing: {page}"}, 404)
-    headers = HEADERS
-    if (name == "participant.html" and request is not None
-            and request.app.state.settings.cross_origin_isolation == "auto" and not participant_page_isolated(request)):
-        headers = {**HEADERS, **NOT_ISOLATED_HEADERS}
     return FileResponse(page, media_type="text/html", headers=headers)
 
 
-def participant_page_isolated(request: Request) -> bool:
-    """Whether this load of the participant page is cross-origin isolated. Under ``auto`` only when the
-    page asks (``?isolate=1``): it does so, by reloading itself, for a study whose stimuli all come from
-    this server (``PublicStudy.isolated_page``), since COEP would block a URL stimulus from elsewhere."""
-    mode = request.app.state.settings.cross_origin_isolation
-    return mode == "on" or (mode == "auto" and request.query_params.get("isolate") == "1")
+def _participant_headers(request: Request) -> dict[str, str]:
+    """The participant page's headers. Under ``cross_origin_isolation: auto`` it is isolated only when
+    it asks (``?isolate=1``): it does so, by reloading itself, for a study whose stimuli all come from
+    this server (``PublicStudy.isolated_page``), since COEP would block a URL stimulus from elsewhere.
+    Otherwise it sends :data:`NOT_ISOLATED_HEADERS`, which the middleware leaves as they are."""
+    if request.app.state.settings.cross_origin_isolation == "auto" and request.query_params.get("isolate") != "1":
+        return {**HEADERS, **NOT_ISOLATED_HEADERS}
+    return HEADERS
 
 
 @router.api_route("/study", methods=["GET", "HEAD"])
@@ -50,7 +48,7 @@ def study_redirect():
 
 @router.api_route("/study/", methods=["GET", "HEAD"])
 def participant_page(request: Request):
-    return _page("participant.html", request)
+    return _page("participant.html", _participant_headers(request))
 
 
 @router.api_route("/study/researcher", methods=["GET", "HEAD"])
@@ -63,4 +61,4 @@ def study_page_as_static(name: str, request: Request):
     """The same pages under their static URL keep their CSP (the static mount would serve them bare)."""
     if name not in {p.stem for p in STUDY_PAGES.glob("*.html")}:
         return JSONResponse({"detail": "Not Found"}, 404)
-    return _page(f"{name}.html", request)
+    return _page(f"{name}.html", _participant_headers(request) if name == "participant" else HEADERS)

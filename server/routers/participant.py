@@ -45,7 +45,7 @@ def _link(s, token: str) -> models.ParticipantLink:
     return link
 
 
-def _public(study: models.Study, isolation: str = "off") -> schemas.PublicStudy:
+def _public(study: models.Study, isolation: str) -> schemas.PublicStudy:
     own_stimuli = all(st.kind != "url" for st in study.stimuli)  # no URL stimulus from elsewhere
     return schemas.PublicStudy(name=study.name, description=study.description, consent_text=study.consent_text,
                                screen=schemas.ScreenSettings(**study.screen),

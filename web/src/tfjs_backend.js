@@ -16,7 +16,6 @@ import { setWasmPaths } from '@tensorflow/tfjs-backend-wasm';
  * @param {any} tf  the @tensorflow/tfjs module
  * @param {string} backend  'wasm' | 'cpu' | 'webgl' ...
  * @param {string} [wasmBase]  URL directory of tfjs-backend-wasm's .wasm files (backend 'wasm')
- * @returns {Promise<{backend: string, wasmThreadedBinary: boolean}>}
  */
 export async function startTfjsBackend(tf, backend, wasmBase) {
   if (backend === 'wasm') {
@@ -25,5 +24,4 @@ export async function startTfjsBackend(tf, backend, wasmBase) {
   }
   if (!(await tf.setBackend(backend))) throw new Error(`TF.js backend ${backend} did not start`);
   await tf.ready();
-  return { backend: tf.getBackend(), wasmThreadedBinary: false };
 }

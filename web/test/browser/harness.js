@@ -56,10 +56,10 @@ export function makeFakeWebcam(out, extraArgs = []) {
  * Start `.venv/bin/webeyetrack serve` on a free port and wait for /api/health.
  * `dataDir` is its data directory (e.g. for `webeyetrack admin --data-dir DIR create-researcher`).
  * `isolation`: the server's --cross-origin-isolation, 'auto' (its default: every page isolated but the
- * participant page of a study with stimuli from elsewhere), 'on' or 'off'; `isolated: true` means 'on'.
+ * participant page of a study with stimuli from elsewhere), 'on' or 'off'.
  * @returns {Promise<{url: string, dataDir: string, stop: () => Promise<void>}>}
  */
-export async function startServer({ timeoutMs = 40000, isolated = false, isolation = isolated ? 'on' : 'auto' } = {}) {
+export async function startServer({ timeoutMs = 40000, isolation = 'auto' } = {}) {
   const port = await freePort();
   const dataDir = tempDir('webeyetrack-serve-');
   const exe = path.join(VENV_BIN, 'webeyetrack');
