@@ -10,6 +10,19 @@ cd "$(dirname "$0")/.."
 extras=""
 [ "${1:-}" = "--test" ] && extras="[test]"
 
+# A new .venv takes about 4 GB, node_modules 0.7 GB, and pip unpacks wheels in the temp folder
+# first. Out of space, pip fails halfway with an OSError; say so before starting instead.
+free_gb() { df -Pk "$1" 2>/dev/null | awk 'NR == 2 { printf "%d", $4 / 1048576 }'; }
+if [ ! -x .venv/bin/python ]; then
+  for where in . "${TMPDIR:-/tmp}"; do
+    have=$(free_gb "$where")
+    if [ -n "$have" ] && [ "$have" -lt 6 ]; then
+      echo "install: $(cd "$where" && pwd) has ${have} GB free; a new install needs about 6 GB (Python environment, npm packages, pip's temporary files). Free some space and run again." >&2
+      exit 1
+    fi
+  done
+fi
+
 PYTHON=${PYTHON:-python3.11}
 command -v "$PYTHON" >/dev/null || PYTHON=python3
 if [ ! -x .venv/bin/python ]; then
