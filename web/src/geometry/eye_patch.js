@@ -134,7 +134,12 @@ export function warpEyePatch(image, H, out = new Uint8Array(PATCH_H * PATCH_W * 
   const M = inv3(H);
   const [m00, m01, m02] = M[0], [m10, m11, m12] = M[1], [m20, m21, m22] = M[2];
   const stride = w * ch;
-  if (patchInsideImage(M, w, h)) return warpInterior(data, stride, ch, M, out);
+  if (patchInsideImage(M, w, h)) {
+    if (ch === 4 && LITTLE_ENDIAN && data.byteOffset % 4 === 0) {
+      return warpInteriorRGBA(new Uint32Array(data.buffer, data.byteOffset, w * h), w, M, out);
+    }
+    return warpInterior(data, stride, ch, M, out);
+  }
   let o = 0;
   for (let y = 0; y < PATCH_H; y++) {
     for (let x = 0; x < PATCH_W; x++, o += 3) {
@@ -225,6 +230,41 @@ function warpInterior(data, stride, ch, M, out) {
       out[o] = (w00 * data[b0] + w01 * data[b0 + ch] + w10 * data[b1] + w11 * data[b1 + ch] + 512) >> 10;
       out[o + 1] = (w00 * data[b0 + 1] + w01 * data[b0 + ch + 1] + w10 * data[b1 + 1] + w11 * data[b1 + ch + 1] + 512) >> 10;
       out[o + 2] = (w00 * data[b0 + 2] + w01 * data[b0 + ch + 2] + w10 * data[b1 + 2] + w11 * data[b1 + ch + 2] + 512) >> 10;
+    }
+  }
+  return out;
+}
+
+/** Whether a Uint32 read of RGBA bytes has R in its low byte (every browser's platform). */
+const LITTLE_ENDIAN = new Uint8Array(new Uint32Array([1]).buffer)[0] === 1;
+
+/**
+ * warpInterior for RGBA images, reading each tap as one 32-bit word (R in the low byte) instead
+ * of three bytes: 4 typed-array reads per pixel instead of 12, the same arithmetic and the same
+ * bytes. It is the live tracker's case (canvas ImageData); 1.1-1.2x faster in Node.
+ * @param {Uint32Array} px  the image's pixels, one word each
+ * @param {number} w  image width (words per row)
+ * @param {Mat3} M  patch -> image
+ * @param {Uint8Array} out
+ */
+function warpInteriorRGBA(px, w, M, out) {
+  const [m00, m01, m02] = M[0], [m10, m11, m12] = M[1], [m20, m21, m22] = M[2];
+  let o = 0;
+  for (let y = 0; y < PATCH_H; y++) {
+    const r0 = m01 * y, r1 = m11 * y, r2 = m21 * y;
+    for (let x = 0; x < PATCH_W; x++, o += 3) {
+      const W = INTER_TAB / (m20 * x + r2 + m22);
+      const X = ((m00 * x + r0 + m02) * W + 0.5) | 0;
+      const Y = ((m10 * x + r1 + m12) * W + 0.5) | 0;
+      const ax = X & 31, ay = Y & 31;
+      const w00 = (32 - ax) * (32 - ay), w01 = ax * (32 - ay), w10 = (32 - ax) * ay, w11 = ax * ay;
+      const i0 = (Y >> 5) * w + (X >> 5), i1 = i0 + w;
+      const p00 = px[i0], p01 = px[i0 + 1], p10 = px[i1], p11 = px[i1 + 1];
+      out[o] = (w00 * (p00 & 255) + w01 * (p01 & 255) + w10 * (p10 & 255) + w11 * (p11 & 255) + 512) >> 10;
+      out[o + 1] =
+        (w00 * ((p00 >>> 8) & 255) + w01 * ((p01 >>> 8) & 255) + w10 * ((p10 >>> 8) & 255) + w11 * ((p11 >>> 8) & 255) + 512) >> 10;
+      out[o + 2] =
+        (w00 * ((p00 >>> 16) & 255) + w01 * ((p01 >>> 16) & 255) + w10 * ((p10 >>> 16) & 255) + w11 * ((p11 >>> 16) & 255) + 512) >> 10;
     }
   }
   return out;

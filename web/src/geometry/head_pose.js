@@ -76,18 +76,21 @@ export function weightedProcrustes(src, dst, w, withScale = true) {
       muD[k] += wn * b0[3 * i + k];
     }
   }
-  // S[j][k] = sum wn a_j b_k ; varS = sum wn |a|^2
-  const S = [[0, 0, 0], [0, 0, 0], [0, 0, 0]];
+  // S[j][k] = sum wn a_j b_k ; varS = sum wn |a|^2 (scalars, no per-point arrays: this runs 21
+  // times a frame)
+  let Sxx = 0, Sxy = 0, Sxz = 0, Syx = 0, Syy = 0, Syz = 0, Szx = 0, Szy = 0, Szz = 0;
   let varS = 0;
   for (let i = 0; i < n; i++) {
     const wn = w[i] / wsum;
-    const a = [a0[3 * i] - muS[0], a0[3 * i + 1] - muS[1], a0[3 * i + 2] - muS[2]];
-    const b = [b0[3 * i] - muD[0], b0[3 * i + 1] - muD[1], b0[3 * i + 2] - muD[2]];
-    for (let j = 0; j < 3; j++) for (let k = 0; k < 3; k++) S[j][k] += wn * a[j] * b[k];
-    varS += wn * (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]);
+    const ax = a0[3 * i] - muS[0], ay = a0[3 * i + 1] - muS[1], az = a0[3 * i + 2] - muS[2];
+    const bx = b0[3 * i] - muD[0], by = b0[3 * i + 1] - muD[1], bz = b0[3 * i + 2] - muD[2];
+    Sxx += wn * ax * bx; Sxy += wn * ax * by; Sxz += wn * ax * bz;
+    Syx += wn * ay * bx; Syy += wn * ay * by; Syz += wn * ay * bz;
+    Szx += wn * az * bx; Szy += wn * az * by; Szz += wn * az * bz;
+    varS += wn * (ax * ax + ay * ay + az * az);
   }
   if (!(varS > 0)) throw new RangeError('weightedProcrustes: source points are all at one place');
-  const [[Sxx, Sxy, Sxz], [Syx, Syy, Syz], [Szx, Szy, Szz]] = S;
+  const S = [[Sxx, Sxy, Sxz], [Syx, Syy, Syz], [Szx, Szy, Szz]];
   const N = [
     [Sxx + Syy + Szz, Syz - Szy, Szx - Sxz, Sxy - Syx],
     [Syz - Szy, Sxx - Syy - Szz, Sxy + Syx, Szx + Sxz],
@@ -254,13 +257,17 @@ export function refineDepth(
     cObs[2 * i] = observedPx[3 * i] - ou;
     cObs[2 * i + 1] = observedPx[3 * i + 1] - ov;
   }
-  const pts = new Float64Array(3 * n);
+  const proj = new Float64Array(2 * n);
+  const { fx, fy, cx, cy } = intr;
+  const [r0, r1, r2] = noseRay;
   let z = Number(z0);
   for (let it = 1; it <= maxIter; it++) {
+    // the shape at depth z, projected (Intrinsics.project's arithmetic, into one reused array)
     for (let i = 0; i < n; i++) {
-      for (let k = 0; k < 3; k++) pts[3 * i + k] = metricShape[3 * i + k] + noseRay[k] * z;
+      const x = metricShape[3 * i] + r0 * z, y = metricShape[3 * i + 1] + r1 * z, zi = metricShape[3 * i + 2] + r2 * z;
+      proj[2 * i] = (fx * x) / zi + cx;
+      proj[2 * i + 1] = (fy * y) / zi + cy;
     }
-    const proj = intr.project(pts);
     const pu = proj[2 * nose], pv = proj[2 * nose + 1];
     let denom = 0, numer = 0;
     for (let i = 0; i < n; i++) {

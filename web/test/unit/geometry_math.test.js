@@ -178,6 +178,14 @@ test('eye patch warp: byte for byte the plain bilinear warp, inside the image an
       const got = warpEyePatch(image, H);
       const want = referenceWarp(image, H);
       assert.ok(Buffer.from(got).equals(Buffer.from(want)), `case ${ch}/${k} differs`);
+      if (ch === 4) {
+        // RGBA is read one 32-bit word per tap when the bytes are 4-aligned; a view at an odd
+        // offset takes the byte-wise loop, with the same bytes out
+        const shifted = new Uint8ClampedArray(data.length + 1);
+        shifted.set(data, 1);
+        const odd = warpEyePatch({ data: shifted.subarray(1), width: w, height: h }, H);
+        assert.ok(Buffer.from(odd).equals(Buffer.from(want)), `case ${ch}/${k} (unaligned) differs`);
+      }
       const M = inv3(H);
       const allIn = [[0, 0], [PATCH_W - 1, 0], [0, PATCH_H - 1], [PATCH_W - 1, PATCH_H - 1]].every(([x, y]) => {
         const [u, v, q] = matVec3(M, [x, y, 1]);
