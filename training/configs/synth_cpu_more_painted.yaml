@@ -1,4 +1,4 @@
-# Candidate (December 24, twenty-second session, issue #13): the shipped model (synth_cpu_painted_ft.yaml)
+# Shipped December 25 (twenty-third session, issue #13; written as a candidate in the twenty-second): the shipped model (synth_cpu_painted_ft.yaml)
 # fine-tuned for one more epoch on 240 painted identities it has never seen, so that the variety of
 # faces it has been trained on doubles again (painted0-89 -> + painted1000-1239), with a replay of the
 # photo subjects it was trained on (same subject names, so the same people, new frames) so that it
@@ -45,9 +45,13 @@ eval:
 export:
   out_dir: models_tfjs/blazegaze
   notes: >-
-    CPU run on 2 shared cores (December 24, twenty-second session): the December 24 model
+    CPU run on 2 shared cores (December 25, twenty-third session): the December 24 model
     (synth_cpu_painted_ft.yaml, trained on both photos and 120 painted subjects) fine-tuned for one
     epoch at learning rate 5e-4 on 240 painted subjects of identities it had not seen
     (painted1000-1239) and a replay of its photo subjects (new frames of the same 120 photo
     subjects); MAML 1000 steps, the output correction as before (gain ridge 0.003, embedding
-    readout ridge 8 with its variance floor). Figures: docs/training/more_painted/.
+    readout ridge 8 with its variance floor). Against the December 24 model on the same rendered
+    sessions (card correction, calibration / head still / head moved, cm): 12 sessions of faces
+    built from neither photo 1.22 / 2.28 / 4.09 -> 1.30 / 2.12 / 2.88 (moved -30 %, better in 10
+    of 12); 12 photo sessions 0.97 / 1.71 / 2.34 -> 1.07 / 1.67 / 2.19. Rule and figures:
+    docs/training/more_painted/.
