@@ -241,7 +241,9 @@ const LITTLE_ENDIAN = new Uint8Array(new Uint32Array([1]).buffer)[0] === 1;
 /**
  * warpInterior for RGBA images, reading each tap as one 32-bit word (R in the low byte) instead
  * of three bytes: 4 typed-array reads per pixel instead of 12, the same arithmetic and the same
- * bytes. It is the live tracker's case (canvas ImageData); 1.1-1.2x faster in Node.
+ * bytes. It is the live tracker's case (canvas ImageData); 1.1-1.2x faster in Node. The tap
+ * arithmetic (X, Y, the four weights) is warpInterior's written out again on purpose: a helper
+ * would hand six numbers back through an object for every one of the 65,536 pixels.
  * @param {Uint32Array} px  the image's pixels, one word each
  * @param {number} w  image width (words per row)
  * @param {Mat3} M  patch -> image
