@@ -117,7 +117,8 @@ def session_screen(i: int, screens: str = "cycle") -> tuple:
 
 
 #: --painted: session i's face is painted identity PAINTED_FIRST + i (training/synth/painted.py), a face
-#: built from neither photo; training sets use painted0-89 at most (training/configs/synth_cpu_painted_ft.yaml)
+#: built from neither photo; training sets use painted0-89 (training/configs/synth_cpu_painted_ft.yaml) and
+#: painted1000-1239 (synth_cpu_more_painted.yaml), so sessions 0-899 are faces no training set has seen
 PAINTED_FIRST = 100
 
 

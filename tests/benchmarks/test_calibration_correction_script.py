@@ -33,7 +33,8 @@ def test_painted_sessions_use_identities_outside_every_training_set(cc):
         identity, variation = painted["subject"].rsplit("-v", 1)
         assert identity == f"painted{cc.PAINTED_FIRST + i}" and variation == f"{201 + i:03d}"
         assert parse_identities(identity) == (identity,)  # a name the engine renders
-        # training sets use painted0-89 (training/configs/synth_cpu_painted_ft.yaml)
+        # training sets use painted0-89 (synth_cpu_painted_ft.yaml) and painted1000-1239
+        # (synth_cpu_more_painted.yaml); these 12 sessions use painted100-111
         assert int(identity.removeprefix("painted")) >= 90
         # everything but the face is the photo session's
         assert label == photo_label

@@ -1,4 +1,4 @@
-# Shipped December 25 (twenty-third session, issue #13; written as a candidate in the twenty-second): the shipped model (synth_cpu_painted_ft.yaml)
+# Shipped December 25 (twenty-third session, issue #13; written as a candidate in the twenty-second): the December 24 model (synth_cpu_painted_ft.yaml)
 # fine-tuned for one more epoch on 240 painted identities it has never seen, so that the variety of
 # faces it has been trained on doubles again (painted0-89 -> + painted1000-1239), with a replay of the
 # photo subjects it was trained on (same subject names, so the same people, new frames) so that it
@@ -12,7 +12,7 @@
 #       --head-pose-method perspective --out data/synth/painted240
 #   webeyetrack synth dataset --n 15000 --seed 22 --subjects 120 --workers 2 \
 #       --head-pose-method perspective --out data/synth/photo_replay
-# Stage 1 starts from the shipped model's weights (December 24, painted_ft), at half the recipe's rate:
+# Stage 1 starts from the December 24 model's weights (painted_ft), at half the recipe's rate:
 #   mkdir -p data/init && git show c8c03e0:models_tfjs/blazegaze/keras/blazegaze.h5 > data/init/blazegaze_painted_ft.h5
 out_dir: data/runs/more_painted
 data:
