@@ -139,13 +139,12 @@ def session_script(i: int, screens: str = "cycle", painted: bool = False) -> tup
 
 
 def render(script: dict, out: Path) -> Path:
-    if (out / "truth.csv").exists():
-        return out
+    """Render (or keep, if rendered from the same script by the same renderer version) one session."""
     out.parent.mkdir(parents=True, exist_ok=True)
     spec = out.parent / f"{out.name}.json"
     spec.write_text(json.dumps(script))
-    subprocess.run([str(ROOT / ".venv" / "bin" / "webeyetrack"), "synth", "session", "--script", str(spec), "--out", str(out)],
-                   check=True, stdout=subprocess.DEVNULL)
+    subprocess.run([str(ROOT / ".venv" / "bin" / "webeyetrack"), "synth", "session", "--script", str(spec), "--out", str(out),
+                    "--reuse"], check=True, stdout=subprocess.DEVNULL)
     return out
 
 

@@ -154,3 +154,39 @@ def test_training_refuses_targets_normalised_on_another_screen():
     check_label_screen(cfg, [ok, {"format": "x"}])
     with pytest.raises(ValueError, match="output_screen"):
         check_label_screen(cfg, [{"generator": {"version": "synth-1"}}])  # old sets: the 34 x 19 screen
+
+
+def test_stroke_ink_follows_its_width_below_a_pixel_step():
+    """The glasses' rims are drawn as coverage: ink in proportion to the width, no whole-pixel steps."""
+    from webeyetrack.training.synth.render import _stroke
+
+    line = [(np.array([[10.0, 20.0], [90.0, 20.0]]), False)]
+    ink = {}
+    for w in (0.6, 1.2, 1.45, 1.55, 2.0, 3.1):
+        img = np.full((40, 100, 3), 200, np.uint8)
+        _stroke(img, line, (0, 0, 0), w)
+        ink[w] = float((200 - img[..., 0].astype(float)).sum() / 200.0)  # pixels of full ink
+    for w, v in ink.items():
+        assert v == pytest.approx(80 * w, rel=0.12), (w, v)  # an 80 px line w px wide
+    assert ink[1.55] / ink[1.45] == pytest.approx(1.55 / 1.45, rel=0.06)  # cv2.polylines: 2 px vs 1 px
+
+
+def test_glasses_rim_ink_falls_smoothly_with_distance():
+    """Rendered rims: ink per frame ~ 1 / z^2 (length and width both ~ 1 / z) across the distance at
+    which a whole-pixel thickness would fall from 2 px to 1 px (painted101-v202's rims, 0.173 cm)."""
+    from dataclasses import replace
+
+    from webeyetrack.training.synth.identity import parse_subject
+
+    subj = parse_subject("painted101-v202")
+    assert subj.variation.glasses and subj.variation.glasses["thickness_cm"] == pytest.approx(0.173, abs=0.001)
+    bare = replace(subj, variation=replace(subj.variation, glasses=None))
+    intr = Intrinsics.from_fov(640, 480, 60.0)
+    ink = {}
+    for z in (60.0, 66.0):
+        t = np.array([0.0, 4.0, z])
+        target = np.array([0.0, -2.0, 0.0])
+        img = [render(s, intr, np.eye(3), t, target).image.astype(float) for s in (subj, bare)]
+        ink[z] = float(np.abs(img[0] - img[1]).sum())
+    # the rim crosses 1.5 px between 60 and 66 cm (fx 554 px): a rounded thickness halves the ink
+    assert ink[60.0] / ink[66.0] == pytest.approx((66.0 / 60.0) ** 2, rel=0.15)

@@ -112,3 +112,28 @@ def test_dot_phase_with_explicit_targets(tmp_path):
     script["phases"] = [{"type": "validation", "targets": [[0.7, 0]]}]
     with pytest.raises(SessionScriptError, match="targets"):
         plan_fixations(script, np.random.default_rng(0))
+
+
+def test_reuse_keeps_a_session_of_the_same_script_and_renderer_only(tmp_path):
+    import json
+
+    from webeyetrack.training.synth.render import RENDER_VERSION
+
+    script = tmp_path / "s.yaml"
+    script.write_text(SCRIPT)
+    out = tmp_path / "out"
+    first = render_session(script, out, webm=False, progress=False)
+    assert first["render_version"] == RENDER_VERSION
+    stamp = (out / "truth.csv").stat().st_mtime_ns
+    assert render_session(script, out, webm=False, progress=False, reuse=True)["render_seconds"] == first["render_seconds"]
+    assert (out / "truth.csv").stat().st_mtime_ns == stamp  # kept
+    # another seed is another script: rendered again
+    assert render_session(script, out, seed=99, webm=False, progress=False, reuse=True)["script"]["seed"] == 99
+    # a session from an older renderer is rendered again
+    meta = json.loads((out / "session.json").read_text())
+    (out / "session.json").write_text(json.dumps({**meta, "render_version": RENDER_VERSION - 1}))
+    stamp = (out / "truth.csv").stat().st_mtime_ns
+    again = render_session(script, out, seed=99, webm=False, progress=False, reuse=True)
+    assert again["render_version"] == RENDER_VERSION and (out / "truth.csv").stat().st_mtime_ns != stamp
+    # a missing file too (asking for the WebM that was never written)
+    assert render_session(script, out, seed=99, progress=False, reuse=True)["files"]["webm"] == "session.webm"

@@ -33,6 +33,8 @@ def register(subparsers) -> None:
     s.add_argument("--out", type=Path, required=True)
     s.add_argument("--seed", type=int, default=None, help="overrides the script's seed")
     s.add_argument("--no-webm", action="store_true", help="write only the Y4M and the CSV")
+    s.add_argument("--reuse", action="store_true",
+                   help="keep a session already in --out if it was rendered from the same script by this renderer version")
     s.set_defaults(func=_session)
 
     d = sub.add_parser("dataset", help="training shards (eye patches via the geometry core, exactly as inference)")
@@ -95,7 +97,7 @@ def _session(args) -> int:
     from .session import SessionScriptError, render_session
 
     try:
-        render_session(args.script, args.out, seed=args.seed, webm=not args.no_webm)
+        render_session(args.script, args.out, seed=args.seed, webm=not args.no_webm, reuse=args.reuse)
     except (SessionScriptError, FileNotFoundError) as exc:
         raise CLIError(str(exc)) from exc
     return 0

@@ -25,6 +25,9 @@ from webeyetrack.geometry.camera import Intrinsics
 from .eyes import EyeAppearance, elevation, iris_points, move_lids, shade_eye
 from .identity import KIND_EYE_LEFT, KIND_EYE_RIGHT, KIND_FACE, KIND_HEAD, Subject, kappa_rotation
 
+#: Bumped whenever the same script renders different pixels, so cached sessions are rendered again
+#: (``webeyetrack synth session --reuse``). 2: the glasses' rims as sub-pixel coverage (:func:`_stroke`).
+RENDER_VERSION = 2
 SIDES = ("right", "left")
 #: Indices of the iris points in the 478 topology (centre + 4 ring points per eye).
 IRIS_IDS = {"right": (468, 469, 470, 471, 472), "left": (473, 474, 475, 476, 477)}
@@ -279,6 +282,44 @@ def _draw_lashes(img: np.ndarray, uv: np.ndarray, subject: Subject, intr: Intrin
         cv2.polylines(img, [pts], False, (40, 28, 24), thickness=th, lineType=cv2.LINE_AA, shift=2)
 
 
+#: Supersampling of :func:`_stroke`'s coverage mask: widths resolve to 1 / STROKE_SS px.
+STROKE_SS = 4
+
+
+def _stroke(img: np.ndarray, lines: list[tuple[np.ndarray, bool]], rgb, width_px: float) -> None:
+    """Draw polylines ``lines`` ((points (n, 2) in image px, closed), ...) of one colour, ``width_px``
+    wide, as coverage: the lines are drawn on a mask STROKE_SS times finer than the image over their
+    bounding box and the mask is area-averaged down to an alpha. Unlike ``cv2.polylines``, whose
+    thickness is a whole number of pixels, the stroke's ink changes smoothly with its width, so a
+    rim 0.17 cm thick does not jump from 2 px to 1 px when the head moves from 60 to 66 cm
+    (a jump the eye patch, and everything fitted on it, would see as a change of face).
+    Hand-written: OpenCV has no sub-pixel line width."""
+    if width_px <= 0 or not lines:
+        return
+    H, W = img.shape[:2]
+    pts = np.concatenate([P for P, _ in lines])
+    pad = width_px + 2.0
+    x0, y0 = (max(int(np.floor(pts[:, k].min() - pad)), 0) for k in (0, 1))
+    x1 = min(int(np.ceil(pts[:, 0].max() + pad)) + 1, W)
+    y1 = min(int(np.ceil(pts[:, 1].max() + pad)) + 1, H)
+    if x1 <= x0 or y1 <= y0:
+        return
+    ss = STROKE_SS
+    centre = np.zeros(((y1 - y0) * ss, (x1 - x0) * ss), np.uint8)
+    for P, closed in lines:
+        # image px (pixel centres at integers) -> fine px, in 1/4 units for cv2's shift=2
+        q = ((np.asarray(P, np.float64) - [x0, y0] + 0.5) * ss - 0.5) * 4
+        cv2.polylines(centre, [np.round(q).astype(np.int32)], closed, 255, 1, cv2.LINE_8, shift=2)
+    # distance of every fine px to the centre lines; inside within half the width (a one-sample
+    # soft edge keeps the width continuous), then area-averaged to the image's pixels
+    d = cv2.distanceTransform(255 - centre, cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
+    half = width_px * ss / 2.0
+    inside = np.clip(half - d + 0.5, 0.0, 1.0) * min(1.0, 2.0 * half)
+    alpha = cv2.resize(inside, (x1 - x0, y1 - y0), interpolation=cv2.INTER_AREA)[..., None]
+    roi = img[y0:y1, x0:x1].astype(np.float32)
+    img[y0:y1, x0:x1] = np.clip(roi * (1 - alpha) + np.asarray(rgb, np.float32) * alpha + 0.5, 0, 255).astype(np.uint8)
+
+
 def _draw_glasses(img: np.ndarray, subject: Subject, intr: Intrinsics, R: np.ndarray, t: np.ndarray) -> None:
     g = subject.variation.glasses
     rgb = tuple(int(c) for c in g["rgb"])
@@ -300,29 +341,26 @@ def _draw_glasses(img: np.ndarray, subject: Subject, intr: Intrinsics, R: np.nda
         P = np.column_stack([e.center[0] + ring[:, 0], e.center[1] + 0.15 + ring[:, 1], np.full(len(ring), zc)])
         rims[side] = P
     zmean = float((R @ subject.eyes["right"].center + t)[2])
-    th = max(1, int(round(g["thickness_cm"] * intr.fx / zmean)))
+    width_px = g["thickness_cm"] * intr.fx / zmean  # the rim's projected width, not rounded
     overlay = img.copy()
     for side in SIDES:
         px, _ = proj(rims[side])
         cv2.fillPoly(overlay, [np.round(px * 4).astype(np.int32)], (235, 240, 245), lineType=cv2.LINE_AA, shift=2)
     cv2.addWeighted(overlay, 0.07, img, 0.93, 0, dst=img)
-    for side in SIDES:
-        px, _ = proj(rims[side])
-        cv2.polylines(img, [np.round(px * 4).astype(np.int32)], True, rgb, th, cv2.LINE_AA, shift=2)
+    lines = [(proj(rims[side])[0], True) for side in SIDES]
     # Bridge between the inner rim points, temples back from the outer ones (only the side that
     # faces the camera).
     r_in = rims["right"][np.argmax(rims["right"][:, 0])]
     l_in = rims["left"][np.argmin(rims["left"][:, 0])]
-    bridge, _ = proj(np.stack([r_in, (r_in + l_in) / 2 + [0, -0.15, -0.1], l_in]))
-    cv2.polylines(img, [np.round(bridge * 4).astype(np.int32)], False, rgb, th, cv2.LINE_AA, shift=2)
+    lines.append((proj(np.stack([r_in, (r_in + l_in) / 2 + [0, -0.15, -0.1], l_in]))[0], False))
     for side, sgn in (("right", -1.0), ("left", 1.0)):
         normal_cam = R @ np.array([sgn, 0.0, 0.0])
         outer = rims[side][np.argmax(sgn * rims[side][:, 0])]
         if normal_cam @ (R @ outer + t) > 0:  # that side of the head faces away from the camera
             continue
         back = outer + np.array([sgn * 0.6, 0.0, 6.0])
-        seg, _ = proj(np.stack([outer, back]))
-        cv2.polylines(img, [np.round(seg * 4).astype(np.int32)], False, rgb, th, cv2.LINE_AA, shift=2)
+        lines.append((proj(np.stack([outer, back]))[0], False))
+    _stroke(img, lines, rgb, width_px)
 
 
 def look_at_rotation(yaw_deg: float, pitch_deg: float, roll_deg: float = 0.0) -> np.ndarray:

@@ -194,13 +194,35 @@ def head_offset_at(spans: list[tuple], t_ms: float) -> np.ndarray:
     return prev
 
 
+def cached_session(out: Path, script: dict, webm: bool = True) -> dict | None:
+    """The summary of a session already rendered in ``out`` from the same resolved ``script`` by
+    this renderer version (:data:`.render.RENDER_VERSION`), with all its files; None otherwise."""
+    import json
+
+    from .render import RENDER_VERSION
+
+    try:
+        summary = json.loads((Path(out) / "session.json").read_text())
+    except (OSError, ValueError):
+        return None
+    files = ["session.y4m", "truth.csv"] + (["session.webm"] if webm else [])
+    same = (summary.get("render_version") == RENDER_VERSION
+            and json.dumps(summary.get("script"), sort_keys=True, default=float) == json.dumps(script, sort_keys=True, default=float))
+    return summary if same and all((Path(out) / f).is_file() for f in files) else None
+
+
 def render_session(script_path: Path | None, out: Path, seed: int | None = None, webm: bool = True,
-                   progress: bool = True) -> dict:
+                   progress: bool = True, reuse: bool = False) -> dict:
     """Render the session; writes ``session.webm``, ``session.y4m``, ``truth.csv`` and
-    ``session.json`` (the resolved script and timings) into ``out``. Returns the summary."""
+    ``session.json`` (the resolved script, timings and renderer version) into ``out``. Returns the
+    summary. ``reuse``: keep a session already in ``out`` (:func:`cached_session`) instead."""
     script = load_script(script_path)
     if seed is not None:
         script["seed"] = int(seed)
+    if reuse and (cached := cached_session(out, script, webm)) is not None:
+        if progress:
+            print(f"cached: {out} (same script, renderer version {cached['render_version']})")
+        return cached
     rng = np.random.default_rng(script["seed"])
     try:
         subject = parse_subject(script["subject"])
@@ -296,7 +318,9 @@ def render_session(script_path: Path | None, out: Path, seed: int | None = None,
     if rc != 0:
         raise RuntimeError(f"ffmpeg failed with exit code {rc}")
     wall = time.perf_counter() - t_wall
-    summary = {"frames": n_frames, "duration_ms": total_ms, "fps": fps, "render_seconds": wall,
+    from .render import RENDER_VERSION
+
+    summary = {"frames": n_frames, "duration_ms": total_ms, "fps": fps, "render_seconds": wall, "render_version": RENDER_VERSION,
                "subject": subject.name, "focal_px": intr.fx, "width": W, "height": H,
                "files": {"webm": "session.webm" if webm else None, "y4m": "session.y4m", "truth": "truth.csv"},
                "phases": [{"type": s[0], "index": s[1], "t0_ms": s[2], "t1_ms": s[3]} for s in spans],

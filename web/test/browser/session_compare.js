@@ -22,11 +22,11 @@ export const TRAINED_MODEL_DIR = path.join(REPO_ROOT, 'models_tfjs', 'blazegaze'
 
 /** Render `script` (an object; JSON is YAML) into `dir` unless it already holds a session. */
 export function renderSession(script, dir) {
-  if (existsSync(path.join(dir, 'truth.csv'))) return dir;
+  // --reuse keeps a session rendered from the same script by the same renderer version
   const tmp = tempDir('webeyetrack-script-');
   const file = path.join(tmp, 'script.yaml');
   writeFileSync(file, JSON.stringify(script));
-  execFileSync(path.join(PY, 'webeyetrack'), ['synth', 'session', '--script', file, '--out', dir], { stdio: ['ignore', 'ignore', 'inherit'] });
+  execFileSync(path.join(PY, 'webeyetrack'), ['synth', 'session', '--script', file, '--out', dir, '--reuse'], { stdio: ['ignore', 'ignore', 'inherit'] });
   return dir;
 }
 
