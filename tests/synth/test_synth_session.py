@@ -137,3 +137,22 @@ def test_reuse_keeps_a_session_of_the_same_script_and_renderer_only(tmp_path):
     assert again["render_version"] == RENDER_VERSION and (out / "truth.csv").stat().st_mtime_ns != stamp
     # a missing file too (asking for the WebM that was never written)
     assert render_session(script, out, seed=99, progress=False, reuse=True)["files"]["webm"] == "session.webm"
+
+
+def test_two_renders_of_a_script_decode_to_the_same_frames(tmp_path):
+    """The WebM is encoded deterministically, so benchmarks on re-rendered sessions do not move."""
+    import hashlib
+
+    from webeyetrack.tracker.io import read_video
+
+    script = tmp_path / "s.yaml"
+    script.write_text(SCRIPT)
+    digests = []
+    for k in range(2):
+        render_session(script, tmp_path / f"r{k}", progress=False)
+        _, frames = read_video(tmp_path / f"r{k}" / "session.webm")
+        h = hashlib.sha256()
+        for _, _, rgb in frames:
+            h.update(rgb.tobytes())
+        digests.append(h.hexdigest())
+    assert digests[0] == digests[1]

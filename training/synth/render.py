@@ -26,8 +26,9 @@ from .eyes import EyeAppearance, elevation, iris_points, move_lids, shade_eye
 from .identity import KIND_EYE_LEFT, KIND_EYE_RIGHT, KIND_FACE, KIND_HEAD, Subject, kappa_rotation
 
 #: Bumped whenever the same script renders different pixels, so cached sessions are rendered again
-#: (``webeyetrack synth session --reuse``). 2: the glasses' rims as sub-pixel coverage (:func:`_stroke`).
-RENDER_VERSION = 2
+#: (``webeyetrack synth session --reuse``). 2: the glasses' rims as sub-pixel coverage (:func:`_stroke`);
+#: 3: sessions' WebM encoded deterministically (the same frames decode from every render).
+RENDER_VERSION = 3
 SIDES = ("right", "left")
 #: Indices of the iris points in the 478 topology (centre + 4 ring points per eye).
 IRIS_IDS = {"right": (468, 469, 470, 471, 472), "left": (473, 474, 475, 476, 477)}

@@ -258,7 +258,9 @@ def render_session(script_path: Path | None, out: Path, seed: int | None = None,
     cmd = [ffmpeg, "-hide_banner", "-loglevel", "error", "-y", "-f", "rawvideo", "-pix_fmt", "rgb24",
            "-s", f"{W}x{H}", "-r", f"{fps:g}", "-i", "-"]
     if webm:
-        cmd += ["-c:v", "libvpx", "-b:v", "1500k", "-deadline", "realtime", "-cpu-used", "8",
+        # "good" deadline on one thread: the same frames decode from every render of a script
+        # ("realtime" trades quality for the encoder's own speed, so renders differed run to run)
+        cmd += ["-c:v", "libvpx", "-b:v", "1500k", "-deadline", "good", "-cpu-used", "5", "-threads", "1",
                 "-pix_fmt", "yuv420p", str(out / "session.webm")]
     cmd += ["-pix_fmt", "yuv420p", "-f", "yuv4mpegpipe", str(out / "session.y4m")]
     proc = subprocess.Popen(cmd, stdin=subprocess.PIPE)
