@@ -46,6 +46,10 @@ def register(subparsers) -> None:
     d.add_argument("--identities", default=None,
                    help="comma-separated identities the subjects cycle through (default: the two photos); "
                         "painted<K> is a painted face (training/synth/painted.py), painted<A>-<B> a range of them")
+    d.add_argument("--first-variation", type=int, default=0,
+                   help="the subjects' first variation index (default 0). Variation 0 of an identity is the "
+                        "identity as it is: the default eyes (kappa, eyeball, iris size and colour) and no glasses. "
+                        "With one subject per painted identity, pass 1 so that every subject's eyes and glasses are sampled")
     d.add_argument("--shard-size", type=int, default=1000)
     d.add_argument("--poses-per-group", type=int, default=10, help="frames per still head pose (pose_group)")
     d.add_argument("--head-pose-method", choices=["paper", "perspective"], default=None,
@@ -110,11 +114,13 @@ def _dataset(args) -> int:
     from .identity import IdentityError, parse_identities
 
     _positive(args, "n", "workers", "subjects", "shard_size", "poses_per_group")
+    if args.first_variation < 0:
+        raise CLIError(f"--first-variation must be >= 0, got {args.first_variation}")
     try:
         identities = parse_identities(args.identities) if args.identities else None
     except IdentityError as exc:
         raise CLIError(str(exc)) from exc
     write_dataset(args.out, n=args.n, seed=args.seed, workers=args.workers, n_subjects=args.subjects,
                   shard_size=args.shard_size, poses_per_group=args.poses_per_group,
-                  head_pose_method=args.head_pose_method, identities=identities)
+                  head_pose_method=args.head_pose_method, identities=identities, first_variation=args.first_variation)
     return 0
