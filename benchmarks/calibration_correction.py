@@ -182,6 +182,24 @@ def score(tracker, ms, val, phases, size, cal):
     return still, moved, dot_accuracy(t, xy, cal, size)
 
 
+def wears_glasses(subject: str) -> bool:
+    """Whether the session's face wears the renderer's glasses (procedural rims; grace_hopper's own,
+    painted on her photo, do not count): the faces where the gaze after a head move fails most
+    (docs/training/painted480v/README.md)."""
+    from webeyetrack.training.synth.identity import parse_subject
+
+    return parse_subject(subject).variation.glasses is not None
+
+
+def glasses_split(results: list[dict], name: str, phase: str = "moved") -> tuple[float, float, int]:
+    """(mean over the sessions with glasses, mean over those without, how many with) of ``phase``'s
+    error under correction ``name``; NaN for an empty group."""
+    g = np.array([bool(r.get("glasses")) for r in results])
+    v = np.array([r[phase][name] for r in results], dtype=float)
+    return (float(np.nanmean(v[g])) if g.any() else float("nan"),
+            float(np.nanmean(v[~g])) if (~g).any() else float("nan"), int(g.sum()))
+
+
 def shown(opts: dict) -> dict:
     """correction options for printing (the subspace as its size)"""
     ps, rm = opts.get("embedding_pose_subspace"), opts.get("response_map")
@@ -265,7 +283,8 @@ def main() -> int:
             tracker.close()
         for w in cal:
             tracker.add_calibration_point(w["target"], w["from"], w["to"], adapt=False)
-        row = {"subject": script["subject"], "screen": label, "still": {}, "moved": {}}
+        row = {"subject": script["subject"], "screen": label, "glasses": wears_glasses(script["subject"]),
+               "still": {}, "moved": {}}
         size = np.array([sc["width_cm"], sc["height_cm"]])
         for name, ridges in grid:
             tracker.model.correction_options = options(name, ridges)
@@ -316,6 +335,11 @@ def main() -> int:
     print(f"lowest mean over both phases: {best} ({mean_score[best]:.2f} cm; none {mean_score['none']:.2f} cm); card: "
           f"adaptation.output_correction = {shown(options(best, dict(grid)[best]))}"
           if dict(grid)[best] else f"lowest mean over both phases: no correction ({mean_score[best]:.2f} cm)")
+    # faces with glasses apart: they hold most of the error after a head move
+    print("\nhead moved, faces with glasses (renderer's rims) / without, cm")
+    for name in ("none", "gain 0.003, embedding 8", best):
+        with_g, without_g, n_g = glasses_split(results, name)
+        print(f"{name:40s} with glasses ({n_g}) {with_g:5.2f}   without ({len(results) - n_g}) {without_g:5.2f}")
     print("\nerror vs calibration dots k (first k of centre, corners, edges), cm, head still / head moved")
     print(f"{'correction':40s} " + " ".join(f"{'k=' + str(k):>11s}" for k in KS))
     for name in ("none", best):

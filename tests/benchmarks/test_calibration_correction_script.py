@@ -7,6 +7,7 @@ from __future__ import annotations
 import importlib.util
 from pathlib import Path
 
+import numpy as np
 import pytest
 from webeyetrack.training.synth.identity import parse_identities
 
@@ -41,3 +42,13 @@ def test_painted_sessions_use_identities_outside_every_training_set(cc):
         assert {k: v for k, v in painted.items() if k != "subject"} == {
             k: v for k, v in photo.items() if k != "subject"
         }
+
+
+def test_glasses_are_reported_apart(cc):
+    # painted101-v202, painted105-v206 and painted111-v212 wear the renderer's glasses
+    assert [i for i in range(12) if cc.wears_glasses(cc.session_script(i, painted=True)[1]["subject"])] == [1, 5, 11]
+    assert not cc.wears_glasses("grace_hopper-v202")  # her own glasses are part of the photo
+    rows = [{"glasses": g, "moved": {"none": v}} for g, v in ((True, 6.0), (False, 2.0), (False, 4.0))]
+    assert cc.glasses_split(rows, "none") == (6.0, 3.0, 1)
+    with_g, without_g, n = cc.glasses_split([{"glasses": False, "moved": {"none": 1.0}}], "none")
+    assert np.isnan(with_g) and without_g == 1.0 and n == 0
