@@ -11,6 +11,8 @@ Variants (the session's script, screen and head path unchanged):
 * ``bare``: the same face without glasses;
 * ``flat``: the rims moved back onto the iris plane, so that they do not slide across the eye when the
   head turns (no parallax);
+* ``faint``: the rims (and bridge and temples) at 30 % opacity, low contrast like a photo's own glasses;
+* ``no-temples``: rims and bridge only, no temple arms (which enter the eye patch when the head turns);
 * ``oracle-scale``: the benchmark's render, with the tracker's face scale fixed to the subject's true
   face width (no distance bias from the iris).
 
@@ -34,7 +36,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 import calibration_correction as cc  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
-VARIANTS = ("as-is", "bare", "flat", "oracle-scale")
+VARIANTS = ("as-is", "bare", "flat", "faint", "no-temples", "oracle-scale")
 
 
 def render_variant(variant: str, script: dict, out: Path) -> Path:
@@ -45,7 +47,7 @@ def render_variant(variant: str, script: dict, out: Path) -> Path:
 
     if (out / "truth.csv").exists() and (out / "session.webm").exists():
         return out
-    parse, draw = session_mod.parse_subject, render_mod._draw_glasses
+    parse, draw, stroke = session_mod.parse_subject, render_mod._draw_glasses, render_mod._stroke
     try:
         if variant == "bare":
             def bare(name, seed=0):
@@ -61,12 +63,22 @@ def render_variant(variant: str, script: dict, out: Path) -> Path:
                         for k, e in subject.eyes.items()}
                 draw(img, replace(subject, eyes=eyes), intr, R, t)
             render_mod._draw_glasses = flat
+        elif variant == "faint":
+            def faint(img, lines, rgb, width_px):
+                inked = img.copy()
+                stroke(inked, lines, rgb, width_px)
+                img[:] = np.round(0.7 * img + 0.3 * inked).astype(np.uint8)
+            render_mod._stroke = faint
+        elif variant == "no-temples":
+            def rims_only(img, lines, rgb, width_px):
+                stroke(img, lines[:3], rgb, width_px)  # _draw_glasses: two rims, the bridge, then temples
+            render_mod._stroke = rims_only
         out.parent.mkdir(parents=True, exist_ok=True)
         spec = out.parent / f"{out.name}.json"
         spec.write_text(json.dumps(script))
         session_mod.render_session(spec, out, progress=False)
     finally:
-        session_mod.parse_subject, render_mod._draw_glasses = parse, draw
+        session_mod.parse_subject, render_mod._draw_glasses, render_mod._stroke = parse, draw, stroke
     return out
 
 
