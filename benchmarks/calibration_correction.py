@@ -172,6 +172,36 @@ def dot_accuracy(t, xy, wins, size) -> float:
     return float(np.mean(errs)) if errs else float("nan")
 
 
+def measure_session(model: str, d: Path, script: dict, desc: str = "measure", configure=None) -> dict:
+    """Run the Python tracker (the browser's pipeline) once over session ``d`` rendered from
+    ``script`` and add its calibration dots (not yet adapted). ``configure(tracker)``, if given, runs
+    before the first frame. Returns {tracker, ms (measurements), cal, val (dot windows), phases
+    (validation phase indices), size (screen cm)}."""
+    from webeyetrack.geometry.screen import Screen
+    from webeyetrack.tracker import Tracker
+    from webeyetrack.tracker.io import read_video
+
+    truth = list(csv.DictReader(open(d / "truth.csv")))
+    cal = windows(truth, "calibration")
+    val = windows(truth, "validation")
+    sc = script["screen"]
+    screen = Screen(width_cm=sc["width_cm"], height_cm=sc["height_cm"], camera_offset_cm=sc["camera_offset_cm"])
+    focal = 320 / np.tan(np.radians(30))  # the sessions' 60 deg field of view at 640 px
+    tracker = Tracker(model_dir=model, screen=screen, focal_px=focal)
+    tracker.collector.keep_all = True
+    if configure is not None:
+        configure(tracker)
+    _, frames = read_video(d / "session.webm")
+    try:
+        ms = [tracker.measure(rgb, t) for _, t, rgb in tqdm(frames, desc=desc, unit="frame", leave=False)]
+    finally:
+        tracker.close()
+    for w in cal:
+        tracker.add_calibration_point(w["target"], w["from"], w["to"], adapt=False)
+    return {"tracker": tracker, "ms": ms, "cal": cal, "val": val, "phases": sorted({w["phase_index"] for w in val}),
+            "size": np.array([sc["width_cm"], sc["height_cm"]])}
+
+
 def score(tracker, ms, val, phases, size, cal):
     """(head still, head moved, calibration) accuracy in cm: each validation dot's mean answer vs its
     target, and the calibration dots' own (what personalisation has just seen)."""
@@ -257,35 +287,16 @@ def main() -> int:
 
     from webeyetrack.training.blazegaze.evaluate import GRID_ORDER
 
-    from webeyetrack.geometry.screen import Screen
-    from webeyetrack.tracker import Tracker
-    from webeyetrack.tracker.io import read_video
-
     floor = card_floor(a.model)
     results = []
     for i in session_indices(a.start, a.sessions, a.identity):
         label, script = session_script(i, a.screens, a.painted)
         tag = "" if a.screens == "cycle" else f"-{a.screens}"
         d = render(script, ROOT / "build" / "bench" / "correction" / f"{i}-{script['subject']}{tag}")
-        truth = list(csv.DictReader(open(d / "truth.csv")))
-        cal = windows(truth, "calibration")
-        val = windows(truth, "validation")
-        phases = sorted({w["phase_index"] for w in val})
-        sc = script["screen"]
-        screen = Screen(width_cm=sc["width_cm"], height_cm=sc["height_cm"], camera_offset_cm=sc["camera_offset_cm"])
-        focal = 320 / np.tan(np.radians(30))
-        tracker = Tracker(model_dir=a.model, screen=screen, focal_px=focal)
-        tracker.collector.keep_all = True
-        _, frames = read_video(d / "session.webm")
-        try:
-            ms = [tracker.measure(rgb, t) for _, t, rgb in tqdm(frames, desc=f"session {i} measure", unit="frame", leave=False)]
-        finally:
-            tracker.close()
-        for w in cal:
-            tracker.add_calibration_point(w["target"], w["from"], w["to"], adapt=False)
+        run = measure_session(a.model, d, script, desc=f"session {i} measure")
+        tracker, ms, cal, val, phases, size = (run[k] for k in ("tracker", "ms", "cal", "val", "phases", "size"))
         row = {"subject": script["subject"], "screen": label, "glasses": wears_glasses(script["subject"]),
                "still": {}, "moved": {}}
-        size = np.array([sc["width_cm"], sc["height_cm"]])
         for name, ridges in grid:
             tracker.model.correction_options = options(name, ridges)
             tracker.personalise(ms[-1].t)

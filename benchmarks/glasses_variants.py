@@ -24,7 +24,6 @@ floor). Renders go to build/bench/glasses/ (about a minute each).
 from __future__ import annotations
 
 import argparse
-import csv
 import json
 import sys
 from dataclasses import replace
@@ -40,13 +39,12 @@ VARIANTS = ("as-is", "bare", "flat", "faint", "no-temples", "oracle-scale")
 
 
 def render_variant(variant: str, script: dict, out: Path) -> Path:
-    """Render the session with ``variant``'s change into ``out`` (reused if already there)."""
+    """Render the session with ``variant``'s change into ``out`` (kept when rendered from the same
+    script by the same renderer version: ``render_session``'s ``reuse``)."""
     import webeyetrack.training.synth.render as render_mod
     import webeyetrack.training.synth.session as session_mod
     from webeyetrack.training.synth.identity import parse_subject
 
-    if (out / "truth.csv").exists() and (out / "session.webm").exists():
-        return out
     parse, draw, stroke = session_mod.parse_subject, render_mod._draw_glasses, render_mod._stroke
     try:
         if variant == "bare":
@@ -76,7 +74,7 @@ def render_variant(variant: str, script: dict, out: Path) -> Path:
         out.parent.mkdir(parents=True, exist_ok=True)
         spec = out.parent / f"{out.name}.json"
         spec.write_text(json.dumps(script))
-        session_mod.render_session(spec, out, progress=False)
+        session_mod.render_session(spec, out, progress=False, reuse=True)
     finally:
         session_mod.parse_subject, render_mod._draw_glasses, render_mod._stroke = parse, draw, stroke
     return out
@@ -91,10 +89,6 @@ def main() -> int:
 
     from webeyetrack.training.synth.identity import parse_subject
 
-    from webeyetrack.geometry.screen import Screen
-    from webeyetrack.tracker import Tracker
-    from webeyetrack.tracker.io import read_video
-
     label, script = cc.session_script(a.session, "cycle", True)
     subject = parse_subject(script["subject"])
     if not subject.variation.glasses:
@@ -106,13 +100,7 @@ def main() -> int:
             d = cc.render(script, base)
         else:
             d = render_variant(variant, script, ROOT / "build" / "bench" / "glasses" / f"{a.session}-{script['subject']}-{variant}")
-        truth = list(csv.DictReader(open(d / "truth.csv")))
-        cal, val = cc.windows(truth, "calibration"), cc.windows(truth, "validation")
-        phases = sorted({w["phase_index"] for w in val})
-        sc = script["screen"]
-        screen = Screen(width_cm=sc["width_cm"], height_cm=sc["height_cm"], camera_offset_cm=sc["camera_offset_cm"])
-        tracker = Tracker(model_dir=a.model, screen=screen, focal_px=320 / np.tan(np.radians(30)))
-        tracker.collector.keep_all = True
+        configure = None
         if variant == "oracle-scale":
             class TrueWidth:  # FaceScaleEstimator's interface, answering the subject's true width
                 def offer(self, *args, **kwargs):
@@ -121,21 +109,16 @@ def main() -> int:
                 def value(self):
                     return subject.face_width_cm
 
-            tracker._configure(script["width"], script["height"])
-            tracker.geometry.scale = TrueWidth()
-        _, frames = read_video(d / "session.webm")
-        try:
-            ms = [tracker.measure(rgb, t) for _, t, rgb in frames]
-        finally:
-            tracker.close()
-        for w in cal:
-            tracker.add_calibration_point(w["target"], w["from"], w["to"], adapt=False)
-        size = np.array([sc["width_cm"], sc["height_cm"]])
+            def configure(tracker):
+                tracker._configure(script["width"], script["height"])
+                tracker.geometry.scale = TrueWidth()
+        run = cc.measure_session(a.model, d, script, desc=variant, configure=configure)
+        tracker = run["tracker"]
         cells = []
         for name, ridges in (("none", None), ("card", (0.003, 0.0, 8.0))):
             tracker.model.correction_options = cc.correction_options(ridges, floor)
-            tracker.personalise(ms[-1].t)
-            still, moved, calib = cc.score(tracker, ms, val, phases, size, cal)
+            tracker.personalise(run["ms"][-1].t)
+            still, moved, calib = cc.score(tracker, run["ms"], run["val"], run["phases"], run["size"], run["cal"])
             cells.append(f"{name}: still {still:.2f} moved {moved:.2f} calibration {calib:.2f}")
         print(f"{a.session} {script['subject']} {variant:13s} {Path(a.model).name}: " + " | ".join(cells), flush=True)
     return 0

@@ -38,6 +38,7 @@ saccades between them while the head drifts sideways, leans in and out and turns
 from __future__ import annotations
 
 import csv
+import json
 import math
 import subprocess
 import time
@@ -53,7 +54,7 @@ from webeyetrack.geometry.head_pose import euler_angles_deg
 from webeyetrack.geometry.screen import Screen
 
 from .identity import IdentityError, parse_subject
-from .render import Lighting, render
+from .render import RENDER_VERSION, Lighting, render
 from .scene import head_pose_for
 from .webcam import Degradation, background, degrade, sample_lighting
 
@@ -197,10 +198,6 @@ def head_offset_at(spans: list[tuple], t_ms: float) -> np.ndarray:
 def cached_session(out: Path, script: dict, webm: bool = True) -> dict | None:
     """The summary of a session already rendered in ``out`` from the same resolved ``script`` by
     this renderer version (:data:`.render.RENDER_VERSION`), with all its files; None otherwise."""
-    import json
-
-    from .render import RENDER_VERSION
-
     try:
         summary = json.loads((Path(out) / "session.json").read_text())
     except (OSError, ValueError):
@@ -320,15 +317,11 @@ def render_session(script_path: Path | None, out: Path, seed: int | None = None,
     if rc != 0:
         raise RuntimeError(f"ffmpeg failed with exit code {rc}")
     wall = time.perf_counter() - t_wall
-    from .render import RENDER_VERSION
-
     summary = {"frames": n_frames, "duration_ms": total_ms, "fps": fps, "render_seconds": wall, "render_version": RENDER_VERSION,
                "subject": subject.name, "focal_px": intr.fx, "width": W, "height": H,
                "files": {"webm": "session.webm" if webm else None, "y4m": "session.y4m", "truth": "truth.csv"},
                "phases": [{"type": s[0], "index": s[1], "t0_ms": s[2], "t1_ms": s[3]} for s in spans],
                "script": script}
-    import json
-
     (out / "session.json").write_text(json.dumps(summary, indent=2, default=float))
     if progress:
         print(f"rendered {n_frames} frames ({total_ms / 1000:.1f} s of video) in {wall:.1f} s -> {out}")
