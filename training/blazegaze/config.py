@@ -145,6 +145,9 @@ class Stage1Config:
     gamma: float = 0.0
     #: Probability of a 3x3 binomial blur (focus, webcam compression).
     blur_prob: float = 0.0
+    #: Probability of random spectacle frames (rims, bridge, temple arms) drawn on a training patch
+    #: (issue #13; ``occluders.py``). The reconstruction target stays the patch without them.
+    frames_prob: float = 0.0
     #: Warm start (issue #12: a cheaper encoder layout from a trained model): an .h5 of a model
     #: whose layers are loaded by name into the training model before epoch 1 (a shipped
     #: ``keras/blazegaze.h5`` gives encoder and head; layers it lacks, the decoder, stay fresh).

@@ -3,7 +3,8 @@
 Loss = beta_r * MSE(patch, reconstruction) + beta_g * weighted L2 gaze + beta_c * embedding
 consistency (paper eq. 1-5); Adam with exponential learning-rate decay; patch augmentation
 (brightness, contrast, Gaussian noise, small shifts; optionally colour gain, desaturation,
-gamma and blur, ``stage1.colour_gain`` etc.). Each epoch writes a checkpoint
+gamma and blur, ``stage1.colour_gain`` etc., and random spectacle frames, ``stage1.frames_prob``).
+Each epoch writes a checkpoint
 (``OUT/stage1/ckpt``, resumable: model, optimiser, epoch, best score), TensorBoard scalars
 (``OUT/tb/stage1``) and, when validation improves, ``OUT/stage1/best.h5`` (all weights of the
 training model, decoder included). ``stage1.batching: tasks`` draws calibration tasks instead of
@@ -37,6 +38,7 @@ from .losses import (
     weighted_gaze_loss,
 )
 from .model import BlazeGazeModels, build_models, eye_feature_inputs, pose_features
+from .occluders import draw_frames
 
 
 def check_label_screen(cfg: Config, manifests: list[dict]) -> None:
@@ -108,32 +110,50 @@ class Prepared:
 
 
 def _augment(tf, x, cfg):
-    """x: (B,H,W,3) in 0..1. Returns (augmented input, clean reconstruction target)."""
+    """x: (B,H,W,3) in 0..1. Returns (augmented input, clean reconstruction target).
+
+    With ``stage1.frames_prob``, spectacle frames are drawn on the input before the appearance
+    changes (so they are blurred and shaded with the patch) and the target is the same patch
+    without them."""
     s = cfg.stage1
     b = tf.shape(x)[0]
     if s.max_shift_px > 0:
         dx = tf.random.uniform([], -s.max_shift_px, s.max_shift_px + 1, dtype=tf.int32)
         dy = tf.random.uniform([], -s.max_shift_px, s.max_shift_px + 1, dtype=tf.int32)
         x = tf.roll(x, shift=[dy, dx], axis=[1, 2])
+    shown = draw_frames(tf, x, s.frames_prob) if s.frames_prob > 0 else None
+    looks = []  # the appearance changes, drawn once and applied to the patch and its framed copy
     if s.colour_gain > 0:
-        x = x * tf.random.uniform([b, 1, 1, 3], 1 - s.colour_gain, 1 + s.colour_gain)
+        gain = tf.random.uniform([b, 1, 1, 3], 1 - s.colour_gain, 1 + s.colour_gain)
+        looks.append(lambda im, gain=gain: im * gain)
     if s.saturation > 0:
-        gray = tf.reduce_sum(x * tf.constant([0.299, 0.587, 0.114]), axis=-1, keepdims=True)
         w = tf.random.uniform([b, 1, 1, 1], 0.0, s.saturation)
-        x = x * (1 - w) + gray * w
+
+        def desaturate(im, w=w):
+            gray = tf.reduce_sum(im * tf.constant([0.299, 0.587, 0.114]), axis=-1, keepdims=True)
+            return im * (1 - w) + gray * w
+
+        looks.append(desaturate)
     if s.gamma > 0:
-        x = tf.pow(tf.clip_by_value(x, 1e-4, 1.0), tf.exp(tf.random.uniform([b, 1, 1, 1], -s.gamma, s.gamma)))
+        ex = tf.exp(tf.random.uniform([b, 1, 1, 1], -s.gamma, s.gamma))
+        looks.append(lambda im, ex=ex: tf.pow(tf.clip_by_value(im, 1e-4, 1.0), ex))
     if s.blur_prob > 0:
         k1 = tf.constant([0.25, 0.5, 0.25])
         k = tf.tile((k1[:, None] * k1[None, :])[:, :, None, None], [1, 1, 3, 1])
-        blurred = tf.nn.depthwise_conv2d(x, k, [1, 1, 1, 1], "SAME")
         pick = tf.cast(tf.random.uniform([b, 1, 1, 1]) < s.blur_prob, x.dtype)
-        x = blurred * pick + x * (1 - pick)
+        looks.append(lambda im, pick=pick: tf.nn.depthwise_conv2d(im, k, [1, 1, 1, 1], "SAME") * pick + im * (1 - pick))
     bright = tf.random.uniform([b, 1, 1, 1], -s.brightness, s.brightness)
     contrast = tf.random.uniform([b, 1, 1, 1], 1 - s.contrast, 1 + s.contrast)
-    mean = tf.reduce_mean(x, axis=[1, 2, 3], keepdims=True)
-    x = tf.clip_by_value((x - mean) * contrast + mean + bright, 0.0, 1.0)
-    noisy = tf.clip_by_value(x + tf.random.normal(tf.shape(x), stddev=s.noise_std), 0.0, 1.0)
+
+    def look(im):
+        for f in looks:
+            im = f(im)
+        mean = tf.reduce_mean(im, axis=[1, 2, 3], keepdims=True)
+        return tf.clip_by_value((im - mean) * contrast + mean + bright, 0.0, 1.0)
+
+    x = look(x)
+    shown = x if shown is None else look(shown)
+    noisy = tf.clip_by_value(shown + tf.random.normal(tf.shape(x), stddev=s.noise_std), 0.0, 1.0)
     return noisy, x
 
 
