@@ -190,3 +190,31 @@ def test_glasses_rim_ink_falls_smoothly_with_distance():
         ink[z] = float(np.abs(img[0] - img[1]).sum())
     # the rim crosses 1.5 px between 60 and 66 cm (fx 554 px): a rounded thickness halves the ink
     assert ink[60.0] / ink[66.0] == pytest.approx((66.0 / 60.0) ** 2, rel=0.15)
+
+
+def test_glasses_sit_as_real_frames_do():
+    """Renderer version 4: lenses of real size around the whole eye opening (both corners inside
+    the rim), the bridge as drawn, and arms that start outside the eye and run back to the ear."""
+    from matplotlib.path import Path as Outline
+    from webeyetrack.training.synth.identity import parse_subject
+    from webeyetrack.training.synth.render import glasses_geometry
+
+    for name in ("painted101-v202", "painted105-v206", "astronaut-v202"):
+        subj = parse_subject(name)
+        g = subj.variation.glasses
+        if g is None:
+            continue
+        assert 4.0 <= g["width_cm"] <= 5.8 and 1.4 <= g["bridge_cm"] <= 2.3
+        geo = glasses_geometry(subj)
+        corners = {"right": (33, 133), "left": (362, 263)}  # MediaPipe: outer, inner / inner, outer
+        for side, (a, b) in corners.items():
+            rim = Outline(geo["rims"][side][:, :2])
+            for k in (a, b):
+                assert rim.contains_point(subj.vertices[k, :2]), (name, side, k)
+            # the hinge is beyond the eye's outer corner, the ear beyond the hinge and 9 cm back
+            outer = subj.vertices[a if side == "right" else b, 0]
+            h, e = geo["hinges"][side], geo["ears"][side]
+            assert abs(h[0]) > abs(outer) and abs(e[0]) > abs(h[0]) and e[2] - h[2] == pytest.approx(9.0)
+        # the bridge size is the narrowest gap between the lenses, as printed on a frame
+        gap = geo["rims"]["left"][:, 0].min() - geo["rims"]["right"][:, 0].max()
+        assert gap == pytest.approx(g["bridge_cm"], abs=0.01)

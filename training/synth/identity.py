@@ -207,12 +207,18 @@ class Variation:
         rng = np.random.default_rng([seed, index, sum(map(ord, identity_name))])
         glasses = None
         if identity_name not in WEARS_GLASSES and rng.random() < 0.3:
+            # Sizes of real adult frames (the "lens width" and "bridge" printed on a frame's arm,
+            # 40-58 mm and 14-22 mm; lens heights 28-45 mm). Until renderer version 4 the lenses
+            # were 2.2-2.8 by 1.5-2.2 cm, half of that: their rims cut across the eye corners and
+            # their arms started inside the eye patch. The bridge comes from its own generator so
+            # that the draws after it (and every variation without glasses) stay as they were.
             glasses = {
                 "shape": str(rng.choice(["round", "rect"])),
                 "rgb": tuple(float(c) for c in rng.choice([(20, 20, 20), (70, 45, 25), (150, 150, 155), (110, 20, 20)])),
-                "width_cm": float(rng.uniform(2.2, 2.8)),
-                "height_cm": float(rng.uniform(1.5, 2.2)),
+                "width_cm": float(rng.uniform(4.2, 5.6)),
+                "height_cm": float(rng.uniform(2.9, 4.2)),
                 "thickness_cm": float(rng.uniform(0.08, 0.18)),
+                "bridge_cm": float(np.random.default_rng([seed, index, sum(map(ord, identity_name)), 1]).uniform(1.5, 2.2)),
             }
         colour = list(IRIS_COLOURS.values())[int(rng.integers(len(IRIS_COLOURS)))]
         return cls(

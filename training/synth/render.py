@@ -27,8 +27,10 @@ from .identity import KIND_EYE_LEFT, KIND_EYE_RIGHT, KIND_FACE, KIND_HEAD, Subje
 
 #: Bumped whenever the same script renders different pixels, so cached sessions are rendered again
 #: (``webeyetrack synth session --reuse``). 2: the glasses' rims as sub-pixel coverage (:func:`_stroke`);
-#: 3: sessions' WebM encoded deterministically (the same frames decode from every render).
-RENDER_VERSION = 3
+#: 3: sessions' WebM encoded deterministically (the same frames decode from every render);
+#: 4: glasses of real size, placed from their bridge, arms from a hinge at the rim's upper outer
+#: corner back along the side of the head (:func:`_draw_glasses`).
+RENDER_VERSION = 4
 SIDES = ("right", "left")
 #: Indices of the iris points in the 478 topology (centre + 4 ring points per eye).
 IRIS_IDS = {"right": (468, 469, 470, 471, 472), "left": (473, 474, 475, 476, 477)}
@@ -321,46 +323,73 @@ def _stroke(img: np.ndarray, lines: list[tuple[np.ndarray, bool]], rgb, width_px
     img[y0:y1, x0:x1] = np.clip(roi * (1 - alpha) + np.asarray(rgb, np.float32) * alpha + 0.5, 0, 255).astype(np.uint8)
 
 
-def _draw_glasses(img: np.ndarray, subject: Subject, intr: Intrinsics, R: np.ndarray, t: np.ndarray) -> None:
+def glasses_geometry(subject: Subject) -> dict:
+    """The spectacles of ``subject`` in its head frame, cm: ``rims`` {side: (n, 3) closed outline},
+    ``bridge`` (3, 3) polyline, ``hinges`` and ``ears`` {side: (3,)} (each arm runs hinge -> ear).
+
+    Placed as real frames sit: the lenses' inner edges ``bridge_cm`` apart about the midline, their
+    centres 0.3 cm below the eyes' centres and 0.9 cm in front of the corneas; each arm leaves the
+    rim at a hinge a third of the way down its outer edge and runs back 9 cm, out to just beyond
+    the face's width (``face_width_cm``, temple to temple), to the ear."""
     g = subject.variation.glasses
-    rgb = tuple(int(c) for c in g["rgb"])
     wc, hc = g["width_cm"] / 2.0, g["height_cm"] / 2.0
-    a = np.linspace(0, 2 * np.pi, 40, endpoint=False)
+    bridge = g.get("bridge_cm", 1.8)
+    a = np.linspace(0, 2 * np.pi, 48, endpoint=False)
     if g["shape"] == "round":
         ring = np.stack([np.cos(a) * wc, np.sin(a) * hc], axis=1)
     else:  # superellipse: a rounded rectangle
         ring = np.stack([np.sign(np.cos(a)) * np.abs(np.cos(a)) ** 0.4 * wc, np.sign(np.sin(a)) * np.abs(np.sin(a)) ** 0.4 * hc], axis=1)
+    mid_x = 0.5 * (subject.eyes["right"].center[0] + subject.eyes["left"].center[0])
+
+    def edge_point(P, sgn, outward):
+        """The rim point on its inner (outward=False) or outer edge, a third of the way down."""
+        y = P[:, 1].min() + (P[:, 1].max() - P[:, 1].min()) / 3.0
+        cand = np.flatnonzero((P[:, 0] - P[:, 0].mean()) * sgn * (1.0 if outward else -1.0) > 0)
+        return P[cand[np.argmin(np.abs(P[cand, 1] - y))]]
+
+    out = {"rims": {}, "hinges": {}, "ears": {}}
+    inner = {}
+    for side in SIDES:
+        e = subject.eyes[side]
+        sgn = float(np.sign(e.center[0] - mid_x))  # outward, head frame
+        zc = e.center[2] - e.radius - 0.9
+        cx = mid_x + sgn * (bridge / 2.0 + wc)
+        P = np.column_stack([cx + ring[:, 0], e.center[1] + 0.3 + ring[:, 1], np.full(len(ring), zc)])
+        out["rims"][side] = P
+        inner[side] = edge_point(P, sgn, False)
+        hinge = edge_point(P, sgn, True)
+        out["hinges"][side] = hinge
+        out["ears"][side] = np.array([sgn * max(abs(hinge[0]) + 0.3, subject.face_width_cm / 2.0 + 0.3), hinge[1] + 0.3, hinge[2] + 9.0])
+    r_in, l_in = inner["right"], inner["left"]
+    out["bridge"] = np.stack([r_in, (r_in + l_in) / 2 + [0, -0.15, -0.1], l_in])
+    return out
+
+
+def _draw_glasses(img: np.ndarray, subject: Subject, intr: Intrinsics, R: np.ndarray, t: np.ndarray) -> None:
+    """Spectacles (:func:`glasses_geometry`) over the rendered face: a faint lens tint inside the
+    rims, the rims, the bridge, and the temple arm of each side of the head that faces the camera."""
+    g = subject.variation.glasses
+    rgb = tuple(int(c) for c in g["rgb"])
+    geo = glasses_geometry(subject)
 
     def proj(P):
         Pc = P @ R.T + t
-        return np.stack([intr.fx * Pc[:, 0] / Pc[:, 2] + intr.cx, intr.fy * Pc[:, 1] / Pc[:, 2] + intr.cy], axis=1), Pc
+        return np.stack([intr.fx * Pc[:, 0] / Pc[:, 2] + intr.cx, intr.fy * Pc[:, 1] / Pc[:, 2] + intr.cy], axis=1)
 
-    rims = {}
-    for side in SIDES:
-        e = subject.eyes[side]
-        zc = e.center[2] - e.radius - 0.9
-        P = np.column_stack([e.center[0] + ring[:, 0], e.center[1] + 0.15 + ring[:, 1], np.full(len(ring), zc)])
-        rims[side] = P
     zmean = float((R @ subject.eyes["right"].center + t)[2])
     width_px = g["thickness_cm"] * intr.fx / zmean  # the rim's projected width, not rounded
     overlay = img.copy()
     for side in SIDES:
-        px, _ = proj(rims[side])
-        cv2.fillPoly(overlay, [np.round(px * 4).astype(np.int32)], (235, 240, 245), lineType=cv2.LINE_AA, shift=2)
+        cv2.fillPoly(overlay, [np.round(proj(geo["rims"][side]) * 4).astype(np.int32)], (235, 240, 245), lineType=cv2.LINE_AA, shift=2)
     cv2.addWeighted(overlay, 0.07, img, 0.93, 0, dst=img)
-    lines = [(proj(rims[side])[0], True) for side in SIDES]
-    # Bridge between the inner rim points, temples back from the outer ones (only the side that
-    # faces the camera).
-    r_in = rims["right"][np.argmax(rims["right"][:, 0])]
-    l_in = rims["left"][np.argmin(rims["left"][:, 0])]
-    lines.append((proj(np.stack([r_in, (r_in + l_in) / 2 + [0, -0.15, -0.1], l_in]))[0], False))
-    for side, sgn in (("right", -1.0), ("left", 1.0)):
-        normal_cam = R @ np.array([sgn, 0.0, 0.0])
-        outer = rims[side][np.argmax(sgn * rims[side][:, 0])]
-        if normal_cam @ (R @ outer + t) > 0:  # that side of the head faces away from the camera
+    lines = [(proj(geo["rims"][side]), True) for side in SIDES]
+    lines.append((proj(geo["bridge"]), False))
+    for side in SIDES:
+        hinge = geo["hinges"][side]
+        normal_cam = R @ np.array([np.sign(hinge[0] - geo["bridge"][1, 0]), 0.0, 0.0])
+        if normal_cam @ (R @ hinge + t) > 0:  # that side of the head faces away from the camera
             continue
-        back = outer + np.array([sgn * 0.6, 0.0, 6.0])
-        lines.append((proj(np.stack([outer, back]))[0], False))
+        lines.append((proj(np.stack([hinge, geo["ears"][side]])), False))
     _stroke(img, lines, rgb, width_px)
 
 
