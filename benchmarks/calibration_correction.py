@@ -23,7 +23,7 @@ and with the best one, the same for k = 0, 1, 3, 5, 9 calibration dots (error vs
 used by no training set), the closest thing here to a participant's new face; the rest of each
 session (screen, head path, dots) is as without it.
 
-Sessions are rendered once into build/bench/correction/ (about a minute each).
+Sessions are rendered once into build/bench/correction/ (``--renders``; about a minute each).
 """
 
 from __future__ import annotations
@@ -212,6 +212,40 @@ def score(tracker, ms, val, phases, size, cal):
     return still, moved, dot_accuracy(t, xy, cal, size)
 
 
+POSE_KEYS = ("x_cm", "y_cm", "z_cm", "yaw_deg", "pitch_deg")
+
+
+def pose_shift(d: Path, ms, phases) -> dict:
+    """How far the head moved between the two validation phases, estimated by the tracker (face
+    origin and yaw / pitch from its head pose) and true (the render's): {"estimated", "true"}, each
+    the moved phase's mean minus the still phase's over their settled frames, ``POSE_KEYS`` order.
+    The gaze head and the correction see the estimate, so an error here is one they cannot undo."""
+    from webeyetrack.geometry.head_pose import euler_angles_deg
+
+    truth = list(csv.DictReader(open(d / "truth.csv")))
+    out = {}
+    for kind in ("estimated", "true"):
+        means = []
+        for ph in (phases[0], phases[-1]):
+            rows = []
+            for r in truth:
+                if r["phase"] != "validation" or int(r["phase_index"]) != ph or r["saccade"] != "0":
+                    continue
+                if kind == "true":
+                    rows.append([float(r[k]) for k in ("face_origin_x_cm", "face_origin_y_cm", "face_origin_z_cm",
+                                                        "head_yaw_deg", "head_pitch_deg")])
+                    continue
+                f = int(r["frame"])
+                summ = ms[f].summary if f < len(ms) else None
+                if summ is None or summ.R is None:
+                    continue
+                yaw, pitch, _ = euler_angles_deg(np.asarray(summ.R))
+                rows.append([*summ.face_origin_cm, yaw, pitch])
+            means.append(np.mean(rows, axis=0) if rows else np.full(5, np.nan))
+        out[kind] = [float(v) for v in means[1] - means[0]]
+    return out
+
+
 def wears_glasses(subject: str) -> bool:
     """Whether the session's face wears the renderer's glasses (procedural rims; grace_hopper's own,
     painted on her photo, do not count): the faces where the gaze after a head move fails most
@@ -255,6 +289,9 @@ def main() -> int:
                     "embedding_pose_subspace: adds the readout's head-movement penalty to the grid")
     ap.add_argument("--response-map", help="response_map.json from webeyetrack response-map, or a model card with "
                     "output_correction.response_map: adds the grid's main entries with the response map first")
+    ap.add_argument("--renders", default=str(ROOT / "build" / "bench" / "correction"),
+                    help="folder the sessions are rendered into and reused from (a session is rendered again when "
+                         "its script or the renderer's version differs)")
     ap.add_argument("--out", default=str(ROOT / "build" / "bench" / "calibration_correction.json"))
     a = ap.parse_args()
     if a.painted and a.identity:
@@ -292,11 +329,11 @@ def main() -> int:
     for i in session_indices(a.start, a.sessions, a.identity):
         label, script = session_script(i, a.screens, a.painted)
         tag = "" if a.screens == "cycle" else f"-{a.screens}"
-        d = render(script, ROOT / "build" / "bench" / "correction" / f"{i}-{script['subject']}{tag}")
+        d = render(script, Path(a.renders) / f"{i}-{script['subject']}{tag}")
         run = measure_session(a.model, d, script, desc=f"session {i} measure")
         tracker, ms, cal, val, phases, size = (run[k] for k in ("tracker", "ms", "cal", "val", "phases", "size"))
         row = {"subject": script["subject"], "screen": label, "glasses": wears_glasses(script["subject"]),
-               "still": {}, "moved": {}}
+               "still": {}, "moved": {}, "pose_shift": pose_shift(d, ms, phases)}
         for name, ridges in grid:
             tracker.model.correction_options = options(name, ridges)
             tracker.personalise(ms[-1].t)
@@ -351,6 +388,11 @@ def main() -> int:
     for name in ("none", "gain 0.003, embedding 8", best):
         with_g, without_g, n_g = glasses_split(results, name)
         print(f"{name:40s} with glasses ({n_g}) {with_g:5.2f}   without ({len(results) - n_g}) {without_g:5.2f}")
+    print("\nhead shift between the validation phases (moved - still), estimated / true: x, y, z cm; yaw, pitch deg")
+    for i, r in enumerate(results):
+        e, t = r["pose_shift"]["estimated"], r["pose_shift"]["true"]
+        cells = "  ".join(f"{a:+5.1f}/{b:+5.1f}" for a, b in zip(e, t, strict=True))
+        print(f"{i:2d} {r['subject']:18s} {cells}   moved (card) {r['moved'].get('gain 0.003, embedding 8', np.nan):.2f} cm")
     print("\nerror vs calibration dots k (first k of centre, corners, edges), cm, head still / head moved")
     print(f"{'correction':40s} " + " ".join(f"{'k=' + str(k):>11s}" for k in KS))
     for name in ("none", best):
