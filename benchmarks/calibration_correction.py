@@ -63,6 +63,8 @@ POSE_GRID = [(f"gain 0.003, embedding {e:g}, pose {mu:g} rank {k or 'all'}", (0.
 FADE_SCALES = {f"gain 0.003, embedding 8, fade {cm:g} cm {deg:g} deg": (cm, deg) for cm, deg in
                ((2.0, 3.0), (3.0, 5.0), (4.0, 6.0), (6.0, 10.0))}
 FADE_GRID = [(name, (0.003, 0.0, 8.0)) for name in FADE_SCALES]
+#: --grid card: the entries kept (the printed tables need "gain 0.01" as well)
+CARD_GRID = ("none", "gain 0.01", "gain 0.003, embedding 8")
 RIDGE_KEYS = ("gain_ridge", "offset_ridge", "embedding_ridge")
 #: with --response-map: these GRID entries again, each answer first through the response map
 #: (correction.py, "Response map")
@@ -215,12 +217,13 @@ def score(tracker, ms, val, phases, size, cal):
 POSE_KEYS = ("x_cm", "y_cm", "z_cm", "yaw_deg", "pitch_deg")
 
 
-def pose_shift(d: Path, ms, phases) -> dict:
+def pose_shift(d: Path, ms, phases, scale_cm: float) -> dict:
     """How far the head moved between the two validation phases, estimated by the tracker (face
-    origin and yaw / pitch from its head pose) and true (the render's): {"estimated", "true"}, each
+    origin and yaw / pitch of the model's head input, ``scale_cm`` its card's face-origin scale;
+    frames with an open-eye measurement) and true (the render's): {"estimated", "true"}, each
     the moved phase's mean minus the still phase's over their settled frames, ``POSE_KEYS`` order.
     The gaze head and the correction see the estimate, so an error here is one they cannot undo."""
-    from webeyetrack.geometry.head_pose import euler_angles_deg
+    from webeyetrack.tracker.gaze_model import head_pose_of_input
 
     truth = list(csv.DictReader(open(d / "truth.csv")))
     out = {}
@@ -236,11 +239,10 @@ def pose_shift(d: Path, ms, phases) -> dict:
                                                         "head_yaw_deg", "head_pitch_deg")])
                     continue
                 f = int(r["frame"])
-                summ = ms[f].summary if f < len(ms) else None
-                if summ is None or summ.R is None:
+                pose = ms[f].pose if f < len(ms) else None
+                if pose is None:
                     continue
-                yaw, pitch, _ = euler_angles_deg(np.asarray(summ.R))
-                rows.append([*summ.face_origin_cm, yaw, pitch])
+                rows.append(head_pose_of_input(pose, scale_cm)[:5])  # x, y, z cm, yaw, pitch deg
             means.append(np.mean(rows, axis=0) if rows else np.full(5, np.nan))
         out[kind] = [float(v) for v in means[1] - means[0]]
     return out
@@ -292,11 +294,18 @@ def main() -> int:
     ap.add_argument("--renders", default=str(ROOT / "build" / "bench" / "correction"),
                     help="folder the sessions are rendered into and reused from (a session is rendered again when "
                          "its script or the renderer's version differs)")
+    ap.add_argument("--face-scale-window", type=int,
+                    help="frames in the tracker's running median of the person's face width (FaceScaleEstimator; "
+                         "default: constants.FACE_SCALE_WINDOW)")
+    ap.add_argument("--grid", choices=["full", "card"], default="full",
+                    help="'card': only no correction and the shipped card's (gain 0.003, embedding 8), to compare "
+                         "trackers or models quickly")
     ap.add_argument("--out", default=str(ROOT / "build" / "bench" / "calibration_correction.json"))
     a = ap.parse_args()
     if a.painted and a.identity:
         ap.error("--painted and --identity are exclusive")
 
+    from webeyetrack.geometry.head_pose import FaceScaleEstimator
     from webeyetrack.tracker.correction import ResponseMap
 
     response_map = None
@@ -313,6 +322,8 @@ def main() -> int:
     grid = GRID + FADE_GRID + (POSE_GRID if pose_subspace is not None else [])
     if response_map is not None:
         grid += [(name + RESPONSE_SUFFIX, r) for name, r in GRID if name in RESPONSE_OF]
+    if a.grid == "card":
+        grid = [(n, r) for n, r in grid if n in CARD_GRID]
 
     def options(name, ridges):
         o = correction_options(ridges, floor, pose_subspace)
@@ -324,16 +335,20 @@ def main() -> int:
 
     from webeyetrack.training.blazegaze.evaluate import GRID_ORDER
 
+    def configure(tracker):
+        if a.face_scale_window:  # the sessions are 640 x 480 (session_script)
+            tracker._configure(640, 480).scale = FaceScaleEstimator(window=a.face_scale_window)
+
     floor = card_floor(a.model)
     results = []
     for i in session_indices(a.start, a.sessions, a.identity):
         label, script = session_script(i, a.screens, a.painted)
         tag = "" if a.screens == "cycle" else f"-{a.screens}"
         d = render(script, Path(a.renders) / f"{i}-{script['subject']}{tag}")
-        run = measure_session(a.model, d, script, desc=f"session {i} measure")
+        run = measure_session(a.model, d, script, desc=f"session {i} measure", configure=configure)
         tracker, ms, cal, val, phases, size = (run[k] for k in ("tracker", "ms", "cal", "val", "phases", "size"))
         row = {"subject": script["subject"], "screen": label, "glasses": wears_glasses(script["subject"]),
-               "still": {}, "moved": {}, "pose_shift": pose_shift(d, ms, phases)}
+               "still": {}, "moved": {}, "pose_shift": pose_shift(d, ms, phases, tracker.model.pose_scale_cm)}
         for name, ridges in grid:
             tracker.model.correction_options = options(name, ridges)
             tracker.personalise(ms[-1].t)
@@ -403,7 +418,7 @@ def main() -> int:
             cells.append(f"{st:5.2f}/{mv:5.2f}")
         print(f"{name:40s} " + " ".join(f"{c:>11s}" for c in cells))
     Path(a.out).parent.mkdir(parents=True, exist_ok=True)
-    Path(a.out).write_text(json.dumps({"model": a.model, "identity": a.identity, "painted": a.painted, "screens": a.screens, "grid": [[n, r] for n, r in grid], "pose_subspace": a.pose_subspace, "response_map": a.response_map, "best": best, "sessions": results}, indent=2))
+    Path(a.out).write_text(json.dumps({"model": a.model, "identity": a.identity, "painted": a.painted, "screens": a.screens, "grid": [[n, r] for n, r in grid], "pose_subspace": a.pose_subspace, "response_map": a.response_map, "face_scale_window": a.face_scale_window, "best": best, "sessions": results}, indent=2))
     return 0
 
 

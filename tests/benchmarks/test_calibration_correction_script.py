@@ -56,10 +56,11 @@ def test_glasses_are_reported_apart(cc):
 
 def test_pose_shift_compares_the_trackers_head_move_with_the_renders(cc, tmp_path):
     """The head's move between the two validation phases, estimated (face origin, yaw and pitch of
-    the tracker's head pose) against the render's truth; frames without a face are left out."""
+    the model's head input) against the render's truth; frames without a measurement are left out."""
     from types import SimpleNamespace
 
     from webeyetrack.geometry.head_pose import rotation_from_euler_deg
+    from webeyetrack.tracker.gaze_model import pose_vector
 
     cols = ["frame", "phase", "phase_index", "saccade", "face_origin_x_cm", "face_origin_y_cm", "face_origin_z_cm",
             "head_yaw_deg", "head_pitch_deg"]
@@ -69,10 +70,9 @@ def test_pose_shift_compares_the_trackers_head_move_with_the_renders(cc, tmp_pat
         yaw, pitch, z = (8.0, -3.0, 66.0) if moved else (0.0, 0.0, 60.0)
         rows.append([f, "validation", 3 if moved else 1, 0, 1.0 + 4 * moved, 0.5, z, yaw, pitch])
         # the tracker: 1 deg short on yaw and 0.5 cm short in depth once moved; frame 7 has no face
-        est = SimpleNamespace(R=rotation_from_euler_deg(yaw - moved, pitch, 0.0).tolist(),
-                              face_origin_cm=(1.0 + 4 * moved, 0.5, z - 0.5 * moved))
-        ms.append(SimpleNamespace(summary=SimpleNamespace(R=None, face_origin_cm=None) if f == 7 else est))
+        pose = pose_vector(rotation_from_euler_deg(yaw - moved, pitch, 0.0), (1.0 + 4 * moved, 0.5, z - 0.5 * moved), 50.0)
+        ms.append(SimpleNamespace(pose=None if f == 7 else pose))
     (tmp_path / "truth.csv").write_text(",".join(cols) + "\n" + "\n".join(",".join(map(str, r)) for r in rows) + "\n")
-    out = cc.pose_shift(tmp_path, ms, [1, 3])
+    out = cc.pose_shift(tmp_path, ms, [1, 3], 50.0)
     np.testing.assert_allclose(out["true"], [4.0, 0.0, 6.0, 8.0, -3.0], atol=1e-9)
-    np.testing.assert_allclose(out["estimated"], [4.0, 0.0, 5.5, 7.0, -3.0], atol=1e-6)
+    np.testing.assert_allclose(out["estimated"], [4.0, 0.0, 5.5, 7.0, -3.0], atol=1e-4)  # float32 input
