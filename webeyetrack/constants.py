@@ -27,12 +27,16 @@ ROTATION_REFINE_ITERATIONS = 20
 
 #: Head-pose estimator (ours; issue #13). ``"paper"``: the steps above with the iris size as the
 #: mean of both iris-ring diameters and the rotation refinement weighted by MediaPipe's 33
-#: Procrustes weights; the shipped BlazeGaze was trained on its outputs, so it stays the default.
+#: Procrustes weights; the default for a geometry that no model card configures (the trackers
+#: and the dataset writer run a model card's ``geometry.head_pose_method``, and the shipped card
+#: names "perspective").
 #: ``"perspective"``: the iris size from the horizontal ring diameters only (the vertical ones
 #: follow the lids: 14 % short on renders) and the rotation refinement with equal weights on the
 #: same 33 landmarks (MediaPipe's weights put a third on the nose wings and jaw points); on renders
 #: 3.3 vs 4.6 deg median rotation error and a depth bias of -4 % instead of +5 %
-#: (benchmarks/headpose_accuracy.py, docs/headpose/README.md). Changing it changes BlazeGaze's inputs.
+#: (benchmarks/headpose_accuracy.py, docs/headpose/README.md); in sessions 2.45 vs 4.05 deg and a
+#: distance error of 4.8 vs 9.1 % (benchmarks/headpose_sessions.py, docs/headpose/sessions/).
+#: Changing it changes BlazeGaze's inputs.
 HEAD_POSE_METHOD = "paper"
 HEAD_POSE_METHODS = ("paper", "perspective")
 

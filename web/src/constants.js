@@ -18,9 +18,9 @@ export const DEPTH_MAX_ITERATIONS = 10;
 /** Orthogonal-iteration steps refining the head rotation in perspective (ours; fixed count for parity). */
 export const ROTATION_REFINE_ITERATIONS = 20;
 /**
- * Head-pose estimator (ours; see webeyetrack/constants.py): 'paper' (shipped default; BlazeGaze was
- * trained on its outputs) or 'perspective' (horizontal iris diameters only, equal-weight rotation
- * refinement). Changing it changes BlazeGaze's inputs.
+ * Head-pose estimator (ours; see webeyetrack/constants.py): 'paper' (the default where no model card
+ * names one) or 'perspective' (horizontal iris diameters only, equal-weight rotation refinement; the
+ * shipped card's `geometry.head_pose_method`). Changing it changes BlazeGaze's inputs.
  */
 export const HEAD_POSE_METHOD = 'paper';
 export const HEAD_POSE_METHODS = Object.freeze(['paper', 'perspective']);
