@@ -214,14 +214,11 @@ def score(tracker, ms, val, phases, size, cal):
     return still, moved, dot_accuracy(t, xy, cal, size)
 
 
-POSE_KEYS = ("x_cm", "y_cm", "z_cm", "yaw_deg", "pitch_deg")
-
-
 def pose_shift(d: Path, ms, phases, scale_cm: float) -> dict:
     """How far the head moved between the two validation phases, estimated by the tracker (face
     origin and yaw / pitch of the model's head input, ``scale_cm`` its card's face-origin scale;
     frames with an open-eye measurement) and true (the render's): {"estimated", "true"}, each
-    the moved phase's mean minus the still phase's over their settled frames, ``POSE_KEYS`` order.
+    the moved phase's mean minus the still phase's over their settled frames: x, y, z cm, yaw, pitch deg.
     The gaze head and the correction see the estimate, so an error here is one they cannot undo."""
     from webeyetrack.tracker.gaze_model import head_pose_of_input
 
@@ -335,16 +332,16 @@ def main() -> int:
 
     from webeyetrack.training.blazegaze.evaluate import GRID_ORDER
 
-    def configure(tracker):
-        if a.face_scale_window:  # the sessions are 640 x 480 (session_script)
-            tracker._configure(640, 480).scale = FaceScaleEstimator(window=a.face_scale_window)
-
     floor = card_floor(a.model)
     results = []
     for i in session_indices(a.start, a.sessions, a.identity):
         label, script = session_script(i, a.screens, a.painted)
         tag = "" if a.screens == "cycle" else f"-{a.screens}"
         d = render(script, Path(a.renders) / f"{i}-{script['subject']}{tag}")
+        def configure(tracker, w=script["width"], h=script["height"]):
+            if a.face_scale_window:  # the geometry for the session's frame size, with its own face-scale window
+                tracker._configure(w, h).scale = FaceScaleEstimator(window=a.face_scale_window)
+
         run = measure_session(a.model, d, script, desc=f"session {i} measure", configure=configure)
         tracker, ms, cal, val, phases, size = (run[k] for k in ("tracker", "ms", "cal", "val", "phases", "size"))
         row = {"subject": script["subject"], "screen": label, "glasses": wears_glasses(script["subject"]),

@@ -47,8 +47,12 @@ from webeyetrack.geometry.head_pose import MeasurementError, rotation_from_euler
 
 ROOT = Path(__file__).resolve().parents[1]
 ESTIMATORS = ("paper, tracked", "perspective, tracked", "naive PnP")
-#: the sessions of calibration_correction.py: 640 x 480 at a 60 deg horizontal field of view
-FOCAL_PX = 320 / np.tan(np.radians(30))
+
+
+def session_intrinsics(d: Path) -> Intrinsics:
+    """The true camera of a rendered session, from the ``session.json`` the renderer writes."""
+    meta = json.loads((d / "session.json").read_text())
+    return Intrinsics.from_focal(int(meta["width"]), int(meta["height"]), float(meta["focal_px"]))
 
 
 def session_landmarks(d: Path) -> np.ndarray:
@@ -82,7 +86,7 @@ def measure_session(d: Path, fm: FaceModel) -> dict[str, dict[str, list[float]]]
     """Per estimator: per-frame rotation error (deg) and signed relative distance error."""
     lm_all = session_landmarks(d)
     truth = true_poses(d)
-    intr = Intrinsics.from_focal(640, 480, FOCAL_PX)
+    intr = session_intrinsics(d)
     geos = {"paper, tracked": FrameGeometry(intr, fm, head_pose_method="paper"),
             "perspective, tracked": FrameGeometry(intr, fm, head_pose_method="perspective")}
     out = {e: {"rot": [], "dist": []} for e in ESTIMATORS}

@@ -30,12 +30,14 @@ def hs():
     return load("headpose_sessions_under_test", ROOT / "benchmarks" / "headpose_sessions.py")
 
 
-def write_session(d: Path, hs, poses) -> None:
-    """truth.csv, an (empty) video older than the landmark cache, and the cache: ideal landmarks."""
+def write_session(d: Path, poses) -> None:
+    """session.json, truth.csv, an (empty) video older than the landmark cache, and the cache: ideal
+    landmarks."""
     synth = load("geometry_conftest", ROOT / "tests" / "geometry" / "conftest.py")._synthetic_landmarks
     fm = FaceModel.load()
-    intr = Intrinsics.from_focal(640, 480, hs.FOCAL_PX)
+    intr = Intrinsics.from_fov(640, 480, 60.0)
     d.mkdir(parents=True)
+    (d / "session.json").write_text(json.dumps({"width": 640, "height": 480, "focal_px": intr.fx}))
     (d / "session.webm").write_bytes(b"")
     time.sleep(0.01)
     cols = ["frame", "head_yaw_deg", "head_pitch_deg", "head_roll_deg", "face_origin_x_cm", "face_origin_y_cm", "face_origin_z_cm"]
@@ -55,8 +57,8 @@ def write_session(d: Path, hs, poses) -> None:
 def test_ideal_landmarks_give_the_true_pose_and_the_report_is_written(hs, tmp_path):
     poses = [(0.0, 0.0, (0.0, 4.0, 60.0)), (4.0, -2.0, (1.0, 4.0, 58.0)), (8.0, 3.0, (4.0, 3.0, 54.0)), (-6.0, 5.0, (-3.0, 5.0, 66.0))]
     renders = tmp_path / "renders"
-    write_session(renders / "0-painted100-v201", hs, poses)
-    write_session(renders / "1-astronaut-v202", hs, poses)
+    write_session(renders / "0-painted100-v201", poses)
+    write_session(renders / "1-astronaut-v202", poses)
     got = hs.measure_session(renders / "0-painted100-v201", FaceModel.load())
     for e in hs.ESTIMATORS:
         assert len(got[e]["rot"]) == len(poses), e  # the faceless frame left out

@@ -23,8 +23,8 @@ from __future__ import annotations
 #: Ranges, as fractions of the patch width W (rims' half-width and thickness, arm length) or of
 #: its height H (rims' half-height, vertical offsets). Real frames: lenses 4.5-5.5 cm wide and
 #: 2.8-4.5 cm high, rims 0.03-0.25 cm thick, against an eye distance of about 6.3 cm (W = 12.6 cm);
-#: the synthetic engine's are smaller (2.2-2.8 by 1.5-2.2 cm, ``synth/identity.py``). The ranges
-#: below cover both and more.
+#: the synthetic engine's since renderer version 4 are 4.2-5.6 by 2.9-4.2 cm (``synth/identity.py``;
+#: before, 2.2-2.8 by 1.5-2.2). The ranges below cover both and more.
 RIM_HALF_WIDTH_W = (0.09, 0.24)
 RIM_HALF_HEIGHT_H = (0.3, 0.9)
 RIM_EXPONENT = (2.0, 6.0)  # 2: ellipse; larger: closer to a rectangle
